@@ -1,0 +1,41 @@
+"""taichipile: quasi-static growth and analysis of 2D frictional sandpiles.
+
+Importing the package does not start Taichi: the engine starts it on first use.
+
+>>> import taichipile as tp
+>>> pile = tp.grow(n=50, mu=1.0, seed=0)          # doctest: +SKIP
+>>> pile.save("demo.h5"); pile = tp.load("demo.h5")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .params import GrainModel, Growth, Params, Relaxation
+from .pile import Contacts, FloorContacts, Pile, Snapshots, load
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "GrainModel",
+    "Growth",
+    "Params",
+    "Relaxation",
+    "Pile",
+    "Contacts",
+    "FloorContacts",
+    "Snapshots",
+    "grow",
+    "load",
+    "__version__",
+]
+
+
+def grow(params: Params | None = None, **kwargs: Any) -> Pile:
+    """Grow one pile; any parameter by name, e.g. ``grow(n=200, mu=1.0, seed=0)``.
+
+    See :func:`taichipile.growth.grow` for callbacks, recordings and resume.
+    """
+    from .growth import grow as _grow
+
+    return _grow(params, **kwargs)

@@ -1,0 +1,313 @@
+"""Frozen, validated parameter sets with the paper's defaults, and their JSON form.
+
+Units are the paper's: small radius lambda = 1, small mass = 1, K_N = 0.1, g = 0.001.
+Three concerns, one dataclass each:
+
+* :class:`GrainModel`  the grains, their contact law and the floor;
+* :class:`Growth`      the deposition protocol;
+* :class:`Relaxation`  the solver that brings the pile to rest after each grain.
+
+:class:`Params` holds one of each. Every field is validated in ``__post_init__``; a bad
+value raises ``ValueError`` naming the parameter, the value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+SLIP_RULES = ("retain", "cap")
+FLOOR_READINGS = ("rolling", "gripping", "fixed")
+SOLVERS = ("fire", "cg")
+SIZE_ORDERS = ("alternate", "random", "small", "large")
+
+
+def _num(
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open=False,
+    hi_open=False,
+    doc: str = "",
+    optional: bool = False,
+) -> dict[str, Any]:
+    return {
+        "lo": lo,
+        "hi": hi,
+        "lo_open": lo_open,
+        "hi_open": hi_open,
+        "doc": doc,
+        "optional": optional,
+    }
+
+
+def _range_text(m: dict[str, Any]) -> str:
+    lo = "-inf" if m["lo"] is None else repr(m["lo"])
+    hi = "inf" if m["hi"] is None else repr(m["hi"])
+    left = "(" if (m["lo"] is None or m["lo_open"]) else "["
+    right = ")" if (m["hi"] is None or m["hi_open"]) else "]"
+    return f"{left}{lo}, {hi}{right}"
+
+
+def _validate(obj: Any) -> None:
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        meta = f.metadata
+        where = f"{type(obj).__name__}.{f.name}"
+        if "choices" in meta:
+            if value not in meta["choices"]:
+                raise ValueError(
+                    f"{f.name}={value!r} is invalid ({where}): allowed values are "
+                    f"{', '.join(map(repr, meta['choices']))}"
+                )
+            continue
+        if "lo" not in meta:
+            continue
+        if value is None and meta["optional"]:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(
+                f"{f.name}={value!r} is invalid ({where}): expected a number in {_range_text(meta)}"
+            )
+        bad = not math.isfinite(value)
+        if meta["lo"] is not None:
+            bad |= value <= meta["lo"] if meta["lo_open"] else value < meta["lo"]
+        if meta["hi"] is not None:
+            bad |= value >= meta["hi"] if meta["hi_open"] else value > meta["hi"]
+        if bad:
+            raise ValueError(
+                f"{f.name}={value!r} is out of range ({where}): allowed range is "
+                f"{_range_text(meta)}"
+            )
+        if f.type in ("int", int) and not float(value).is_integer():
+            raise ValueError(f"{f.name}={value!r} is invalid ({where}): expected an integer")
+
+
+@dataclass(frozen=True)
+class GrainModel:
+    """Grains, the contact law between them and the floor (the paper's model section)."""
+
+    radius_small: float = field(
+        default=1.0,
+        metadata=_num(0, lo_open=True, doc="radius of a small grain, lambda (length unit)"),
+    )
+    radius_large: float = field(
+        default=1.4, metadata=_num(0, lo_open=True, doc="radius of a large grain [lambda]")
+    )
+    mass_small: float = field(
+        default=1.0, metadata=_num(0, lo_open=True, doc="mass of a small grain (mass unit)")
+    )
+    mass_large: float = field(
+        default=1.96, metadata=_num(0, lo_open=True, doc="mass of a large grain [m_small]")
+    )
+    k_n: float = field(
+        default=0.1,
+        metadata=_num(0, lo_open=True, doc="normal spring stiffness K_N [m g-units / lambda]"),
+    )
+    k_t: float = field(
+        default=0.05, metadata=_num(0, doc="tangential spring stiffness K_T between grains")
+    )
+    mu: float = field(default=1.0, metadata=_num(0, doc="grain-grain friction coefficient"))
+    mu_floor: float | None = field(
+        default=None,
+        metadata=_num(
+            0, doc="grain-floor friction coefficient mu_f; None means 2 mu", optional=True
+        ),
+    )
+    k_n_floor: float | None = field(
+        default=None,
+        metadata=_num(0, lo_open=True, doc="floor normal stiffness; None means K_N", optional=True),
+    )
+    k_t_floor: float | None = field(
+        default=None,
+        metadata=_num(0, doc="floor tangential stiffness; None means 2 K_T", optional=True),
+    )
+    retention: float = field(
+        default=0.8,
+        metadata=_num(
+            0, 1, doc="fraction of the Coulomb load kept by a slipping contact (slip_rule='retain')"
+        ),
+    )
+    slip_rule: str = field(
+        default="retain",
+        metadata={
+            "choices": SLIP_RULES,
+            "doc": "'retain': at a slip |f_T| becomes retention * mu f_N (the paper); "
+            "'cap': |f_T| is capped at mu f_N (LAMMPS and most DEM codes)",
+        },
+    )
+    floor: str = field(
+        default="fixed",
+        metadata={
+            "choices": FLOOR_READINGS,
+            "doc": "how the floor's tangential spring is loaded: 'rolling' (by the slip of the "
+            "contact point, as between grains), 'gripping' (by the grain's whole "
+            "displacement along the floor), 'fixed' (a grain touching the floor at the end "
+            "of a relaxation is fixed there from then on)",
+        },
+    )
+    g: float = field(
+        default=0.001,
+        metadata=_num(0, lo_open=True, doc="gravitational acceleration [lambda / time^2]"),
+    )
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+    @property
+    def mu_f(self) -> float:
+        """Effective floor friction: mu_floor, or 2 mu when not given."""
+        return 2.0 * self.mu if self.mu_floor is None else float(self.mu_floor)
+
+    @property
+    def kn_f(self) -> float:
+        """Effective floor normal stiffness."""
+        return self.k_n if self.k_n_floor is None else float(self.k_n_floor)
+
+    @property
+    def kt_f(self) -> float:
+        """Effective floor tangential stiffness."""
+        return 2.0 * self.k_t if self.k_t_floor is None else float(self.k_t_floor)
+
+
+@dataclass(frozen=True)
+class Growth:
+    """The deposition protocol: one grain at a time at x = 0 with noise."""
+
+    n: int = field(default=200, metadata=_num(1, 10_000_000, doc="number of grains N"))
+    noise: float = field(
+        default=0.1,
+        metadata=_num(0, doc="half-width of the uniform noise on the insertion abscissa [lambda]"),
+    )
+    clearance: float = field(
+        default=0.01,
+        metadata=_num(0, doc="gap between a new grain and the pile below it at insertion [lambda]"),
+    )
+    size_order: str = field(
+        default="alternate",
+        metadata={
+            "choices": SIZE_ORDERS,
+            "doc": "'alternate': small first, then alternating (the paper); 'random': 50:50 "
+            "drawn from the seed; 'small'/'large': monodisperse",
+        },
+    )
+    seed: int = field(default=0, metadata=_num(0, 2**63 - 1, doc="seed of the numpy Generator"))
+    snapshot_every: int = field(
+        default=50, metadata=_num(1, doc="grains between position snapshots kept in the recording")
+    )
+    checkpoint_every: int = field(
+        default=50,
+        metadata=_num(1, doc="grains between checkpoints of the full state (resume after a crash)"),
+    )
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+
+@dataclass(frozen=True)
+class Relaxation:
+    """The relaxation after each grain: solver, tolerance and iteration cap."""
+
+    solver: str = field(
+        default="fire",
+        metadata={
+            "choices": SOLVERS,
+            "doc": "'fire': FIRE 2.0 with rotations; 'cg': conjugate gradients on the "
+            "spring-plus-gravity energy between slips (the paper's method)",
+        },
+    )
+    tol: float = field(
+        default=1e-4,
+        metadata=_num(
+            0, 1, lo_open=True, doc="stop when on every grain |F|/(m g) and |tau|/(m g r) < tol"
+        ),
+    )
+    max_iter: int = field(
+        default=2_000_000,
+        metadata=_num(1, doc="iteration cap per relaxation (reported as not converged)"),
+    )
+    dt: float = field(
+        default=1.0,
+        metadata=_num(
+            0, lo_open=True, doc="initial FIRE time step [sqrt(lambda/g) units of the model]"
+        ),
+    )
+    dt_max: float = field(default=3.0, metadata=_num(0, lo_open=True, doc="largest FIRE time step"))
+    skin: float = field(
+        default=0.4,
+        metadata=_num(
+            0, lo_open=True, doc="Verlet skin: neighbour list rebuilt when a grain moved skin/2"
+        ),
+    )
+
+    def __post_init__(self) -> None:
+        _validate(self)
+        if self.dt_max < self.dt:
+            raise ValueError(
+                f"dt_max={self.dt_max!r} is out of range (Relaxation.dt_max): "
+                f"allowed range is [dt={self.dt!r}, inf)"
+            )
+
+
+_GROUPS = {"model": GrainModel, "growth": Growth, "relax": Relaxation}
+
+
+@dataclass(frozen=True)
+class Params:
+    """The full parameter set of one pile."""
+
+    model: GrainModel = field(default_factory=GrainModel)
+    growth: Growth = field(default_factory=Growth)
+    relax: Relaxation = field(default_factory=Relaxation)
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> Params:
+        """Build from flat keyword arguments, each routed to the group that owns it.
+
+        >>> Params.from_kwargs(n=100, mu=0.5, solver="cg").model.mu
+        0.5
+        """
+        parts: dict[str, dict[str, Any]] = {k: {} for k in _GROUPS}
+        owner = {f.name: g for g, c in _GROUPS.items() for f in dataclasses.fields(c)}
+        for name, value in kwargs.items():
+            if name not in owner:
+                raise ValueError(
+                    f"unknown parameter {name!r}; known parameters: {', '.join(sorted(owner))}"
+                )
+            parts[owner[name]][name] = value
+        return cls(**{g: _GROUPS[g](**parts[g]) for g in _GROUPS})
+
+    def replace(self, **kwargs: Any) -> Params:
+        """A copy with some flat parameters changed."""
+        return Params.from_kwargs(**{**self.flat(), **kwargs})
+
+    def flat(self) -> dict[str, Any]:
+        """All parameters as one flat dict (names are unique across groups)."""
+        return {k: v for g in _GROUPS for k, v in dataclasses.asdict(getattr(self, g)).items()}
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return {g: dataclasses.asdict(getattr(self, g)) for g in _GROUPS}
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> Params:
+        data = json.loads(text)
+        unknown = set(data) - set(_GROUPS)
+        if unknown:
+            raise ValueError(f"unknown parameter groups {sorted(unknown)} in JSON")
+        return cls(**{g: _GROUPS[g](**data.get(g, {})) for g in _GROUPS})
+
+
+def describe() -> list[tuple[str, str, Any, str]]:
+    """(group, name, default, doc) for every parameter, for help texts and the README."""
+    rows = []
+    for g, c in _GROUPS.items():
+        for f in dataclasses.fields(c):
+            default = f.default if f.default is not dataclasses.MISSING else None
+            rows.append((g, f.name, default, f.metadata.get("doc", "")))
+    return rows
