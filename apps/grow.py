@@ -1,0 +1,198 @@
+"""Grow one pile with a live terminal view, write its recording, render its images.
+
+    python apps/grow.py                       # the default pile (about a minute here)
+    python apps/grow.py --n 2000 --mu 0.1 --floor fixed --out recordings/big.h5
+    python apps/grow.py --out recordings/big.h5 --resume    # continue after Ctrl-C / a kill
+
+Every model, growth and relaxation parameter is an option (``--help`` lists them).
+Ctrl-C (or SIGTERM) checkpoints the last finished grain and exits with status 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from taichipile.params import Params, describe  # noqa: E402
+
+DEFAULT_N = 600
+SCENES = ("pile", "chains", "psi")
+
+
+class Terminated(BaseException):
+    """SIGTERM, turned into an exception so that growth checkpoints on the way out."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2, no traceback
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = OneLineParser(prog="grow.py", description=__doc__.split("\n")[0])
+    p.add_argument("--out", type=Path, help="recording path (default recordings/<name>.h5)")
+    p.add_argument("--resume", action="store_true", help="continue the run stored in --out")
+    p.add_argument("--quiet", action="store_true", help="no live view; one line at the end")
+    p.add_argument("--no-render", action="store_true", help="do not render images")
+    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
+    for group, name, default, doc in describe():
+        flag = "--" + name.replace("_", "-")
+        if name == "n":
+            p.add_argument(flag, type=int, default=None, help=f"{doc} (default {DEFAULT_N})")
+        elif isinstance(default, str):
+            p.add_argument(flag, type=str, default=None, help=f"{doc} (default {default!r})")
+        elif isinstance(default, int) and not isinstance(default, bool):
+            p.add_argument(flag, type=int, default=None, help=f"{doc} (default {default})")
+        else:
+            p.add_argument(flag, type=float, default=None, help=f"{doc} (default {default})")
+    return p
+
+
+def params_from_args(args: argparse.Namespace, base: Params | None = None) -> Params:
+    """The parameters given on the command line over ``base`` (a resumed run's own)."""
+    names = [name for _, name, _, _ in describe()]
+    given = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
+    if base is not None:
+        return base.replace(**given)
+    return Params.from_kwargs(**{"n": DEFAULT_N, **given})
+
+
+def default_out(params: Params) -> Path:
+    m, g = params.model, params.growth
+    return Path("recordings") / f"pile_n{g.n}_mu{m.mu:g}_{m.floor}_s{g.seed}.h5"
+
+
+def quick_repose(x: np.ndarray, r: np.ndarray) -> str:
+    """Angle of repose from the current positions, for the live view only."""
+    from taichipile.analysis.repose import surface_slope
+
+    try:
+        t = surface_slope(x, r)
+    except ValueError:
+        return "—"
+    return f"{np.degrees(np.arctan(t)):.1f}°"
+
+
+class LiveView:
+    """The rich live view: grains done, rate, ETA, last relaxation, contacts, repose."""
+
+    def __init__(self, params: Params, console):
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.progress = Progress(
+            TextColumn("[bold]growing"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            TextColumn("{task.fields[info]}"),
+            console=console,
+            refresh_per_second=4,
+        )
+        self.task = self.progress.add_task("grow", total=params.growth.n, rate="", info="")
+        self.repose = "—"
+        self.last_repose_time = 0.0
+        self.unconverged = 0
+
+    def __call__(self, ev) -> None:
+        rep = ev.report
+        self.unconverged += 0 if rep.converged else 1
+        now = time.perf_counter()
+        if now - self.last_repose_time > 2.0 and ev.n_done >= 20:
+            self.repose = quick_repose(*ev.positions())
+            self.last_repose_time = now
+        rate = ev.n_done / max(ev.elapsed, 1e-9)
+        flag = "" if rep.converged else f" [red]NOT CONVERGED ({rep.stop_reason})[/]"
+        info = (
+            f"it {rep.iterations:>6d}  |F| {rep.max_force:.1e}  |τ| {rep.max_torque:.1e}  "
+            f"slips {rep.slips:>4d}  contacts {ev.contacts:>5d}  φ {self.repose}{flag}"
+        )
+        self.progress.update(self.task, completed=ev.n_done, rate=f"{rate:.1f} grains/s", info=info)
+
+
+def render_images(recording: Path, console) -> list[Path]:
+    from taichipile import load
+    from taichipile.render import render_scene
+
+    pile = load(recording)
+    out = []
+    for scene in SCENES:
+        path = recording.with_name(f"{recording.stem}_{scene}.png")
+        render_scene(scene, [pile], path)
+        out.append(path)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    import taichipile as tp
+    from taichipile.recording import RecordingError, read_checkpoint
+
+    if args.resume and args.out is None:
+        parser.error("--resume needs --out RECORDING, the run to continue")
+    try:
+        base = read_checkpoint(args.out).pile.params if args.resume else None
+        params = params_from_args(args, base)
+    except (ValueError, RecordingError) as e:
+        parser.error(str(e))
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    out = args.out or default_out(params)
+    if out.exists() and not args.resume:
+        parser.error(f"{out} exists: pass --resume to continue it, or another --out")
+
+    def on_term(signum, frame):
+        raise Terminated()
+
+    signal.signal(signal.SIGTERM, on_term)
+    view = None if args.quiet else LiveView(params, console)
+    t0 = time.perf_counter()
+    try:
+        if view is None:
+            pile = tp.grow(params, recording=out, resume=args.resume, arch=args.arch)
+        else:
+            with view.progress:
+                pile = tp.grow(
+                    params, recording=out, resume=args.resume, arch=args.arch, callback=view
+                )
+    except (KeyboardInterrupt, Terminated):
+        console.print(
+            f"interrupted: every finished grain is in {out}; "
+            f"continue with: python apps/grow.py --out {out} --resume"
+        )
+        return 130
+    except RecordingError as e:
+        parser.error(str(e))
+    except ValueError as e:
+        parser.error(str(e))
+    seconds = time.perf_counter() - t0
+    bad = int((~pile.log["converged"]).sum())
+    print(
+        f"grew {pile.n} grains in {seconds:.1f} s; {bad} relaxations not converged; recording {out}"
+    )
+    if not args.no_render:
+        for path in render_images(out, console):
+            print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
