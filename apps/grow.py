@@ -42,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no live view; one line at the end")
     p.add_argument("--no-render", action="store_true", help="do not render images")
     p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
-    for group, name, default, doc in describe():
+    for _group, name, default, doc in describe():
         flag = "--" + name.replace("_", "-")
         if name == "n":
             p.add_argument(flag, type=int, default=None, help=f"{doc} (default {DEFAULT_N})")
