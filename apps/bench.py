@@ -1,0 +1,313 @@
+"""Benchmarks (never timed tests): error against run time, cost against N, memory, and
+taichipile against LAMMPS GRANULAR on the same machine.
+
+    python apps/bench.py tolerance            # N=500, mu=1, seed 0: tol 1e-2..1e-7 x FIRE, CG
+    python apps/bench.py scaling              # N = 250, 500, 1000, 2000: cost per grain, exponent
+    python apps/bench.py memory --n 4000      # peak resident memory of a growth (subprocess)
+    python apps/bench.py lammps --n 200 800   # taichipile vs ../shared/peers/lammps at equal residual
+
+Each writes JSON, a markdown table and a PNG under benchmarks/results/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+RESULTS = ROOT / "benchmarks" / "results"
+
+import taichipile as tp  # noqa: E402
+
+
+def _save(name: str, rows: list[dict], table: list[str]) -> None:
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / f"{name}.json").write_text(json.dumps(rows, indent=1))
+    (RESULTS / f"{name}.md").write_text("\n".join(table) + "\n")
+    print("\n".join(table))
+
+
+def _grow_measured(**kw) -> tuple[tp.Pile, float, np.ndarray]:
+    """Grow, returning the pile, wall seconds and the contact count after each grain."""
+    contacts: list[int] = []
+    t0 = time.perf_counter()
+    pile = tp.grow(callback=lambda ev: contacts.append(ev.contacts), **kw)
+    return pile, time.perf_counter() - t0, np.asarray(contacts)
+
+
+def residuals(pile: tp.Pile) -> tuple[float, float]:
+    """Largest |F|/(m g) over free grains, from the stored forces; global balance error."""
+    g = pile.params.model.g
+    f = pile.net_forces()
+    free = ~pile.fixed
+    fmax = float(np.max(np.hypot(*f[free].T) / (pile.mass[free] * g))) if free.any() else 0.0
+    mg = pile.total_mass * g
+    return fmax, abs(float(pile.floor.force[:, 1].sum()) - mg) / mg
+
+
+def tolerance(args) -> None:
+    from taichipile import analysis as an
+
+    rows = []
+    for solver in args.solver:
+        for tol in args.tol:
+            pile, wall, contacts = _grow_measured(n=args.n, mu=1.0, seed=0, tol=tol, solver=solver)
+            fmax, balance = residuals(pile)
+            bp = an.base_pressure(pile)
+            rows.append(
+                {
+                    "solver": solver,
+                    "tol": tol,
+                    "wall_s": wall,
+                    "iterations": int(pile.log["iterations"].sum()),
+                    "unconverged": int((~pile.log["converged"]).sum()),
+                    "max_force": fmax,
+                    "max_torque_logged": float(pile.log["max_torque"][-1]),
+                    "balance": balance,
+                    "tan_phi": math.tan(an.angle_of_repose(pile).value),
+                    "bp_x": np.asarray(bp.x).tolist(),
+                    "bp": np.asarray(bp.pressure).tolist(),
+                }
+            )
+            print(
+                json.dumps({k: v for k, v in rows[-1].items() if not k.startswith("bp")}),
+                flush=True,
+            )
+    table = [
+        "| solver | tol | wall s | iterations | unconverged | max |F|/mg | balance error "
+        "| tan(phi) | Δ tan(phi) | Δ base pressure (max) |",
+        "|" + "---|" * 10,
+    ]
+    for solver in args.solver:
+        mine = [r for r in rows if r["solver"] == solver]
+        ref = min(mine, key=lambda r: r["tol"])
+        for r in mine:
+            shift = _profile_shift(r, ref)
+            table.append(
+                f"| {solver} | {r['tol']:.0e} | {r['wall_s']:.1f} | {r['iterations']} | "
+                f"{r['unconverged']} | {r['max_force']:.1e} | {r['balance']:.1e} | "
+                f"{r['tan_phi']:.4f} | {abs(r['tan_phi'] - ref['tan_phi']):.4f} | "
+                f"{shift:.3f} |"
+            )
+    _save("tolerance", rows, table)
+    _plot_tolerance(rows)
+
+
+def _profile_shift(r: dict, ref: dict) -> float:
+    a = dict(zip(np.round(r["bp_x"], 6), r["bp"]))
+    b = dict(zip(np.round(ref["bp_x"], 6), ref["bp"]))
+    common = sorted(set(a) & set(b))
+    return max((abs(a[x] - b[x]) for x in common), default=float("nan"))
+
+
+def _plot_tolerance(rows: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for solver in sorted({r["solver"] for r in rows}):
+        mine = [r for r in rows if r["solver"] == solver]
+        ax[0].loglog([r["tol"] for r in mine], [r["wall_s"] for r in mine], "o-", label=solver)
+        ax[1].loglog(
+            [r["wall_s"] for r in mine],
+            [max(r["max_force"], 1e-16) for r in mine],
+            "o-",
+            label=solver,
+        )
+    ax[0].set(xlabel="tolerance", ylabel="wall time [s]", title="N=500, mu=1, seed 0")
+    ax[1].set(
+        xlabel="wall time [s]",
+        ylabel="max |F|/(m g) from stored forces",
+        title="error against run time",
+    )
+    for a in ax:
+        a.legend()
+        a.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(RESULTS / "tolerance.png", dpi=90)
+
+
+def scaling(args) -> None:
+    rows = []
+    for n in args.n:
+        pile, wall, contacts = _grow_measured(n=n, mu=1.0, seed=0, solver=args.solver[0])
+        it = pile.log["iterations"].astype(float)
+        relax_s = pile.log["seconds"]
+        contact_iters = float(np.sum(it * np.maximum(contacts, 1)))
+        rows.append(
+            {
+                "n": n,
+                "wall_s": wall,
+                "relax_s": float(relax_s.sum()),
+                "iter_median": float(np.median(it)),
+                "iter_p90": float(np.percentile(it, 90)),
+                "iter_max": float(it.max()),
+                "iter_mean": float(it.mean()),
+                "ns_per_contact_iter": 1e9 * float(relax_s.sum()) / contact_iters,
+                "unconverged": int((~pile.log["converged"]).sum()),
+            }
+        )
+        print(json.dumps(rows[-1]), flush=True)
+    ns = np.array([r["n"] for r in rows], float)
+    walls = np.array([r["wall_s"] for r in rows])
+    slope = float(np.polyfit(np.log(ns), np.log(walls), 1)[0]) if len(rows) > 1 else float("nan")
+    table = [
+        "| N | wall s | iterations/grain median | p90 | max | mean | ns per contact-iteration "
+        "| unconverged |",
+        "|" + "---|" * 8,
+    ]
+    for r in rows:
+        table.append(
+            f"| {r['n']} | {r['wall_s']:.1f} | {r['iter_median']:.0f} | "
+            f"{r['iter_p90']:.0f} | {r['iter_max']:.0f} | {r['iter_mean']:.0f} | "
+            f"{r['ns_per_contact_iter']:.1f} | {r['unconverged']} |"
+        )
+    table.append(f"\nfitted exponent: wall time ~ N^{slope:.2f}")
+    _save("scaling", rows + [{"exponent": slope}], table)
+
+
+def memory(args) -> None:
+    """Peak RSS of a full growth in a child process (ru_maxrss of the children)."""
+    rows = []
+    for n in args.n:
+        code = (
+            "import sys, time; sys.path.insert(0, %r); import taichipile as tp; "
+            "t=time.perf_counter(); p=tp.grow(n=%d, mu=1.0, seed=0); "
+            "print(p.n, time.perf_counter()-t)"
+        ) % (str(ROOT), n)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, timeout=args.limit
+        )
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        grains, secs = out.stdout.split()[-2:]
+        rows.append(
+            {
+                "n": n,
+                "peak_rss_mb": max(peak, before) / 1024,
+                "grains": int(grains),
+                "wall_s": float(secs),
+            }
+        )
+        print(json.dumps(rows[-1]), flush=True)
+    table = ["| N | peak RSS MB | wall s |", "|---|---|---|"]
+    table += [f"| {r['n']} | {r['peak_rss_mb']:.0f} | {r['wall_s']:.0f} |" for r in rows]
+    _save("memory", rows, table)
+
+
+def lammps(args) -> None:
+    """Both codes one after the other on this machine, at equal residual: LAMMPS stops at
+    |F| < 1e-7 absolute (= 1e-4 m_small g); taichipile at tol = 1e-4 / 1.96 per m_i g, so
+    that its absolute bound is below 1e-7 for every grain (and torque/r likewise)."""
+    venv = Path(args.lammps_venv)
+    peer = ROOT.parent / "shared" / "peers" / "lammps" / "sandpile_lammps.py"
+    rows = []
+    for n in args.n:
+        t0 = time.perf_counter()
+        pile = tp.grow(
+            n=n, mu=1.0, seed=0, tol=1e-4 / 1.96, floor=args.floor or "rolling", slip_rule="cap"
+        )  # the LAMMPS model: contact-point floor, Coulomb cap
+        ours = time.perf_counter() - t0
+        fmax, _ = residuals(pile)
+        outdir = RESULTS / "lammps_runs"
+        outdir.mkdir(parents=True, exist_ok=True)
+        cmd = [
+            str(venv / "bin" / "python"),
+            str(peer),
+            "--mu",
+            "1.0",
+            "--checkpoints",
+            str(n),
+            "--tag",
+            f"n{n}",
+            "--outdir",
+            str(outdir),
+            "--dt",
+            "0.3",
+            "--gamma",
+            "0.002",
+            "--eta-n",
+            "0.3",
+            "--xt",
+            "1.0",
+            "--pair",
+            "classic",
+        ]
+        env = {**os.environ, "OMP_NUM_THREADS": "1"}
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=args.limit)
+        theirs = time.perf_counter() - t0
+        last = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+        info = json.loads(last[-1]) if last else {"error": proc.stderr[-500:]}
+        rows.append(
+            {
+                "n": n,
+                "taichipile_s": ours,
+                "lammps_s": theirs,
+                "ratio": theirs / ours,
+                "taichipile_max_force_abs": fmax * 1e-3,
+                "lammps": info,
+                "taichipile_tan_phi": _tan_phi(pile),
+            }
+        )
+        print(json.dumps(rows[-1]), flush=True)
+    table = [
+        "| N | taichipile s | LAMMPS s | LAMMPS / taichipile | tan(phi) ours | tan(phi) LAMMPS |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        table.append(
+            f"| {r['n']} | {r['taichipile_s']:.1f} | {r['lammps_s']:.1f} | "
+            f"{r['ratio']:.0f}x | {r['taichipile_tan_phi']:.3f} | "
+            f"{r['lammps'].get('tan_phi', float('nan'))} |"
+        )
+    _save("lammps", rows, table)
+
+
+def _tan_phi(pile: tp.Pile) -> float:
+    from taichipile import analysis as an
+
+    try:
+        return math.tan(an.angle_of_repose(pile).value)
+    except ValueError:
+        return float("nan")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("what", choices=("tolerance", "scaling", "memory", "lammps"))
+    ap.add_argument("--n", type=int, nargs="+")
+    ap.add_argument("--tol", type=float, nargs="+", default=[1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7])
+    ap.add_argument("--solver", nargs="+", default=["fire", "cg"])
+    ap.add_argument("--floor", default=None)
+    ap.add_argument("--limit", type=float, default=3600)
+    ap.add_argument("--lammps-venv", default=str(ROOT.parent / "lammps-venv"))
+    args = ap.parse_args()
+    defaults = {
+        "tolerance": [500],
+        "scaling": [250, 500, 1000, 2000],
+        "memory": [4000],
+        "lammps": [200, 800],
+    }
+    args.n = args.n or defaults[args.what]
+    if args.what == "tolerance":
+        args.n = args.n[0]
+    {"tolerance": tolerance, "scaling": scaling, "memory": memory, "lammps": lammps}[args.what](
+        args
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,128 @@
+"""Which reading of the paper's floor reproduces its piles? (issue: 'The floor, where the
+paper is ambiguous').
+
+Grows N grains at mu = 0.01, 0.1, 1 for every floor reading and both solvers, one
+subprocess per pile (each under a wall-clock limit: a run past it is stopped by SIGTERM,
+which keeps the grains it finished), and writes a markdown table of tan(phi) against the
+paper's Pade law (C1 = 2.5, phi_max = 24 degrees) with a picture of each pile.
+
+    python benchmarks/floor_study.py --n 500 --out docs/floor_study
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import taichipile as tp  # noqa: E402
+from taichipile import analysis as an  # noqa: E402
+from taichipile.render import render_scene  # noqa: E402
+
+
+def pade(mu: float, c1: float = 2.5, phi_max_deg: float = 24.0) -> float:
+    c2 = c1 / math.tan(math.radians(phi_max_deg))
+    return c1 * mu / (1 + c2 * mu)
+
+
+def grow_one(out: Path, n: int, mu: float, floor: str, solver: str, limit: float) -> dict:
+    cmd = [
+        sys.executable,
+        str(ROOT / "apps/grow.py"),
+        "--quiet",
+        "--no-render",
+        "--n",
+        str(n),
+        "--mu",
+        str(mu),
+        "--floor",
+        floor,
+        "--solver",
+        solver,
+        "--out",
+        str(out),
+        "--checkpoint-every",
+        "25",
+    ]
+    if out.exists():
+        out.unlink()
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        proc.wait(timeout=limit)
+        status = "done" if proc.returncode == 0 else f"exit {proc.returncode}"
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=60)
+        status = "time limit"
+    seconds = time.perf_counter() - t0
+    row = {"mu": mu, "floor": floor, "solver": solver, "status": status, "seconds": seconds}
+    if not out.exists():
+        return {**row, "n": 0}
+    pile = tp.load(out)
+    row["n"] = pile.n
+    row["unconverged"] = int((~pile.log["converged"]).sum())
+    row["on_floor"] = int(len(pile.floor.i))
+    row["width"] = float(pile.x[:, 0].max() - pile.x[:, 0].min())
+    row["height"] = float((pile.x[:, 1] + pile.radius).max())
+    try:
+        est = an.angle_of_repose(pile)
+        row["tan_phi"], row["tan_phi_err"] = math.tan(est.value), est.err / math.cos(est.value) ** 2
+    except ValueError as e:
+        row["tan_phi"], row["tan_phi_err"], row["note"] = float("nan"), float("nan"), str(e)
+    render_scene("pile", [pile], out.with_suffix(".png"), size=(8, 3), dpi=80)
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=500)
+    ap.add_argument("--mu", type=float, nargs="+", default=[0.01, 0.1, 1.0])
+    ap.add_argument("--floor", nargs="+", default=["rolling", "gripping", "fixed"])
+    ap.add_argument("--solver", nargs="+", default=["fire", "cg"])
+    ap.add_argument("--limit", type=float, default=240.0, help="seconds per pile")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs/floor_study")
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for solver in args.solver:
+        for floor in args.floor:
+            for mu in args.mu:
+                rec = args.out / f"floor_{floor}_{solver}_mu{mu:g}.h5"
+                row = grow_one(rec, args.n, mu, floor, solver, args.limit)
+                row["pade"] = pade(mu)
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+                rec.unlink(missing_ok=True)  # keep the picture and the table, not the file
+    (args.out / "floor_study.json").write_text(json.dumps(rows, indent=1))
+    lines = [
+        "| floor | solver | mu | grains | tan(phi) | Pade law | on floor | width/height "
+        "| unconverged | seconds | status |",
+        "|" + "---|" * 11,
+    ]
+    for r in rows:
+        tan = (
+            f"{r['tan_phi']:.3f} ± {r['tan_phi_err']:.3f}"
+            if r.get("tan_phi") == r.get("tan_phi") and "tan_phi" in r
+            else "—"
+        )
+        wh = f"{r['width'] / r['height']:.1f}" if r.get("height") else "—"
+        lines.append(
+            f"| {r['floor']} | {r['solver']} | {r['mu']:g} | {r['n']} | {tan} | "
+            f"{r['pade']:.3f} | {r.get('on_floor', '—')} | {wh} | "
+            f"{r.get('unconverged', '—')} | {r['seconds']:.0f} | {r['status']} |"
+        )
+    (args.out / "floor_study.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,116 @@
+"""The growth protocol on real (small) piles: balance from the stored forces alone,
+determinism, resume equals uninterrupted, killed runs keep their grains."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import taichipile as tp
+from taichipile.growth import insertion_height
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = {"n": 40, "mu": 1.0, "seed": 3}
+
+
+@pytest.fixture(scope="module")
+def small_pile():
+    return tp.grow(**SMALL)
+
+
+def test_insertion_height_touches_without_overlap():
+    xs = np.array([[0.0, 1.0], [2.4, 1.4]])
+    rs = np.array([1.0, 1.4])
+    y = insertion_height(0.5, 1.0, xs, rs, clearance=0.0)
+    d = np.hypot(xs[:, 0] - 0.5, xs[:, 1] - y)
+    assert np.all(d >= rs + 1.0 - 1e-12) and np.isclose(d.min(), (rs + 1.0)[d.argmin()])
+    assert insertion_height(50.0, 1.4, xs, rs, clearance=0.01) == pytest.approx(1.41)
+
+
+def test_every_grain_balanced_from_stored_forces(small_pile):
+    p = small_pile
+    g, tol = p.params.model.g, p.params.relax.tol
+    assert p.n == SMALL["n"] and p.log["converged"].all()
+    free = ~p.fixed
+    f = p.net_forces()
+    # independent of the engine: the recorded force vectors alone balance each grain
+    assert np.max(np.hypot(*f[free].T) / (p.mass[free] * g)) < tol
+    # the floor carries the whole weight
+    assert abs(p.floor.force[:, 1].sum() - p.total_mass * g) / (p.total_mass * g) < tol * p.n
+    # Coulomb holds at every contact: |f_t| <= mu f_n (small tolerance for the slip test)
+    xi, xj = p.x[p.contacts.i], p.x[p.contacts.j]
+    nvec = (xj - xi) / np.linalg.norm(xj - xi, axis=1)[:, None]
+    fn = -(p.contacts.force * nvec).sum(axis=1)
+    ft = np.abs(p.contacts.force[:, 0] * -nvec[:, 1] + p.contacts.force[:, 1] * nvec[:, 0])
+    assert np.all(fn > 0) and np.all(ft <= p.params.model.mu * fn + 1e-9)
+
+
+def test_same_seed_same_pile_other_seed_other_pile(small_pile):
+    again = tp.grow(**SMALL)
+    np.testing.assert_array_equal(again.x, small_pile.x)
+    np.testing.assert_array_equal(again.contacts.force, small_pile.contacts.force)
+    other = tp.grow(**{**SMALL, "seed": 4, "n": 10})
+    assert not np.array_equal(other.x, small_pile.x[:10])
+
+
+def test_resume_equals_uninterrupted(tmp_path, small_pile):
+    path = tmp_path / "r.h5"
+
+    def stop_at_25(ev):
+        if ev.n_done == 25:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        tp.grow(**SMALL, checkpoint_every=10, recording=path, callback=stop_at_25)
+    partial = tp.load(path)
+    assert partial.n == 25 and not partial.complete  # every finished grain kept
+    resumed = tp.grow(**SMALL, checkpoint_every=10, recording=path, resume=True)
+    for name in ("x", "theta", "radius", "mass"):
+        np.testing.assert_array_equal(getattr(resumed, name), getattr(small_pile, name))
+    np.testing.assert_array_equal(resumed.contacts.spring, small_pile.contacts.spring)
+    assert tp.load(path).complete
+
+
+def test_resume_refuses_other_parameters(tmp_path):
+    path = tmp_path / "p.h5"
+    tp.grow(n=3, seed=1, recording=path)
+    with pytest.raises(ValueError, match="parameters differ"):
+        tp.grow(n=3, seed=2, recording=path, resume=True)
+
+
+def test_killed_run_keeps_its_checkpoint_and_resumes(tmp_path):
+    out = tmp_path / "k.h5"
+    cmd = [
+        sys.executable,
+        str(ROOT / "apps/grow.py"),
+        "--n",
+        "400",
+        "--quiet",
+        "--no-render",
+        "--checkpoint-every",
+        "5",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline and not out.exists():
+        time.sleep(0.2)
+    time.sleep(1.0)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    kept = tp.load(out)  # readable after SIGKILL at an arbitrary moment
+    assert 5 <= kept.n < 400 and kept.n % 5 == 0
+    done = subprocess.run(
+        cmd[:2] + ["--n", "20", "--quiet", "--no-render", "--out", str(out), "--resume"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2 and "differ" in done.stderr  # other n: refused, kept
+    assert tp.load(out).n == kept.n
