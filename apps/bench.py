@@ -4,7 +4,7 @@ taichipile against LAMMPS GRANULAR on the same machine.
     python apps/bench.py tolerance            # N=500, mu=1, seed 0: tol 1e-2..1e-7 x FIRE, CG
     python apps/bench.py scaling              # N = 250, 500, 1000, 2000: cost per grain, exponent
     python apps/bench.py memory --n 4000      # peak resident memory of a growth (subprocess)
-    python apps/bench.py lammps --n 200 800   # taichipile vs ../shared/peers/lammps at equal residual
+    python apps/bench.py lammps --n 200 800   # against ../shared/peers/lammps, equal residual
 
 Each writes JSON, a markdown table and a PNG under benchmarks/results/.
 """
@@ -183,10 +183,10 @@ def memory(args) -> None:
     rows = []
     for n in args.n:
         code = (
-            "import sys, time; sys.path.insert(0, %r); import taichipile as tp; "
-            "t=time.perf_counter(); p=tp.grow(n=%d, mu=1.0, seed=0); "
+            f"import sys, time; sys.path.insert(0, {str(ROOT)!r}); import taichipile as tp; "
+            f"t=time.perf_counter(); p=tp.grow(n={n}, mu=1.0, seed=0); "
             "print(p.n, time.perf_counter()-t)"
-        ) % (str(ROOT), n)
+        )
         before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
         out = subprocess.run(
             [sys.executable, "-c", code], capture_output=True, text=True, timeout=args.limit
