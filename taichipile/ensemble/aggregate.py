@@ -1,0 +1,321 @@
+"""Streaming aggregation of a campaign into an HDF5 summary, pile by pile.
+
+:func:`aggregate` reads one recording at a time, measures it (``pile_measures`` or any
+function with the same contract, see :mod:`.measures`) and folds the result into the
+running mean and variance of its parameter point (:class:`.Accumulator`). Memory holds
+one pile and one point's accumulator, whatever the number of piles. The summary
+records which recordings it includes, so a rerun after more piles finish only reads
+the new ones. A recording that cannot be read or measured is reported and skipped
+(tried again next time), never averaged in; one not finished yet is counted as pending.
+
+Summary layout (``DIR/summary.h5``, replaced atomically at the end of each run)::
+
+    /                       attrs: schema, measures (the measure function's id),
+                            campaign (json), updated (unix time)
+    /points/<point>/        one parameter point (every seed of it)
+        attrs: overrides (json: the campaign's flat values, seed excluded),
+               params (json: the full Params with seed 0), keys (json: measure names)
+        grid/<name>         coordinates ("grid/<name>" keys of the measures), stored once
+        acc/<name>/count    per-element number of piles (NaN elements are not counted)
+        acc/<name>/mean     running mean
+        acc/<name>/m2       sum of squared deviations (var = m2 / (count - 1))
+        piles/name          the recordings included (task names), in the order added
+        piles/seed          their seeds
+        piles/<scalar>      each scalar measure per pile (tan_phi, x_max, ...)
+    /skipped                attrs: json {task: reason} of the last run
+
+Figures read it with :class:`Summary`: ``Summary(path).select(mu=1.0)`` lists points,
+and each point gives ``mean``, ``sem``, ``var``, ``count``, ``grid`` and ``per_pile``.
+The mean stress is stored (not Psi): Psi, P, R and Y are computed from the mean stress
+tensor, as the paper does (stress first, then the principal axes).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from ..params import Params
+from ..recording import load_pile
+from .accumulate import Accumulator
+from .index import Index, recording_state
+from .measures import MEASURES_ID, MeasureError, pile_measures
+
+SCHEMA = "taichipile-summary/1"
+MeasureFn = Callable[[Any], dict[str, Any]]
+
+
+@dataclass
+class AggregateReport:
+    summary: Path
+    added: list[str] = field(default_factory=list)
+    already: int = 0
+    skipped: dict[str, str] = field(default_factory=dict)  # unreadable or unmeasurable
+    pending: list[str] = field(default_factory=list)  # not finished (missing or partial)
+    rebuilt: bool = False
+    measures: str = MEASURES_ID
+
+    @property
+    def included(self) -> int:
+        return self.already + len(self.added)
+
+
+def _split(measured: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    values, grid = {}, {}
+    for k, v in measured.items():
+        if k.startswith("grid/"):
+            grid[k[5:]] = np.asarray(v, dtype=np.float64)
+        else:
+            values[k] = np.asarray(v, dtype=np.float64)
+    return values, grid
+
+
+class _Point:
+    """One point's state during an aggregation (loaded from the old summary if any)."""
+
+    def __init__(self, name: str, old: h5py.Group | None):
+        self.name = name
+        self.acc = Accumulator()
+        self.grid: dict[str, np.ndarray] = {}
+        self.keys: list[str] | None = None
+        self.piles: dict[str, list] = {"name": [], "seed": []}
+        if old is not None:
+            self.acc = Accumulator.load(old["acc"])
+            self.grid = {k: v[()] for k, v in old["grid"].items()}
+            self.keys = json.loads(old.attrs["keys"])
+            for k, v in old["piles"].items():
+                data = v[()]
+                self.piles[k] = [x.decode() if isinstance(x, bytes) else x for x in data.tolist()]
+
+    @property
+    def included(self) -> set[str]:
+        return set(self.piles["name"])
+
+    def add(self, name: str, seed: int, measured: dict[str, Any]) -> None:
+        """Fold one pile in, or raise (nothing changed) when it does not fit."""
+        keys = sorted(measured)
+        if self.keys is not None and keys != self.keys:
+            raise MeasureError(
+                f"measures {keys} differ from the point's {self.keys}: same keys for every pile"
+            )
+        values, grid = _split(measured)
+        for k, v in grid.items():
+            if k in self.grid and not np.array_equal(v, self.grid[k]):
+                raise MeasureError(f"grid/{k} differs from the other piles of this point")
+        self.acc.add_many(values)  # checks shapes and finiteness before adding anything
+        self.keys = keys
+        self.grid.update(grid)
+        self.piles["name"].append(name)
+        self.piles["seed"].append(int(seed))
+        for k, v in values.items():
+            if v.ndim == 0:
+                self.piles.setdefault(k, []).append(float(v))
+
+    def write(self, g: h5py.Group, overrides: dict[str, Any], params: Params) -> None:
+        g.attrs["overrides"] = json.dumps(overrides, sort_keys=True)
+        g.attrs["params"] = params.replace(seed=0).to_json()
+        g.attrs["keys"] = json.dumps(self.keys or [])
+        gg = g.create_group("grid")
+        for k, v in self.grid.items():
+            gg.create_dataset(k, data=v)
+        self.acc.save(g.create_group("acc"))
+        pg = g.create_group("piles")
+        pg.create_dataset("name", data=np.array(self.piles["name"], dtype=h5py.string_dtype()))
+        pg.create_dataset("seed", data=np.array(self.piles["seed"], dtype=np.int64))
+        for k, v in self.piles.items():
+            if k not in ("name", "seed"):
+                pg.create_dataset(k, data=np.array(v, dtype=np.float64))
+
+
+def _measure_id(fn: MeasureFn) -> str:
+    return f"{getattr(fn, '__module__', '?')}:{getattr(fn, '__qualname__', repr(fn))}"
+
+
+def aggregate(
+    root: str | Path,
+    *,
+    summary: str | Path | None = None,
+    measures: MeasureFn | None = None,
+    measures_id: str | None = None,
+    rebuild: bool = False,
+    on_pile: Callable[[str, str], None] | None = None,
+) -> AggregateReport:
+    """Fold every finished, not yet included pile of campaign ``root`` into the summary.
+
+    ``measures``: the per-pile function (default :func:`.measures.pile_measures`);
+    ``measures_id`` names it in the summary (a summary made with another id is
+    rebuilt); ``rebuild``: start from scratch; ``on_pile(name, outcome)`` is called
+    for every pile ('added', 'included', 'pending' or 'skipped').
+    """
+    root = Path(root)
+    index = Index.load(root)
+    fn = measures or pile_measures
+    mid = measures_id or (MEASURES_ID if measures is None else _measure_id(fn))
+    out = Path(summary) if summary is not None else root / "summary.h5"
+    rep = AggregateReport(out, measures=mid)
+
+    old = None
+    if out.exists() and not rebuild:
+        try:
+            old = h5py.File(out, "r")
+            if old.attrs.get("schema") != SCHEMA or old.attrs.get("measures") != mid:
+                old.close()
+                old = None
+                rep.rebuilt = True
+        except OSError:
+            old = None
+            rep.rebuilt = True
+    by_point: dict[str, list[str]] = {}
+    for name, t in index.tasks.items():
+        by_point.setdefault(t.point, []).append(name)
+
+    tmp = out.with_name(out.name + ".tmp")
+    try:
+        with h5py.File(tmp, "w") as new:
+            new.attrs["schema"] = SCHEMA
+            new.attrs["measures"] = mid
+            new.attrs["campaign"] = json.dumps(index.campaign, sort_keys=True)
+            new.attrs["updated"] = time.time()
+            pts = new.create_group("points")
+            for point in sorted(by_point):
+                names = sorted(by_point[point])
+                og = old["points"][point] if old is not None and point in old["points"] else None
+                pt = _Point(point, og)
+                done = pt.included
+                for name in names:
+                    t = index.tasks[name]
+                    if name in done:
+                        rep.already += 1
+                        outcome = "included"
+                    else:
+                        outcome = _one(root / t.recording, name, t.seed, pt, fn, rep)
+                    if on_pile is not None:
+                        on_pile(name, outcome)
+                if pt.piles["name"]:
+                    t0 = index.tasks[names[0]]
+                    over = {k: v for k, v in t0.overrides.items() if k != "seed"}
+                    pt.write(pts.create_group(point), over, t0.task.params)
+            if old is not None:  # points no longer in the index: keep what they had
+                for point in old["points"]:
+                    if point not in pts:
+                        old.copy(old["points"][point], pts, name=point)
+            new.attrs["skipped"] = json.dumps(rep.skipped, sort_keys=True)
+        os.replace(tmp, out)
+    finally:
+        if old is not None:
+            old.close()
+        if tmp.exists():
+            tmp.unlink()
+    return rep
+
+
+def _one(path: Path, name: str, seed: int, pt: _Point, fn: MeasureFn, rep) -> str:
+    state, _ = recording_state(path)
+    if state in ("missing", "partial"):
+        rep.pending.append(name)
+        return "pending"
+    try:
+        pile = load_pile(path)  # RecordingError for a truncated or foreign file
+        if not pile.complete:
+            rep.pending.append(name)
+            return "pending"
+        pt.add(name, seed, fn(pile))
+    except Exception as e:  # reported and skipped, never averaged in
+        rep.skipped[name] = f"{path.name}: {type(e).__name__}: {e}"
+        return "skipped"
+    rep.added.append(name)
+    return "added"
+
+
+# --------------------------------------------------------------------------- reading
+class PointSummary:
+    """One parameter point of a summary; arrays are read from the file when asked."""
+
+    def __init__(self, path: Path, name: str, attrs: dict[str, Any], n_piles: int):
+        self.path, self.name, self.n_piles = path, name, n_piles
+        self.overrides: dict[str, Any] = json.loads(attrs["overrides"])
+        self.params = Params.from_json(attrs["params"])
+        self.keys: list[str] = json.loads(attrs["keys"])
+
+    def __repr__(self) -> str:
+        return f"PointSummary({self.name!r}, {self.n_piles} piles)"
+
+    def _read(self, where: str) -> np.ndarray:
+        with h5py.File(self.path, "r") as h5:
+            return h5[f"points/{self.name}/{where}"][()]
+
+    def accumulator(self) -> Accumulator:
+        with h5py.File(self.path, "r") as h5:
+            return Accumulator.load(h5[f"points/{self.name}/acc"])
+
+    def _acc(self, name: str) -> Accumulator:
+        with h5py.File(self.path, "r") as h5:
+            g = h5[f"points/{self.name}/acc"]
+            if name not in g:
+                raise KeyError(f"{name!r}: no such measure at {self.name} (have {self.keys})")
+            return Accumulator.load(g, names=[name])
+
+    def mean(self, name: str) -> np.ndarray:
+        return self._acc(name).mean(name)
+
+    def var(self, name: str) -> np.ndarray:
+        return self._acc(name).var(name)
+
+    def sem(self, name: str) -> np.ndarray:
+        return self._acc(name).sem(name)
+
+    def count(self, name: str) -> np.ndarray:
+        return self._acc(name).count(name)
+
+    def grid(self, name: str) -> np.ndarray:
+        return self._read(f"grid/{name}")
+
+    def per_pile(self, name: str) -> np.ndarray:
+        """A scalar measure (or 'name', 'seed') for every included pile, in order."""
+        v = self._read(f"piles/{name}")
+        if v.dtype.kind in "OS":
+            return np.array([x.decode() if isinstance(x, bytes) else x for x in v], dtype=object)
+        return v
+
+
+class Summary:
+    """A campaign summary file (see the module doc for its layout)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        with h5py.File(self.path, "r") as h5:
+            if h5.attrs.get("schema") != SCHEMA:
+                raise ValueError(f"{self.path}: not a taichipile summary ({SCHEMA})")
+            self.measures = str(h5.attrs["measures"])
+            self.campaign = json.loads(h5.attrs["campaign"])
+            self.updated = float(h5.attrs["updated"])
+            self.skipped: dict[str, str] = json.loads(h5.attrs.get("skipped", "{}"))
+            self.points = [
+                PointSummary(self.path, k, dict(g.attrs), len(g["piles/name"]))
+                for k, g in h5["points"].items()
+            ]
+
+    def select(self, **values: Any) -> list[PointSummary]:
+        """Points whose effective parameters match every given value (``mu=1.0, n=200``)."""
+        out = []
+        for p in self.points:
+            flat = p.params.flat()
+            if all(k in flat and flat[k] == v for k, v in values.items()):
+                out.append(p)
+        return out
+
+    def included(self) -> list[str]:
+        with h5py.File(self.path, "r") as h5:
+            return [
+                x.decode() if isinstance(x, bytes) else x
+                for g in h5["points"].values()
+                for x in g["piles/name"][()]
+            ]

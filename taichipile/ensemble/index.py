@@ -1,0 +1,225 @@
+"""The campaign directory and its index.
+
+Layout::
+
+    DIR/index.json      the campaign (as run last) and every task: status, error, seconds
+    DIR/piles/<name>.h5 one recording per pile (taichipile.recording), written by workers
+    DIR/summary.h5      the streaming aggregation (taichipile.ensemble.aggregate)
+    DIR/.lock           held (flock) by the process running the campaign
+
+The index is written only by the process that runs the campaign (the dask client),
+always atomically (a temporary file renamed over it). The recordings are the truth:
+a pile whose recording is complete is done whatever the index says, so an index left
+behind by a killed client never loses or repeats a finished pile.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import h5py
+
+from .campaign import Campaign, Task
+
+SCHEMA = "taichipile-campaign/1"
+STATUSES = ("pending", "running", "done", "failed")
+
+
+class CampaignDirError(ValueError):
+    """A campaign directory whose index is missing or unreadable."""
+
+
+@dataclass
+class TaskRecord:
+    """One task's entry in the index."""
+
+    name: str
+    point: str
+    seed: int
+    overrides: dict[str, Any]
+    recording: str
+    status: str = "pending"
+    error: str | None = None
+    seconds: float | None = None  # wall time of the last (successful or failed) attempt
+    seconds_total: float = 0.0  # summed over the attempts this index saw finish
+    attempts: int = 0  # starts seen by the last run (a worker killed mid-task: 2 or more)
+    resumed: bool = False  # the last attempt continued from a checkpoint
+    worker: str | None = None
+    started: float | None = None
+    finished: float | None = None
+    n_done: int | None = None  # grains in the recording when last seen
+    arch: str | None = None  # the Taichi backend that actually started for the last attempt
+
+    @classmethod
+    def from_task(cls, t: Task) -> TaskRecord:
+        return cls(t.name, t.point, t.seed, dict(t.overrides), t.recording)
+
+    @property
+    def task(self) -> Task:
+        return Task(self.name, self.point, self.seed, dict(self.overrides))
+
+
+def recording_state(path: Path) -> tuple[str, int | None]:
+    """('missing' | 'partial' | 'complete' | 'unreadable', grains) from the file's attrs only."""
+    if not path.exists():
+        return "missing", None
+    try:
+        with h5py.File(path, "r") as h5:
+            complete = bool(h5.attrs.get("complete", False))
+            n = int(h5.attrs.get("n_done", 0))
+    except (OSError, ValueError, KeyError):
+        return "unreadable", None
+    return ("complete" if complete else "partial"), n
+
+
+@dataclass
+class Index:
+    """The index of a campaign directory (``DIR/index.json``)."""
+
+    root: Path
+    campaign: dict[str, Any] = field(default_factory=dict)
+    tasks: dict[str, TaskRecord] = field(default_factory=dict)
+    created: float = field(default_factory=time.time)
+    updated: float = field(default_factory=time.time)
+
+    @property
+    def path(self) -> Path:
+        return self.root / "index.json"
+
+    @staticmethod
+    def exists(root: str | Path) -> bool:
+        return (Path(root) / "index.json").exists()
+
+    @classmethod
+    def load(cls, root: str | Path) -> Index:
+        root = Path(root)
+        path = root / "index.json"
+        if not path.exists():
+            raise CampaignDirError(f"{root}: not a campaign directory (no index.json)")
+        try:
+            data = json.loads(path.read_text())
+            if data.get("schema") != SCHEMA:
+                raise ValueError(f"schema {data.get('schema')!r}, expected {SCHEMA!r}")
+            known = {f.name for f in fields(TaskRecord)}
+            tasks = {
+                t["name"]: TaskRecord(**{k: v for k, v in t.items() if k in known})
+                for t in data["tasks"]
+            }
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise CampaignDirError(f"{path}: unreadable campaign index ({e})") from e
+        return cls(
+            root, data.get("campaign", {}), tasks, data.get("created", 0), data.get("updated", 0)
+        )
+
+    @classmethod
+    def open(cls, root: str | Path, campaign: Campaign | None) -> Index:
+        """The index of ``root``, created if needed, with ``campaign``'s tasks merged in."""
+        root = Path(root)
+        if cls.exists(root):
+            idx = cls.load(root)
+        elif campaign is None:
+            raise CampaignDirError(f"{root}: not a campaign directory (no index.json)")
+        else:
+            idx = cls(root)
+        if campaign is not None:
+            idx.campaign = campaign.to_dict()
+            for t in campaign.tasks():
+                if t.name not in idx.tasks:
+                    idx.tasks[t.name] = TaskRecord.from_task(t)
+        return idx
+
+    def stored_campaign(self) -> Campaign:
+        return Campaign.from_dict(self.campaign, source=str(self.path))
+
+    def save(self) -> None:
+        self.root.mkdir(parents=True, exist_ok=True)
+        self.updated = time.time()
+        data = {
+            "schema": SCHEMA,
+            "campaign": self.campaign,
+            "created": self.created,
+            "updated": self.updated,
+            "tasks": [asdict(t) for t in self.tasks.values()],
+        }
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        tmp.write_text(json.dumps(data, indent=1, sort_keys=True))
+        os.replace(tmp, self.path)
+
+    def recording_path(self, name: str) -> Path:
+        return self.root / self.tasks[name].recording
+
+    def refresh(self, names: list[str] | None = None) -> None:
+        """Reconcile statuses with the recordings on disk (the truth): complete files are
+        done; entries left 'running' by a client that died go back to 'pending'."""
+        for name in names if names is not None else list(self.tasks):
+            rec = self.tasks[name]
+            state, n = recording_state(self.recording_path(name))
+            rec.n_done = n
+            if state == "complete":
+                rec.status = "done"
+                rec.error = None
+            elif rec.status in ("done", "running"):
+                rec.status = "pending"
+
+    def counts(self) -> Counter:
+        c = Counter({s: 0 for s in STATUSES})
+        c.update(t.status for t in self.tasks.values())
+        return c
+
+
+class CampaignLock:
+    """An exclusive flock on ``DIR/.lock`` while a campaign runs in that directory."""
+
+    def __init__(self, root: str | Path):
+        self.path = Path(root) / ".lock"
+        self._fd: int | None = None
+
+    def acquire(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise CampaignDirError(
+                f"{self.path.parent}: another process is running this campaign "
+                f"(it holds {self.path}); wait for it or stop it first"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self._fd = fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> CampaignLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+    @staticmethod
+    def held(root: str | Path) -> bool:
+        """True while some process runs the campaign in ``root``."""
+        path = Path(root) / ".lock"
+        if not path.exists():
+            return False
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        finally:
+            os.close(fd)
+        return False

@@ -1,0 +1,397 @@
+"""Running a campaign on dask.distributed: one task per pile, resume, failures listed.
+
+* The cluster: a :class:`distributed.LocalCluster` by default (one worker process per
+  core, one thread per worker, so one Taichi runtime with one thread per worker), or
+  an existing scheduler by address (``tcp://HOST:8786``), reached within
+  ``connect_timeout`` seconds or a :class:`SchedulerUnreachable` error.
+* Each task (:func:`run_pile`) starts Taichi with one thread and calls
+  ``taichipile.growth.grow(params, recording=path, resume=path.exists())`` on the
+  worker. ``resume`` is decided when the task *runs*, so a task retried after its
+  worker was killed continues from the last checkpoint, and a rerun of the campaign
+  skips complete recordings (``grow`` returns them as they are) and resumes partial
+  ones. The recordings must be at the same path on every worker (one machine, or a
+  shared filesystem on a cluster).
+* The client (this process) is the only writer of the index; it records each task's
+  start (from the worker's event), end, seconds and error as they come
+  (``as_completed``). A task that raises is marked failed with its error; a worker
+  that dies is retried by dask (``distributed.scheduler.allowed-failures``) and, past
+  that, the task is failed with ``KilledWorker``. Nothing is hidden.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import inspect
+import logging
+import os
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .campaign import Campaign
+from .index import CampaignLock, Index
+
+TOPIC = "taichipile-ensemble"
+GrowFn = Callable[..., Any]
+
+
+class SchedulerUnreachable(ConnectionError):
+    """No dask scheduler answered at the given address within the connect timeout."""
+
+
+# --------------------------------------------------------------------------- worker side
+def _init_engine(arch: str, threads: int | None) -> str | None:
+    """Start this worker's Taichi runtime once, with ``threads`` CPU threads."""
+    os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+    from ..engine import init  # the engine's guarded ti.init
+
+    kwargs: dict[str, Any] = {"arch": arch}
+    if threads is not None and "threads" in inspect.signature(init).parameters:
+        kwargs["threads"] = threads
+    return init(**kwargs)
+
+
+def _emit(msg: dict[str, Any]) -> None:
+    """Tell the client about this task (no-op outside a dask worker)."""
+    try:
+        from distributed import get_worker
+
+        w = get_worker()
+    except (ImportError, ValueError):
+        return
+    with contextlib.suppress(Exception):
+        w.log_event(TOPIC, {**msg, "worker": w.address, "pid": os.getpid(), "time": time.time()})
+
+
+def run_pile(
+    spec: dict[str, Any],
+    grow: GrowFn | None = None,
+    arch: str = "cpu",
+    threads: int | None = 1,
+    progress_every: float = 5.0,
+) -> dict[str, Any]:
+    """Grow (or resume, or return) one pile of a campaign; runs on a worker.
+
+    ``spec``: ``name``, ``path`` (absolute recording path), ``params`` (Params JSON).
+    ``grow``: the growth function (default :func:`taichipile.growth.grow`); tests inject
+    other ones with the same call signature. Taichi is started here with ``threads``
+    threads before growing, unless ``grow.uses_engine`` is False (a stand-in that needs
+    no engine).
+    """
+    from ..params import Params
+
+    name, path = spec["name"], Path(spec["path"])
+    t_start = time.time()
+    _emit({"event": "start", "name": name, "start": t_start})
+    params = Params.from_json(spec["params"])
+    active = None
+    if grow is None:
+        from ..growth import grow
+    if getattr(grow, "uses_engine", True):
+        active = _init_engine(arch, threads)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    resume = path.exists()
+    last = [time.monotonic()]
+
+    def progress(ev) -> None:
+        now = time.monotonic()
+        if now - last[0] >= progress_every:
+            last[0] = now
+            _emit({"event": "progress", "name": name, "n_done": ev.n_done, "n_total": ev.n_total})
+
+    t0 = time.perf_counter()
+    pile = grow(params, recording=path, resume=resume, callback=progress, arch=arch)
+    seconds = time.perf_counter() - t0
+    return {
+        "name": name,
+        "seconds": seconds,
+        "resumed": resume,
+        "n": int(pile.n),
+        "complete": bool(pile.complete),
+        "arch": active,
+        "pid": os.getpid(),
+        "start": t_start,
+    }
+
+
+# --------------------------------------------------------------------------- client side
+def connect(
+    scheduler: str | None = None,
+    workers: int | None = None,
+    connect_timeout: float = 5.0,
+    quiet_logs: bool = True,
+):
+    """(client, cluster): a LocalCluster (cluster is not None, close both) or a client of
+    the scheduler at ``scheduler`` (cluster is None)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        if workers is not None:
+            raise ValueError("--workers applies to the local cluster only, not with --scheduler")
+        try:
+            with _quiet("distributed", quiet_logs):
+                client = Client(scheduler, timeout=connect_timeout, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as e:
+            raise SchedulerUnreachable(
+                f"no dask scheduler answered at {scheduler} within {connect_timeout:g} s "
+                f"({type(e).__name__}: {str(e).splitlines()[0] if str(e) else 'no detail'})"
+            ) from None
+        return client, None
+    n = workers or os.cpu_count() or 1
+    if n < 1:
+        raise ValueError(f"workers={n!r} is invalid: expected an integer >= 1")
+    cluster = LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR if quiet_logs else logging.WARNING,
+        env={"ENABLE_TAICHI_HEADER_PRINT": "0"},
+    )
+    client = Client(cluster, set_as_default=False)
+    return client, cluster
+
+
+@contextlib.contextmanager
+def _quiet(logger: str, on: bool):
+    log = logging.getLogger(logger)
+    old = log.level
+    if on:
+        log.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        log.setLevel(old)
+
+
+def _cost(n: int) -> float:
+    """Relative cost of growing a pile of n grains, for the ETA (growth ~ N^1.5)."""
+    return float(max(n, 1)) ** 1.5
+
+
+@dataclass
+class Progress:
+    """What a live view shows; sent to ``on_update`` after every event."""
+
+    total: int
+    done: int = 0
+    done_before: int = 0  # complete before this run started (skipped)
+    running: dict[str, dict[str, Any]] = field(default_factory=dict)  # name -> event info
+    failed: dict[str, str] = field(default_factory=dict)  # name -> error
+    started: float = field(default_factory=time.time)
+    finished_now: int = 0  # finished in this run
+    cost_total: float = 0.0  # of the tasks this run has to do
+    cost_done: float = 0.0
+    workers: int = 0
+    where: str = ""
+
+    @property
+    def pending(self) -> int:
+        return max(self.total - self.done - len(self.running) - len(self.failed), 0)
+
+    @property
+    def elapsed(self) -> float:
+        return time.time() - self.started
+
+    @property
+    def piles_per_hour(self) -> float | None:
+        if self.finished_now == 0 or self.elapsed <= 0:
+            return None
+        return 3600.0 * self.finished_now / self.elapsed
+
+    @property
+    def eta(self) -> float | None:
+        """Seconds left, from the cost (~N^1.5) done so far in this run."""
+        if self.cost_done <= 0:
+            return None
+        left = self.cost_total - self.cost_done
+        return max(left, 0.0) * self.elapsed / self.cost_done
+
+
+@dataclass
+class RunResult:
+    index: Index
+    progress: Progress
+    interrupted: bool = False
+
+    @property
+    def failed(self) -> dict[str, str]:
+        return {n: t.error or "" for n, t in self.index.tasks.items() if t.status == "failed"}
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed and not self.interrupted
+
+
+def _error_text(exc: BaseException, tb: Any = None) -> str:
+    text = f"{type(exc).__name__}: {exc}"
+    if type(exc).__name__ == "KilledWorker":
+        text += " (the worker died each time it ran this pile: out of memory, or killed)"
+    if tb is not None:
+        frames = traceback.extract_tb(tb)
+        if frames:
+            f = frames[-1]
+            text += f" [at {Path(f.filename).name}:{f.lineno}]"
+    return text
+
+
+def run_campaign(
+    campaign: Campaign | None,
+    out: str | Path,
+    *,
+    client=None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    arch: str = "cpu",
+    threads: int | None = 1,
+    grow: GrowFn | None = None,
+    on_update: Callable[[Progress], None] | None = None,
+    connect_timeout: float = 5.0,
+) -> RunResult:
+    """Run (or resume) ``campaign`` in directory ``out``; ``campaign=None`` reruns the
+    one stored in ``out``'s index.
+
+    Every task whose recording is not complete is submitted; complete ones are skipped.
+    Returns when all tasks have ended (done or failed). Ctrl-C cancels the tasks,
+    leaves every finished pile and checkpoint in place, saves the index and re-raises.
+    """
+    out = Path(out).resolve()
+    if campaign is not None:
+        campaign.validate()
+    lock = CampaignLock(out)
+    lock.acquire()
+    own = None
+    try:
+        index = Index.open(out, campaign)
+        names = [t.name for t in (campaign or index.stored_campaign()).tasks()]
+        index.refresh(names)
+        index.save()
+        todo = [n for n in names if index.tasks[n].status != "done"]
+        prog = Progress(total=len(names))
+        prog.done = prog.done_before = len(names) - len(todo)
+        prog.cost_total = sum(_cost(index.tasks[n].task.params.growth.n) for n in todo)
+        if not todo:
+            return RunResult(index, prog)
+        if client is None:
+            client, own = connect(scheduler, workers, connect_timeout)
+            own = (client, own)
+        prog.workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
+        prog.where = scheduler or ("LocalCluster" if own else str(client.scheduler.address))
+        return _run(client, index, todo, prog, grow, arch, threads, on_update)
+    finally:
+        if own is not None:
+            c, cluster = own
+            with contextlib.suppress(Exception):
+                c.close()
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close()
+        lock.release()
+
+
+def _run(client, index, todo, prog, grow, arch, threads, on_update) -> RunResult:
+    from distributed import as_completed
+
+    lock = threading.Lock()
+    starts: dict[str, set[float]] = {}  # attempts seen: start times from events and results
+    finished: set[str] = set()
+
+    def notify() -> None:
+        if on_update is not None:
+            with contextlib.suppress(Exception):
+                on_update(prog)
+
+    def on_event(event) -> None:
+        _, msg = event
+        name = msg.get("name")
+        if name not in index.tasks:
+            return
+        with lock:
+            rec = index.tasks[name]
+            if msg.get("event") == "start":
+                starts.setdefault(name, set()).add(msg.get("start"))
+                rec.attempts = len(starts[name])
+                if name in finished:  # a late event: the task has already ended
+                    return
+                rec.status = "running"
+                rec.started = msg.get("start")
+                rec.worker = msg.get("worker")
+                prog.running[name] = {"since": msg.get("start"), "worker": rec.worker}
+            elif msg.get("event") == "progress" and name in prog.running:
+                prog.running[name].update(n_done=msg["n_done"], n_total=msg["n_total"])
+        notify()
+
+    client.subscribe_topic(TOPIC, on_event)
+    token = f"{int(time.time() * 1e3):x}"
+    futures = {}
+    for name in todo:
+        rec = index.tasks[name]
+        spec = {
+            "name": name,
+            "path": str(index.recording_path(name)),
+            "params": rec.task.params.to_json(),
+        }
+        fut = client.submit(
+            run_pile, spec, grow, arch, threads, key=f"pile-{name}-{token}", pure=False
+        )
+        futures[fut] = name
+    notify()
+    interrupted = False
+    try:
+        for fut in as_completed(list(futures), loop=client.loop):
+            name = futures[fut]
+            # fetch outside the lock: the event handler runs on the client's loop thread,
+            # which result() and exception() need
+            ok = fut.status == "finished"
+            res = fut.result() if ok else None
+            exc, tb = (None, None) if ok else (fut.exception(), fut.traceback())
+            with lock:
+                rec = index.tasks[name]
+                finished.add(name)
+                prog.running.pop(name, None)
+                rec.finished = time.time()
+                if ok:
+                    rec.status = "done" if res["complete"] else "failed"
+                    rec.error = None if res["complete"] else "grow returned an incomplete pile"
+                    rec.seconds = res["seconds"]
+                    rec.seconds_total += res["seconds"]
+                    rec.resumed = res["resumed"]
+                    rec.n_done = res["n"]
+                    rec.arch = res.get("arch")
+                    rec.started = res["start"]
+                    starts.setdefault(name, set()).add(res["start"])
+                    rec.attempts = len(starts[name])
+                    prog.done += 1
+                    prog.finished_now += 1
+                    prog.cost_done += _cost(rec.task.params.growth.n)
+                else:
+                    rec.status = "failed"
+                    rec.error = _error_text(exc, tb)
+                    if rec.started:
+                        rec.seconds = rec.finished - rec.started
+                        rec.seconds_total += rec.seconds
+                    prog.failed[name] = rec.error
+                    prog.cost_done += _cost(rec.task.params.growth.n)
+                index.save()
+            fut.release()
+            notify()
+    except BaseException:  # Ctrl-C, SIGTERM (the app's exception) or a client error
+        interrupted = True
+        with contextlib.suppress(Exception):
+            client.cancel(list(futures), force=True)
+        raise
+    finally:
+        with contextlib.suppress(Exception):
+            client.unsubscribe_topic(TOPIC)
+        with lock:
+            for name in list(prog.running):
+                if index.tasks[name].status == "running":
+                    index.tasks[name].status = "pending"
+            if interrupted:
+                index.refresh(todo)
+            index.save()
+    return RunResult(index, prog, interrupted)

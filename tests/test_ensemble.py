@@ -1,0 +1,422 @@
+"""The ensemble layer: campaigns, dask execution with resume, streaming aggregation.
+
+Runs without the engine (a stand-in growth with grow()'s contract, tests/ensemble_fakes.py);
+the tests marked ``engine`` grow real tiny piles and run once taichipile.engine exists.
+One LocalCluster (2 workers) is shared by the module.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import socket
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from ensemble_fakes import die_once_fake, die_once_real, fail_for_seed, fake_grow
+
+import taichipile as tp
+from taichipile import ensemble as ens
+from taichipile.ensemble.campaign import Campaign, CampaignError
+from taichipile.ensemble.index import CampaignDirError, CampaignLock, Index, TaskRecord
+
+ROOT = Path(__file__).resolve().parents[1]
+APP = [sys.executable, str(ROOT / "apps/ensemble.py")]
+HAVE_ENGINE = importlib.util.find_spec("taichipile.engine") is not None
+engine = pytest.mark.skipif(not HAVE_ENGINE, reason="taichipile.engine has not landed yet")
+TINY = ["checkpoint_every=10", "snapshot_every=5"]
+
+
+@pytest.fixture(scope="module")
+def client():
+    c, cluster = ens.connect(workers=2)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def _camp(n=30, seeds=3, mus="0.1,1"):
+    return Campaign.from_cli([f"mu={mus}", f"n={n}"], seeds=seeds, base=TINY)
+
+
+def _datasets(path: Path) -> dict[str, np.ndarray]:
+    out = {}
+    with h5py.File(path, "r") as h5:
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and not name.endswith("growth/seconds"):
+                out[name] = obj[()]
+
+        h5.visititems(visit)
+        out["@rng"] = h5["state"].attrs["rng_state"]
+        out["@params"] = h5["parameters"].attrs["json"]
+        out["@complete"] = h5.attrs["complete"]
+    return out
+
+
+def assert_same_recording(a: Path, b: Path) -> None:
+    """Bit-identical arrays (everything but the wall-clock seconds of each relaxation)."""
+    da, db = _datasets(a), _datasets(b)
+    assert sorted(da) == sorted(db)
+    for k in da:
+        np.testing.assert_array_equal(da[k], db[k], err_msg=f"{a.name}: {k}")
+
+
+def _plain_loop(camp: Campaign, root: Path, grow) -> dict[str, Path]:
+    out = {}
+    for t in camp.tasks():
+        path = root / t.recording
+        path.parent.mkdir(parents=True, exist_ok=True)
+        grow(t.params, recording=path)
+        out[t.name] = path
+    return out
+
+
+# --------------------------------------------------------------------------- campaigns
+TOML = """
+name = "sweep"
+seeds = 2
+[base]
+floor = "fixed"
+n = 20
+[[grid]]
+mu = [0.1, 1]
+[[grid]]
+mu = [1.0]
+n = [20, 40]
+seeds = [0, 5]
+"""
+
+
+def test_campaign_from_toml_grids_seeds_and_names(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text(TOML)
+    camp = Campaign.from_toml(f)
+    tasks = camp.tasks()
+    # grid 1: 2 mu x seeds 0,1; grid 2: 2 n x seeds 0,5; (mu=1, n=20, seed 0) is shared
+    assert len(tasks) == 4 + 4 - 1
+    assert len({t.name for t in tasks}) == len(tasks)
+    assert {t.seed for t in tasks if t.overrides["n"] == 40} == {0, 5}
+    # names depend on the parameters only: 1 and 1.0, CLI and TOML, name the same pile
+    cli = Campaign.from_cli(["mu=1", "n=20"], seeds="0,1", base=["floor=fixed"])
+    assert {t.name for t in cli.tasks()} <= {t.name for t in tasks}
+    assert all(t.params.model.mu == 1.0 for t in cli.tasks())
+    assert len(camp.points()) == 3
+    again = Campaign.from_dict(camp.to_dict())
+    assert [t.name for t in again.tasks()] == [t.name for t in tasks]
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("[grid]\nmuu = [1]", "unknown parameter 'muu'"),
+        ("[grid]\nmu = [0.1, -1]", r"point mu=-1.0: mu=-1.0 is out of range"),
+        ("[base]\nn = 0", "n=0 is out of range"),
+        ("[grid]\nfloor = ['fixed', 'sticky']", "floor='sticky' is invalid"),
+        ("[grid]\nseed = [1, 2]", "'seed' is set by the campaign's 'seeds'"),
+        ("seeds = 0\n[grid]\nmu = [1]", "seeds=0 is invalid"),
+        ("mu = 1", "unknown key 'mu'"),
+        ("[grid\nmu = 1", "not valid TOML"),
+        ("[[grid]]\nmu = [1]\n[[grid]]\ntol = [2.0]", "grid 2, point tol=2.0"),
+    ],
+)
+def test_bad_campaigns_rejected_naming_the_problem(tmp_path, text, match):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(CampaignError, match=match):
+        Campaign.from_toml(f)
+
+
+def test_bad_campaign_rejected_before_anything_runs(tmp_path):
+    out = tmp_path / "never"
+    f = tmp_path / "bad.toml"
+    f.write_text("[grid]\nmu = [0.1, 1]\nk_n = [0.1, -0.1]\n")
+    for args in (["run", str(f)], ["run", "--grid", "muu=1,2"], ["run", "--grid", "mu=nan"]):
+        r = subprocess.run([*APP, *args, "--out", str(out)], capture_output=True, text=True)
+        assert r.returncode == 2, r.stderr
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("ensemble.py: error:"), r.stderr
+        assert "k_n=-0.1" in lines[0] or "muu" in lines[0] or "mu=nan" in lines[0]
+    assert not out.exists()  # no directory, no index, no pile
+
+
+# --------------------------------------------------------------------------- execution
+def test_campaign_gives_the_recordings_of_a_plain_loop(client, tmp_path):
+    camp = _camp()
+    res = ens.run_campaign(camp, tmp_path / "c", client=client, grow=fake_grow)
+    assert res.ok and res.progress.done == 6
+    loop = _plain_loop(camp, tmp_path / "loop", fake_grow)
+    for name, path in loop.items():
+        rec = res.index.tasks[name]
+        assert rec.status == "done" and rec.attempts == 1 and rec.seconds is not None
+        assert_same_recording(tmp_path / "c" / rec.recording, path)
+    stored = json.loads((tmp_path / "c/index.json").read_text())
+    assert {t["status"] for t in stored["tasks"]} == {"done"}
+
+
+def test_killed_worker_resumes_to_the_uninterrupted_set(client, tmp_path):
+    camp = _camp()
+    res = ens.run_campaign(camp, tmp_path / "k", client=client, grow=die_once_fake())
+    assert res.ok
+    killed = [t for t in res.index.tasks.values() if t.seed == 1]
+    assert killed and all(Path(tmp_path / "k" / (t.recording + ".died")).exists() for t in killed)
+    # dask retried the task on a fresh worker; it continued from the checkpoint
+    assert all(t.attempts == 2 and t.resumed for t in killed)
+    loop = _plain_loop(camp, tmp_path / "loop", fake_grow)
+    for name, path in loop.items():
+        assert_same_recording(tmp_path / "k" / res.index.tasks[name].recording, path)
+
+
+def test_rerun_skips_done_and_resumes_partial(client, tmp_path):
+    camp = _camp()
+    root = tmp_path / "r"
+    ens.run_campaign(camp, root, client=client, grow=fake_grow)
+    tasks = camp.tasks()
+    # one pile interrupted after 15 grains (checkpoint at 10), one never started
+    partial, missing = root / tasks[0].recording, root / tasks[1].recording
+    partial.unlink()
+    missing.unlink()
+
+    def stop(ev):
+        if ev.n_done == 15:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        fake_grow(tasks[0].params, recording=partial, callback=stop)
+    assert tp.load(partial).n == 10
+    res = ens.run_campaign(None, root, client=client, grow=fake_grow)  # the stored campaign
+    assert res.ok and res.progress.done_before == 4 and res.progress.finished_now == 2
+    assert res.index.tasks[tasks[0].name].resumed
+    assert not res.index.tasks[tasks[1].name].resumed
+    loop = _plain_loop(camp, tmp_path / "loop", fake_grow)
+    for name, path in loop.items():
+        assert_same_recording(root / res.index.tasks[name].recording, path)
+
+
+def test_failed_tasks_listed_with_their_error(client, tmp_path):
+    camp = _camp()
+    root = tmp_path / "f"
+    res = ens.run_campaign(camp, root, client=client, grow=fail_for_seed)
+    failed = res.failed
+    assert len(failed) == 2 and not res.ok
+    assert all("RuntimeError: engine exploded on seed 2" in e for e in failed.values())
+    assert Index.load(root).counts()["failed"] == 2
+    r = subprocess.run([*APP, "status", str(root)], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.count("FAILED") == 2 and "exploded" in r.stdout
+    res = ens.run_campaign(None, root, client=client, grow=fake_grow)  # retried, now fine
+    assert res.ok and res.progress.finished_now == 2
+
+
+def test_one_run_per_directory(tmp_path):
+    with CampaignLock(tmp_path):
+        assert CampaignLock.held(tmp_path)
+        with pytest.raises(CampaignDirError, match="another process is running"):
+            ens.run_campaign(_camp(), tmp_path, grow=fake_grow)
+    assert not CampaignLock.held(tmp_path)
+
+
+def test_unreachable_scheduler_errors_within_seconds(tmp_path):
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    t0 = time.monotonic()
+    with pytest.raises(ens.SchedulerUnreachable, match=f"tcp://127.0.0.1:{port} within 2 s"):
+        ens.connect(f"tcp://127.0.0.1:{port}", connect_timeout=2)
+    assert time.monotonic() - t0 < 8
+    t0 = time.monotonic()
+    r = subprocess.run(
+        [*APP, "run", "--grid", "n=10", "--out", str(tmp_path / "u")]
+        + ["--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "2", "--quiet"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "no dask scheduler answered" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert time.monotonic() - t0 < 15
+
+
+def test_live_view_renders():
+    from rich.console import Console
+
+    sys.path.insert(0, str(ROOT / "apps"))
+    import ensemble as app  # apps/ensemble.py
+
+    view = app.View("campaign t")
+    prog = ens.Progress(total=10, done=3, workers=2, where="LocalCluster")
+    prog.running["p-s1"] = {"since": time.time() - 5, "worker": "w1", "n_done": 4, "n_total": 9}
+    prog.failed["p-s2"] = "RuntimeError: boom"
+    prog.finished_now, prog.cost_total, prog.cost_done = 3, 10.0, 3.0
+    view.update(prog)
+    con = Console(record=True, width=120)
+    con.print(view)
+    text = con.export_text()
+    for s in ("3/10 done", "running 1", "pending 5", "failed 1", "piles/hour", "ETA", "4/9"):
+        assert s in text, text
+    assert "boom" in text
+
+
+# --------------------------------------------------------------------------- aggregation
+def test_accumulator_streaming_equals_numpy_and_merges():
+    rng = np.random.default_rng(7)
+    data = rng.normal(3.0, 2.0, (40, 5, 4)) * 10 ** rng.uniform(-3, 3, (1, 5, 4))
+    data[rng.random(data.shape) < 0.2] = np.nan  # missing elements
+    a, b, whole = ens.Accumulator(), ens.Accumulator(), ens.Accumulator()
+    for k, x in enumerate(data):
+        whole.add("f", x)
+        whole.add("s", float(x[0, 0]) if np.isfinite(x[0, 0]) else 1.0)
+        (a if k < 13 else b).add("f", x)
+    mean = np.nanmean(data, axis=0)
+    var = np.nanvar(data, axis=0, ddof=1)
+    np.testing.assert_allclose(whole.mean("f"), mean, rtol=1e-12)
+    np.testing.assert_allclose(whole.var("f"), var, rtol=1e-12)
+    np.testing.assert_array_equal(whole.count("f"), np.sum(~np.isnan(data), axis=0))
+    n = np.sum(~np.isnan(data), axis=0)
+    np.testing.assert_allclose(whole.sem("f"), np.sqrt(var / n), rtol=1e-12)
+    a.merge(b)  # Chan's parallel merge
+    np.testing.assert_allclose(a.mean("f"), mean, rtol=1e-12)
+    np.testing.assert_allclose(a.var("f"), var, rtol=1e-12)
+    assert whole.mean("s").shape == ()
+    with pytest.raises(ValueError, match="shape"):
+        whole.add("f", np.zeros(3))
+    with pytest.raises(ValueError, match="infinite"):
+        whole.add_many({"s": 1.0, "f": np.full((5, 4), np.inf)})
+    assert whole.count("s") == 40  # add_many is all or nothing
+
+
+def test_accumulator_hdf5_round_trip(tmp_path):
+    acc = ens.Accumulator()
+    for x in ([1.0, np.nan], [2.0, 5.0], [4.0, 7.0]):
+        acc.add("p", x)
+    with h5py.File(tmp_path / "a.h5", "w") as h5:
+        acc.save(h5.create_group("acc"))
+    with h5py.File(tmp_path / "a.h5", "r") as h5:
+        back = ens.Accumulator.load(h5["acc"])
+    for f in ("mean", "var", "count"):
+        np.testing.assert_array_equal(getattr(back, f)("p"), getattr(acc, f)("p"))
+    assert back.var("p")[1] == pytest.approx(2.0)
+
+
+def _offline_campaign(root: Path, camp: Campaign, grow_now: list[int]) -> list:
+    """A campaign directory whose piles ``grow_now`` are grown in this process."""
+    idx = Index.open(root, camp)
+    idx.save()
+    tasks = camp.tasks()
+    for k in grow_now:
+        path = root / tasks[k].recording
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fake_grow(tasks[k].params, recording=path)
+    return tasks
+
+
+def test_streaming_aggregation_equals_all_piles_at_once(tmp_path):
+    camp = _camp(n=40, seeds=5)
+    root = tmp_path / "a"
+    tasks = _offline_campaign(root, camp, grow_now=list(range(0, 10, 2)))
+    rep = ens.aggregate(root)
+    assert len(rep.added) == 5 and len(rep.pending) == 5 and not rep.skipped
+    for k in range(1, 10, 2):
+        fake_grow(tasks[k].params, recording=root / tasks[k].recording)
+    rep = ens.aggregate(root)
+    assert len(rep.added) == 5 and rep.already == 5 and not rep.pending  # only the new ones
+    s = ens.Summary(rep.summary)
+    assert sorted(s.included()) == sorted(t.name for t in tasks)
+    for point in s.points:
+        mine = [t for t in tasks if t.point == point.name]
+        assert point.n_piles == len(mine) == 5
+        measured = [ens.pile_measures(tp.load(root / t.recording)) for t in mine]
+        for key in point.keys:
+            stack = np.array([m[key] for m in measured], dtype=float)
+            if key.startswith("grid/"):
+                np.testing.assert_array_equal(point.grid(key[5:]), stack[0])
+                continue
+            scale = max(np.nanmax(np.abs(stack)), 1e-300)
+            with warnings.catch_warnings():  # all-NaN columns: NaN, as the accumulator says
+                warnings.simplefilter("ignore", RuntimeWarning)
+                mean = np.nanmean(stack, axis=0)
+                var = np.nanvar(stack, axis=0, ddof=1)
+            np.testing.assert_allclose(point.mean(key), mean, rtol=1e-12, atol=1e-12 * scale)
+            np.testing.assert_allclose(point.var(key), var, rtol=1e-12, atol=1e-12 * scale**2)
+        seeds = point.per_pile("seed")
+        assert sorted(seeds.tolist()) == [0, 1, 2, 3, 4]
+        tan = point.per_pile("tan_phi")
+        np.testing.assert_allclose(point.mean("tan_phi"), tan.mean(), rtol=1e-12)
+    assert s.select(mu=0.1)[0].params.model.mu == 0.1
+
+
+def test_corrupted_recording_reported_and_skipped(tmp_path):
+    camp = _camp(n=30, seeds=3, mus="1")
+    root = tmp_path / "c"
+    tasks = _offline_campaign(root, camp, grow_now=[0, 1, 2])
+    bad = root / tasks[1].recording
+    raw = bad.read_bytes()
+    bad.write_bytes(raw[: len(raw) // 3])  # truncated
+    r = subprocess.run([*APP, "aggregate", str(root), "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 1 and f"SKIPPED {tasks[1].name}" in r.stderr, r.stderr
+    assert "1 skipped" in r.stdout
+    s = ens.Summary(root / "summary.h5")
+    (point,) = s.points
+    assert point.n_piles == 2 and tasks[1].name not in point.per_pile("name")
+    assert np.all(point.count("base_pressure") <= 2) and point.count("tan_phi") == 2
+    assert tasks[1].name in s.skipped
+    good = [ens.pile_measures(tp.load(root / tasks[k].recording))["tan_phi"] for k in (0, 2)]
+    np.testing.assert_allclose(point.mean("tan_phi"), np.mean(good), rtol=1e-12)
+    # regrown, it is added next time
+    bad.unlink()
+    fake_grow(tasks[1].params, recording=bad)
+    rep = ens.aggregate(root)
+    assert rep.added == [tasks[1].name] and rep.already == 2 and not rep.skipped
+
+
+def test_unmeasurable_pile_skipped_and_other_measures_rebuild(tmp_path):
+    camp = _camp(n=30, seeds=2, mus="1")
+    root = tmp_path / "m"
+    tasks = _offline_campaign(root, camp, grow_now=[0, 1])
+
+    def picky(pile):
+        if pile.params.growth.seed == 1:
+            raise ens.MeasureError("too small for this")
+        return {"h": float(pile.x[:, 1].max())}
+
+    rep = ens.aggregate(root, measures=picky)
+    assert rep.rebuilt is False and list(rep.skipped) == [tasks[1].name]
+    assert "MeasureError: too small for this" in rep.skipped[tasks[1].name]
+    rep = ens.aggregate(root)  # the default measures: another id, rebuilt from scratch
+    assert rep.rebuilt and len(rep.added) == 2
+
+
+def test_index_survives_unknown_fields_and_refresh(tmp_path):
+    camp = _camp(n=20, seeds=1, mus="1")
+    tasks = _offline_campaign(tmp_path, camp, grow_now=[0])
+    idx = Index.load(tmp_path)
+    idx.tasks[tasks[0].name].status = "running"  # left by a killed client
+    idx.refresh()
+    assert idx.tasks[tasks[0].name].status == "done"
+    data = json.loads((tmp_path / "index.json").read_text())
+    data["tasks"][0]["future_field"] = 1
+    (tmp_path / "index.json").write_text(json.dumps(data))
+    assert isinstance(Index.load(tmp_path).tasks[tasks[0].name], TaskRecord)
+
+
+# --------------------------------------------------------------------------- real piles
+@engine
+def test_real_piles_campaign_equals_plain_loop_and_survives_a_kill(client, tmp_path):
+    from taichipile.growth import grow
+
+    camp = Campaign.from_cli(["mu=0.5,1", "n=14"], seeds=2, base=["checkpoint_every=5"])
+    loop = _plain_loop(camp, tmp_path / "loop", grow)
+    res = ens.run_campaign(camp, tmp_path / "c", client=client)
+    assert res.ok, res.failed
+    killed = ens.run_campaign(camp, tmp_path / "k", client=client, grow=die_once_real())
+    assert killed.ok, killed.failed
+    assert all(t.attempts == 2 and t.resumed for t in killed.index.tasks.values() if t.seed == 1)
+    for name, path in loop.items():
+        assert_same_recording(tmp_path / "c" / res.index.tasks[name].recording, path)
+        assert_same_recording(tmp_path / "k" / killed.index.tasks[name].recording, path)
+    assert {t.arch for t in res.index.tasks.values()} <= {"x64", "arm64"}
