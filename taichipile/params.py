@@ -230,21 +230,67 @@ class Relaxation:
         metadata=_num(1, doc="iteration cap per relaxation (reported as not converged)"),
     )
     dt: float = field(
-        default=1.0,
+        default=0.5,
         metadata=_num(
             0, lo_open=True, doc="initial FIRE time step [sqrt(lambda/g) units of the model]"
         ),
     )
-    dt_max: float = field(default=3.0, metadata=_num(0, lo_open=True, doc="largest FIRE time step"))
+    dt_max: float = field(default=2.0, metadata=_num(0, lo_open=True, doc="largest FIRE time step"))
     skin: float = field(
         default=0.4,
         metadata=_num(
             0, lo_open=True, doc="Verlet skin: neighbour list rebuilt when a grain moved skin/2"
         ),
     )
+    dmax: float = field(
+        default=0.1,
+        metadata=_num(
+            0,
+            lo_open=True,
+            doc="largest displacement of a grain (and r * rotation) in one FIRE iteration "
+            "[lambda]; must be below skin/3",
+        ),
+    )
+    n_delay: int = field(
+        default=20, metadata=_num(0, doc="FIRE 2.0 N_delay: P > 0 steps before dt may grow")
+    )
+    f_inc: float = field(default=1.1, metadata=_num(1, doc="FIRE 2.0 time-step growth factor"))
+    f_dec: float = field(
+        default=0.5, metadata=_num(0, 1, lo_open=True, hi_open=True, doc="FIRE 2.0 dt cut")
+    )
+    alpha0: float = field(
+        default=0.25, metadata=_num(0, 1, doc="FIRE 2.0 initial velocity-mixing alpha")
+    )
+    f_alpha: float = field(
+        default=0.99, metadata=_num(0, 1, lo_open=True, doc="FIRE 2.0 alpha decay factor")
+    )
+    dt_min_frac: float = field(
+        default=0.02, metadata=_num(0, 1, lo_open=True, doc="FIRE dt_min as a fraction of dt")
+    )
+    n_neg_max: int = field(
+        default=2000,
+        metadata=_num(1, doc="FIRE: consecutive P <= 0 steps before stopping as 'stalled'"),
+    )
+    slip_eps: float = field(
+        default=0.01,
+        metadata=_num(
+            0,
+            doc="Coulomb test tolerance as a fraction of the force tolerance: a contact slips "
+            "when K_T|t| > mu K_N delta + slip_eps * tol * m_small * g",
+        ),
+    )
+    batch: int = field(
+        default=4000,
+        metadata=_num(1, 10_000_000, doc="solver iterations per kernel launch (performance)"),
+    )
 
     def __post_init__(self) -> None:
         _validate(self)
+        if not self.dmax < self.skin / 3:
+            raise ValueError(
+                f"dmax={self.dmax!r} is out of range (Relaxation.dmax): "
+                f"allowed range is (0, skin/3={self.skin / 3!r})"
+            )
         if self.dt_max < self.dt:
             raise ValueError(
                 f"dt_max={self.dt_max!r} is out of range (Relaxation.dt_max): "

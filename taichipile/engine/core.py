@@ -1,0 +1,432 @@
+"""The Engine: grains, contacts and relaxation on packed Taichi ndarrays.
+
+Python orchestrates (insertion, kernel batches, reallocation); every iteration of
+the solver, and every neighbour-list rebuild during a relaxation, runs inside a
+kernel (:mod:`taichipile.engine.kernels`; storage layout in :mod:`.laws`). Taichi
+is imported and started on the first ``Engine(...)``, not at import.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..params import GrainModel, Relaxation
+from ..pile import Contacts, FloorContacts
+from . import backend
+from .types import EngineState, RelaxReport
+
+MAX_CELLS = 50_000_000  # cell-list hard limit (a grain flung ~1e7 lambda away)
+MAX_PAIRS = 2**31 - 1
+
+_STOP = {1: "converged", 2: "max_iter", 3: "stalled", 4: "dt_min"}
+
+
+class EngineError(RuntimeError):
+    """The engine cannot continue (non-finite forces, lost contacts, capacity limits)."""
+
+
+class Engine:
+    """Grains on a floor, their contacts and the quasi-static relaxation.
+
+    Args:
+        model: the grains' contact law and the floor (:class:`GrainModel`).
+        relax: the solver settings (:class:`Relaxation`).
+        capacity: initial number of grains; grains, pairs and cells all grow by
+            reallocation as needed (nothing is ever dropped).
+
+    The domain is unbounded: the cell grid follows the grains' bounding box.
+
+    Methods: :meth:`add_grain`, :meth:`relax`, :meth:`state`, :meth:`load_state`;
+    for tests and diagnostics also :meth:`displace`, :meth:`forces`, :meth:`energy`.
+    """
+
+    def __init__(self, model: GrainModel, relax: Relaxation, capacity: int = 1024):
+        if not isinstance(model, GrainModel):
+            raise TypeError(f"model must be a GrainModel, got {type(model).__name__}")
+        if not isinstance(relax, Relaxation):
+            raise TypeError(f"relax must be a Relaxation, got {type(relax).__name__}")
+        if isinstance(capacity, bool) or int(capacity) != capacity or capacity < 1:
+            raise ValueError(f"capacity={capacity!r} is out of range: allowed range is [1, inf)")
+        if relax.solver != "fire":
+            raise NotImplementedError(
+                f"solver={relax.solver!r}: only 'fire' is implemented in this engine so far"
+            )
+        backend.ensure()
+        import taichi as ti
+
+        from . import kernels, laws
+
+        self._ti = ti
+        self._K = kernels
+        self._L = laws
+        self.model = model
+        self.relax_params = relax
+        self._n = 0
+        self._gcap = int(capacity)
+        self._pcap = max(16, 4 * self._gcap)
+        self._ccap = 1024
+        L = laws
+        self._G = self._zeros(ti.f64, (self._gcap, L.NG))
+        self._GI = self._zeros(ti.i32, (self._gcap, L.NGI))
+        self._PI = self._zeros(ti.i32, (2, self._pcap, 3))
+        self._PT = self._zeros(ti.f64, (2, self._pcap))
+        self._PS = self._zeros(ti.i32, (2, self._gcap + 1))
+        self._CL = self._zeros(ti.i32, (self._ccap, 2))
+        self._ctl = self._zeros(ti.f64, (L.N_CTL,))
+        self._ist = self._zeros(ti.i64, (L.N_IST,))
+        self._ctl.from_numpy(self._param_vector())
+        self._out = None
+        self._stale = True
+
+    # ------------------------------------------------------------------ parameters
+    def _param_vector(self) -> np.ndarray:
+        L = self._L
+        m, r = self.model, self.relax_params
+        p = np.zeros(L.N_CTL)
+        tang = m.mu > 0 and m.k_t > 0
+        tang_f = m.mu_f > 0 and m.kt_f > 0
+        p[L.P_KN] = m.k_n
+        p[L.P_KT] = m.k_t if tang else 0.0
+        p[L.P_MU] = m.mu if tang else 0.0
+        p[L.P_KNF] = m.kn_f
+        p[L.P_KTF] = m.kt_f if tang_f else 0.0
+        p[L.P_MUF] = m.mu_f if tang_f else 0.0
+        p[L.P_G] = m.g
+        p[L.P_RET] = m.retention if m.slip_rule == "retain" else 1.0
+        p[L.P_EPS] = r.slip_eps * r.tol * min(m.mass_small, m.mass_large) * m.g
+        p[L.P_TOL] = r.tol
+        p[L.P_SKIN] = r.skin
+        p[L.P_DT0] = r.dt
+        p[L.P_DTMAX] = r.dt_max
+        p[L.P_DTMIN] = r.dt_min_frac * r.dt
+        p[L.P_FINC] = r.f_inc
+        p[L.P_FDEC] = r.f_dec
+        p[L.P_ALPHA0] = r.alpha0
+        p[L.P_FALPHA] = r.f_alpha
+        p[L.P_DMAX] = r.dmax
+        p[L.P_USE_T] = 1.0 if tang else 0.0
+        p[L.P_USE_TF] = 1.0 if tang_f else 0.0
+        p[L.P_ROLL] = 0.0 if m.floor == "gripping" else 1.0
+        p[L.P_NDELAY] = r.n_delay
+        p[L.P_NNEG] = r.n_neg_max
+        p[L.P_MAXIT] = r.max_iter
+        p[L.P_CELL] = r.skin
+        p[L.P_FIXFLOOR] = 1.0 if m.floor == "fixed" else 0.0
+        return p
+
+    # ------------------------------------------------------------------ storage
+    @property
+    def n(self) -> int:
+        """Number of grains."""
+        return self._n
+
+    @property
+    def capacity(self) -> int:
+        """Grains that fit before the next reallocation."""
+        return self._gcap
+
+    def _zeros(self, dtype, shape):
+        a = self._ti.ndarray(dtype, shape=shape)
+        a.fill(0)
+        return a
+
+    def _regrow(self, name: str, shape: tuple[int, ...]):
+        """Reallocate array `name` to `shape`, keeping its content (zero padded)."""
+        old = getattr(self, name)
+        a = old.to_numpy()
+        b = np.zeros(shape, dtype=a.dtype)
+        b[tuple(slice(0, s) for s in a.shape)] = a
+        new = self._ti.ndarray(old.dtype, shape=shape)
+        new.from_numpy(b)
+        setattr(self, name, new)
+
+    def _grow_grains(self, cap: int) -> None:
+        L = self._L
+        self._regrow("_G", (cap, L.NG))
+        self._regrow("_GI", (cap, L.NGI))
+        self._regrow("_PS", (2, cap + 1))
+        self._gcap = cap
+
+    def _grow_pairs(self, need: int) -> None:
+        if need > MAX_PAIRS:
+            raise EngineError(f"{need} neighbour pairs exceed MAX_PAIRS={MAX_PAIRS}")
+        cap = max(need, 2 * self._pcap)
+        self._regrow("_PI", (2, cap, 3))
+        self._regrow("_PT", (2, cap))
+        self._pcap = cap
+
+    def _grow_cells(self, need: int) -> None:
+        if need > MAX_CELLS:
+            raise EngineError(
+                f"the cell list needs {need} cells (limit MAX_CELLS={MAX_CELLS}): the grains "
+                "are spread over a huge domain (a grain escaped?)"
+            )
+        self._ccap = max(need, 2 * self._ccap)
+        self._CL = self._zeros(self._ti.i32, (self._ccap, 2))
+
+    def _handle(self, status: int, need: int) -> bool:
+        """React to a capacity status; True when the caller should retry."""
+        L = self._L
+        if status == L.ST_NEED_CELLS:
+            self._grow_cells(need)
+            return True
+        if status == L.ST_NEED_PAIRS:
+            self._grow_pairs(need)
+            return True
+        if status == L.ST_LOST:
+            raise EngineError(
+                f"neighbour-list rebuild lost {need} touching contacts (a grain moved more "
+                "than the skin between rebuilds: lower Relaxation.dmax or raise Relaxation.skin)"
+            )
+        if status == L.ST_NAN:
+            raise EngineError(
+                "non-finite or runaway grain positions/forces (unstable time step? lower "
+                "Relaxation.dt_max or Relaxation.dmax)"
+            )
+        return False
+
+    # ------------------------------------------------------------------ grains
+    def add_grain(self, x: float, y: float, radius: float, mass: float) -> int:
+        """Add a grain at rest (theta = 0) centred at (x, y); return its index."""
+        vals = (float(x), float(y), float(radius), float(mass))
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError(f"add_grain({x!r}, {y!r}, {radius!r}, {mass!r}): non-finite value")
+        if vals[2] <= 0 or vals[3] <= 0:
+            raise ValueError(f"add_grain: radius={radius!r} and mass={mass!r} must be > 0")
+        if self._n >= self._gcap:
+            self._grow_grains(2 * self._gcap)
+        i = self._n
+        self._K.set_grain(self._G, self._GI, self._ctl, i, *vals)
+        self._n += 1
+        self._stale = True
+        return i
+
+    def _rebuild(self) -> None:
+        while True:
+            st, need = (int(v) for v in self._K.rebuild_now(*self._arrays(), self._n))
+            if not self._handle(st, need):
+                break
+        self._stale = False
+
+    def _arrays(self):
+        return (self._G, self._GI, self._PI, self._PT, self._PS, self._CL, self._ctl, self._ist)
+
+    # ------------------------------------------------------------------ relaxation
+    def relax(self) -> RelaxReport:
+        """Relax until every free grain is in balance, or a stop rule fires.
+
+        Always starts from a fresh neighbour list and a reset solver (zero velocities),
+        so the outcome depends only on the state at the start (bit-exact resume).
+        """
+        t0 = time.perf_counter()
+        L = self._L
+        n = self._n
+        if n == 0:
+            return RelaxReport(0, 0.0, 0.0, 0, 0, 0, 0.0, True, "converged", 0.0, 0)
+        batch = int(self.relax_params.batch)
+        fresh = 1
+        while True:
+            out = self._K.fire_run(*self._arrays(), n, batch, fresh)
+            fresh = 0
+            st = int(out[0])
+            if st == L.ST_RUNNING:
+                continue
+            if self._handle(st, int(out[9])):
+                continue
+            break
+        self._stale = False
+        return RelaxReport(
+            iterations=int(out[1]),
+            max_force=float(out[2]),
+            max_torque=float(out[3]),
+            slips=int(out[4]),
+            contacts_made=int(out[5]),
+            contacts_broken=int(out[6]),
+            energy=float(out[7]),
+            converged=st == L.ST_CONVERGED,
+            stop_reason=_STOP[st],
+            seconds=time.perf_counter() - t0,
+            rebuilds=int(out[8]),
+        )
+
+    # ------------------------------------------------------------------ read-out
+    def _eval(self) -> float:
+        if self._stale:
+            self._rebuild()
+        if self._out is None or self._out[0] != (self._gcap, self._pcap):
+            ti = self._ti
+            self._out = (
+                (self._gcap, self._pcap),
+                self._zeros(ti.f64, (self._pcap, 3)),
+                self._zeros(ti.f64, (self._gcap, 6)),
+            )
+        _, op, og = self._out
+        return float(
+            self._K.eval_state(
+                self._G, self._GI, self._PI, self._PT, self._ctl, self._ist, self._n, op, og
+            )
+        )
+
+    def energy(self) -> float:
+        """Springs plus sum m g y of the current state."""
+        return self._eval()
+
+    def forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Net force (n, 2) and torque (n,) on every grain at the current state.
+
+        Gravity, floor and contacts; no spring is updated. For a fixed grain the
+        floor's reaction is left out (it balances the rest by definition).
+        """
+        self._eval()
+        og = self._out[2].to_numpy()[: self._n]
+        return og[:, 3:5].copy(), og[:, 5].copy()
+
+    def _ist_np(self) -> np.ndarray:
+        return self._ist.to_numpy()
+
+    def state(self) -> EngineState:
+        """The current state as plain numpy arrays (see :class:`EngineState`)."""
+        L = self._L
+        self._eval()
+        n = self._n
+        ist = self._ist_np()
+        b, k = int(ist[L.I_BUF]), int(ist[L.I_NPAIR])
+        G = self._G.to_numpy()[:n]
+        GI = self._GI.to_numpy()[:n]
+        PI = self._PI.to_numpy()[b, :k]
+        PT = self._PT.to_numpy()[b, :k]
+        op = self._out[1].to_numpy()[:k]
+        og = self._out[2].to_numpy()[:n]
+        m = op[:, 2] > 0
+        touch = PI[m, 2] != 0
+        contacts = Contacts(
+            i=PI[m, 0].astype(np.int64),
+            j=PI[m, 1].astype(np.int64),
+            overlap=op[m, 2].copy(),
+            spring=np.where(touch, PT[m], 0.0),
+            force=op[m, :2].copy(),
+        )
+        fixed = GI[:, L.J_FIXED] != 0
+        fo = og[:, 2]
+        idx = np.nonzero((fo > 0) | fixed)[0].astype(np.int64)
+        fx = fixed[idx]
+        force = og[idx, :2].copy()
+        force[fx] = -og[idx[fx], 3:5]
+        tft = GI[idx, L.J_TFT] != 0
+        spring = np.where(tft & ~fx, G[idx, L.C_TF], 0.0)
+        floor = FloorContacts(i=idx, overlap=np.maximum(fo[idx], 0.0), spring=spring, force=force)
+        return EngineState(
+            x=G[:, [L.C_X, L.C_Y]].copy(),
+            theta=G[:, L.C_TH].copy(),
+            radius=G[:, L.C_RAD].copy(),
+            mass=G[:, L.C_MASS].copy(),
+            fixed=fixed.copy(),
+            contacts=contacts,
+            floor=floor,
+        )
+
+    def load_state(self, s: EngineState) -> None:
+        """Restore a state from :meth:`state` exactly (positions, angles, fixed, springs).
+
+        A following :meth:`relax` gives bit for bit what it gives after the state was
+        taken (velocities and solver state are reset at every relax anyway).
+        """
+        L = self._L
+        n = int(len(s.radius))
+        x = np.asarray(s.x, dtype=np.float64).reshape(n, 2)
+        th = np.asarray(s.theta, np.float64)
+        rad = np.asarray(s.radius, np.float64)
+        mass = np.asarray(s.mass, np.float64)
+        fixed = np.asarray(s.fixed, bool)
+        for name, a in (("theta", th), ("radius", rad), ("mass", mass), ("fixed", fixed)):
+            if a.shape != (n,):
+                raise ValueError(f"load_state: {name} has shape {a.shape}, expected ({n},)")
+        if n and not (np.all(rad > 0) and np.all(mass > 0) and np.isfinite(x).all()):
+            raise ValueError("load_state: radii and masses must be > 0, positions finite")
+        cap = self._gcap
+        while cap < n:
+            cap *= 2
+        if cap != self._gcap:
+            self._grow_grains(cap)
+        G = np.zeros((self._gcap, L.NG))
+        GI = np.zeros((self._gcap, L.NGI), np.int32)
+        G[:n, L.C_X] = x[:, 0]
+        G[:n, L.C_Y] = x[:, 1]
+        G[:n, L.C_TH] = th
+        G[:n, L.C_RAD] = rad
+        G[:n, L.C_MASS] = mass
+        G[:n, L.C_IM] = 1.0 / mass
+        G[:n, L.C_II] = 1.0 / (0.5 * mass * rad * rad)
+        GI[:n, L.J_FIXED] = fixed
+        fl = s.floor
+        fi = np.asarray(fl.i, np.int64)
+        if len(fi):
+            free = ~fixed[fi] & (np.asarray(fl.overlap) > 0)
+            G[fi[free], L.C_TF] = np.asarray(fl.spring, np.float64)[free]
+            GI[fi[free], L.J_TFT] = 1
+        self._G.from_numpy(G)
+        self._GI.from_numpy(GI)
+        ctl = self._ctl.to_numpy()
+        ctl[L.P_CELL] = (
+            max(self.relax_params.skin, 2.0 * float(rad.max()) + self.relax_params.skin)
+            if n
+            else self.relax_params.skin
+        )
+        self._ctl.from_numpy(ctl)
+        ist = np.zeros(L.N_IST, np.int64)  # no history carried from what was here before
+        self._ist.from_numpy(ist)
+        self._n = n
+        self._rebuild()
+        c = s.contacts
+        if len(c.i):
+            ist = self._ist_np()
+            b, k = int(ist[L.I_BUF]), int(ist[L.I_NPAIR])
+            PI = self._PI.to_numpy()
+            PT = self._PT.to_numpy()
+            keys = PI[b, :k, 0].astype(np.int64) * (n + 1) + PI[b, :k, 1]
+            want = np.asarray(c.i, np.int64) * (n + 1) + np.asarray(c.j, np.int64)
+            pos = np.searchsorted(keys, want)
+            ok = (pos < k) & (keys[np.minimum(pos, max(k - 1, 0))] == want)
+            if not ok.all():
+                raise EngineError(
+                    f"load_state: {int((~ok).sum())} contacts of the state are not within the "
+                    "neighbour cutoff of its positions (inconsistent state)"
+                )
+            PT[b, pos] = np.asarray(c.spring, np.float64)
+            PI[b, pos, 2] = 1
+            self._PI.from_numpy(PI)
+            self._PT.from_numpy(PT)
+
+    # ------------------------------------------------------------------ kinematics
+    def displace(self, dx: np.ndarray, dtheta: np.ndarray) -> None:
+        """Move every grain by dx (n, 2), rotate it by dtheta (n,), then evaluate the
+        forces once, loading the springs with that increment (Coulomb rule included).
+
+        A kinematic step of the contact law, for tests and diagnostics (fixed grains
+        move too). Each |dx| must stay below skin/2 so that no contact is missed.
+        """
+        n = self._n
+        dx = np.asarray(dx, np.float64).reshape(n, 2)
+        dth = np.asarray(dtheta, np.float64).reshape(n)
+        if n and np.max(np.hypot(dx[:, 0], dx[:, 1])) >= 0.5 * self.relax_params.skin:
+            raise ValueError("displace: every |dx| must be below skin/2")
+        self._rebuild()
+        D = np.zeros((self._gcap, 3))
+        D[:n, :2] = dx
+        D[:n, 2] = dth
+        d = self._zeros(self._ti.f64, (self._gcap, 3))
+        d.from_numpy(D)
+        self._K.displace(self._G, self._GI, self._PI, self._PT, d, self._ctl, self._ist, n)
+
+    def counters(self) -> dict[str, int]:
+        """Slip / made / broken counters since the last relax() started (diagnostics)."""
+        L = self._L
+        ist = self._ist_np()
+        return {
+            "slips": int(ist[L.I_SLIPS]),
+            "made": int(ist[L.I_MADE]),
+            "broken": int(ist[L.I_BROKEN]),
+        }

@@ -1,0 +1,363 @@
+"""The contact law (the paper's model section, with issue 2's binding readings).
+
+Grain-grain contact between i and j (stored once, i < j):
+
+* n = (x_j - x_i)/d, overlap delta = r_i + r_j - d > 0; normal force on i:
+  -K_N delta n (on j: minus that).
+* Tangential scalar spring t along t_hat = perp(n) = (-n_y, n_x), created at 0
+  when the pair starts to overlap and dropped when it opens. Each force evaluation
+  adds the relative displacement of the two contact points since the previous one,
+
+      Delta t = (Delta x_j - Delta x_i) . t_hat - r_i Delta theta_i - r_j Delta theta_j,
+
+  the radius being the lever arm: grazing loads the spring, one disk rolling on
+  another does not (to first order). Force on i: +K_T t t_hat (on j: minus that);
+  torque on i: r_i K_T t, on j: r_j K_T t. The same lever arm in the increment and in
+  the torque makes the law power-consistent: the work of the contact forces and
+  torques equals minus the change of 1/2 K_T t^2 (no spurious work on rolling; LAMMPS
+  ``pair granular`` uses r - delta/2 in the torque and breaks this).
+* Coulomb: when K_T |t| > mu K_N delta + eps the contact slips; slip_rule 'retain'
+  (the paper) sets |t| to retention * mu K_N delta / K_T (a fraction of the Coulomb
+  limit, whatever the overshoot of this iteration); 'cap' sets it to the limit.
+  ``eps`` (an absolute force) is ``Relaxation.slip_eps * tol * m_small * g``: a
+  contact of vanishing overlap does not slip on round-off forever, and the force
+  error it allows is ``slip_eps`` (default 1%) of the force tolerance.
+
+Floor (y = 0) on grain i: delta_f = r_i - y_i > 0, normal force K_Nf delta_f up;
+tangential floor spring t_f with stiffness K_Tf and friction mu_f, force
+-K_Tf t_f x_hat. Readings (GrainModel.floor):
+
+* 'rolling' (and 'fixed' during a relaxation): loaded by the slip of the contact
+  point, Delta t_f = Delta x_i + r_i Delta theta_i; the force acts at the contact
+  point: torque r_i F_x.
+* 'gripping': loaded by the grain's whole displacement along the floor,
+  Delta t_f = Delta x_i (rolling loads it too). To stay power-consistent (the same
+  lever arm in the increment and in the torque, here zero) the floor's tangential
+  force then exerts no torque: it acts as if applied at the centre.
+* 'fixed': a grain touching the floor at the end of a converged relaxation is
+  frozen there (see the relaxation kernel).
+
+The Coulomb rule at the floor is the grains' with mu_f.
+
+Storage (packed so that a kernel launch passes few arrays: Taichi's launch cost
+grows with the number of ndarray arguments):
+
+* ``G[i, c]`` f64 per grain, columns ``C_*``; ``GI[i, c]`` i32 per grain ``J_*``;
+* ``PI[b, k, c]`` i32 pair table of buffer b (two buffers, swapped at each rebuild):
+  ``c = 0`` grain i, ``1`` grain j (i < j), ``2`` touching flag; ``PT[b, k]`` the
+  tangential spring; ``PS[b, i]`` CSR start of grain i's pairs in buffer b;
+* ``CL[c, 0..1]`` cell list start and fill cursor;
+* ``ctl`` f64 parameters and solver state ``P_*``; ``ist`` i64 counters ``I_*``.
+"""
+
+import taichi as ti
+
+vec2 = ti.types.vector(2, ti.f64)
+T = ti.template()
+
+# per-grain f64 columns of G
+(C_X, C_Y, C_VX, C_VY, C_FX, C_FY, C_DX, C_DY, C_RX, C_RY) = range(10)
+(C_TH, C_OM, C_TQ, C_DTH, C_RAD, C_MASS, C_TF, C_IM, C_II) = range(10, 19)
+NG = 19
+# per-grain i32 columns of GI
+J_FIXED, J_TFT, J_CELL, J_CGR = range(4)
+NGI = 4
+
+# ctl: parameters (set from Python) ...
+P_KN, P_KT, P_MU, P_KNF, P_KTF, P_MUF, P_G, P_RET, P_EPS, P_TOL = range(10)
+P_SKIN, P_DT0, P_DTMAX, P_DTMIN, P_FINC, P_FDEC, P_ALPHA0, P_FALPHA, P_DMAX = range(10, 19)
+P_USE_T, P_USE_TF, P_ROLL, P_NDELAY, P_NNEG, P_MAXIT, P_CELL, P_FIXFLOOR = range(19, 27)
+# ... and solver state (written by the kernels)
+S_DT, S_ALPHA, S_FMAX, S_TMAX, S_P, S_ENERGY = range(27, 33)
+N_CTL = 33
+
+# ist: i64 counters and bookkeeping
+I_ITER, I_POS, I_NEG, I_SLIPS, I_MADE, I_BROKEN, I_DTMIN = range(7)
+I_BUF, I_NPAIR, I_NBUILT, I_PENDING, I_REBUILDS, I_NEED, I_FIXED_NEW = range(7, 14)
+N_IST = 14
+
+# status codes
+ST_RUNNING, ST_CONVERGED, ST_MAXIT, ST_STALLED, ST_DTMIN = range(5)
+ST_NEED_CELLS, ST_NEED_PAIRS, ST_LOST, ST_NAN = range(5, 9)
+
+
+@ti.func
+def floor_pass(G: T, GI: T, ctl: T, ist: T, n: T):
+    """Start a force evaluation: gravity and the floor on every free grain.
+
+    Consumes (dx, dth) into the floor springs; overwrites F and torque.
+    """
+    g = ctl[P_G]
+    knf = ctl[P_KNF]
+    ktf = ctl[P_KTF]
+    muf = ctl[P_MUF]
+    ret = ctl[P_RET]
+    eps = ctl[P_EPS]
+    use_tf = ctl[P_USE_TF] > 0.5
+    roll = ctl[P_ROLL]
+    slips = 0
+    made = 0
+    broken = 0
+    for i in range(n):
+        fx = 0.0
+        fy = -G[i, C_MASS] * g
+        tq = 0.0
+        if GI[i, J_FIXED] == 0:
+            r = G[i, C_RAD]
+            df = r - G[i, C_Y]
+            if df > 0.0:
+                fn = knf * df
+                t = 0.0
+                if GI[i, J_TFT] != 0:
+                    if use_tf:
+                        t = G[i, C_TF] + G[i, C_DX] + roll * r * G[i, C_DTH]
+                else:
+                    made += 1
+                    GI[i, J_TFT] = 1
+                ft = -ktf * t
+                lim = muf * fn
+                if ti.abs(ft) > lim + eps:
+                    slips += 1
+                    ft = ret * lim if ft > 0.0 else -ret * lim
+                    t = -ft / ktf
+                G[i, C_TF] = t
+                fx += ft
+                fy += fn
+                tq += roll * r * ft
+            elif GI[i, J_TFT] != 0:
+                GI[i, J_TFT] = 0
+                G[i, C_TF] = 0.0
+                broken += 1
+        G[i, C_FX] = fx
+        G[i, C_FY] = fy
+        G[i, C_TQ] = tq
+    ist[I_SLIPS] += slips
+    ist[I_MADE] += made
+    ist[I_BROKEN] += broken
+
+
+@ti.func
+def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T):
+    """Add the grain-grain contact forces (consuming dx, dth into the springs)."""
+    kn = ctl[P_KN]
+    kt = ctl[P_KT]
+    mu = ctl[P_MU]
+    ret = ctl[P_RET]
+    eps = ctl[P_EPS]
+    use_t = ctl[P_USE_T] > 0.5
+    b = ti.cast(ist[I_BUF], ti.i32)
+    npair = ti.cast(ist[I_NPAIR], ti.i32)
+    slips = 0
+    made = 0
+    broken = 0
+    for k in range(npair):
+        i = PI[b, k, 0]
+        j = PI[b, k, 1]
+        ex = G[j, C_X] - G[i, C_X]
+        ey = G[j, C_Y] - G[i, C_Y]
+        d2 = ex * ex + ey * ey
+        ri = G[i, C_RAD]
+        rj = G[j, C_RAD]
+        rs = ri + rj
+        if d2 < rs * rs and d2 > 0.0:
+            dist = ti.sqrt(d2)
+            inv = 1.0 / dist
+            nx = ex * inv
+            ny = ey * inv
+            # t_hat = (-ny, nx)
+            t = 0.0
+            if PI[b, k, 2] != 0:
+                if use_t:
+                    t = (
+                        PT[b, k]
+                        - (G[j, C_DX] - G[i, C_DX]) * ny
+                        + (G[j, C_DY] - G[i, C_DY]) * nx
+                        - ri * G[i, C_DTH]
+                        - rj * G[j, C_DTH]
+                    )
+            else:
+                made += 1
+                PI[b, k, 2] = 1
+            fn = kn * (rs - dist)
+            ft = kt * t
+            lim = mu * fn
+            if ti.abs(ft) > lim + eps:
+                slips += 1
+                ft = ret * lim if ft > 0.0 else -ret * lim
+                t = ft / kt
+            PT[b, k] = t
+            fx = -fn * nx - ft * ny
+            fy = -fn * ny + ft * nx
+            G[i, C_FX] += fx
+            G[i, C_FY] += fy
+            G[j, C_FX] -= fx
+            G[j, C_FY] -= fy
+            G[i, C_TQ] += ri * ft
+            G[j, C_TQ] += rj * ft
+        elif PI[b, k, 2] != 0:
+            PI[b, k, 2] = 0
+            PT[b, k] = 0.0
+            broken += 1
+    ist[I_SLIPS] += slips
+    ist[I_MADE] += made
+    ist[I_BROKEN] += broken
+
+
+@ti.func
+def energy(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T) -> ti.f64:
+    """Springs (normal and tangential, grains and floor) plus sum m g y."""
+    kn = ctl[P_KN]
+    kt = ctl[P_KT]
+    knf = ctl[P_KNF]
+    ktf = ctl[P_KTF]
+    g = ctl[P_G]
+    b = ti.cast(ist[I_BUF], ti.i32)
+    npair = ti.cast(ist[I_NPAIR], ti.i32)
+    e = 0.0
+    for i in range(n):
+        y = G[i, C_Y]
+        e += G[i, C_MASS] * g * y
+        df = G[i, C_RAD] - y
+        if df > 0.0:
+            e += 0.5 * knf * df * df
+            if GI[i, J_TFT] != 0:
+                e += 0.5 * ktf * G[i, C_TF] * G[i, C_TF]
+    for k in range(npair):
+        i = PI[b, k, 0]
+        j = PI[b, k, 1]
+        ex = G[j, C_X] - G[i, C_X]
+        ey = G[j, C_Y] - G[i, C_Y]
+        delta = G[i, C_RAD] + G[j, C_RAD] - ti.sqrt(ex * ex + ey * ey)
+        if delta > 0.0:
+            e += 0.5 * kn * delta * delta
+            if PI[b, k, 2] != 0:
+                e += 0.5 * kt * PT[b, k] * PT[b, k]
+    return e
+
+
+@ti.func
+def rebuild(G: T, GI: T, PI: T, PT: T, PS: T, CL: T, ctl: T, ist: T, n: T) -> ti.i32:
+    """Cell list -> Verlet pairs within r_i + r_j + skin into the spare buffer.
+
+    Pairs come out sorted by (i, j); the tangential spring and touching flag of each
+    pair are carried from the current buffer (merge walk of two sorted segments).
+    The buffers are swapped only on success. Returns ST_RUNNING, or ST_NEED_CELLS /
+    ST_NEED_PAIRS (ist[I_NEED] = the size needed) or ST_LOST (a touching pair of the
+    old list is not in the new one: nothing is ever dropped silently). Serial.
+    """
+    status = ST_RUNNING
+    skin = ctl[P_SKIN]
+    cell = ctl[P_CELL]
+    inv = 1.0 / cell
+    lox = 1e300
+    loy = 1e300
+    hix = -1e300
+    hiy = -1e300
+    for i in range(n):
+        lox = ti.min(lox, G[i, C_X])
+        loy = ti.min(loy, G[i, C_Y])
+        hix = ti.max(hix, G[i, C_X])
+        hiy = ti.max(hiy, G[i, C_Y])
+    ncx = ti.cast((hix - lox) * inv, ti.i32) + 1
+    ncy = ti.cast((hiy - loy) * inv, ti.i32) + 1
+    ncell = ncx * ncy
+    if not (hix - lox < 1e9 and hiy - loy < 1e9):
+        status = ST_NAN
+    elif ncell + 1 > CL.shape[0]:
+        ist[I_NEED] = ncell + 1
+        status = ST_NEED_CELLS
+    else:
+        for c in range(ncell + 1):
+            CL[c, 0] = 0
+        for i in range(n):
+            cx = ti.min(ti.cast((G[i, C_X] - lox) * inv, ti.i32), ncx - 1)
+            cy = ti.min(ti.cast((G[i, C_Y] - loy) * inv, ti.i32), ncy - 1)
+            c = cy * ncx + cx
+            GI[i, J_CELL] = c
+            CL[c + 1, 0] += 1
+        for c in range(ncell):
+            CL[c + 1, 0] += CL[c, 0]
+        for c in range(ncell):
+            CL[c, 1] = CL[c, 0]
+        for i in range(n):
+            c = GI[i, J_CELL]
+            GI[CL[c, 1], J_CGR] = i
+            CL[c, 1] += 1
+        ob = ti.cast(ist[I_BUF], ti.i32)
+        nb = 1 - ob
+        pcap = PT.shape[1]
+        nold = ti.cast(ist[I_NBUILT], ti.i32)
+        cnt = 0
+        for i in range(n):
+            PS[nb, i] = cnt
+            s = cnt
+            c = GI[i, J_CELL]
+            cx = c % ncx
+            cy = c // ncx
+            xi = G[i, C_X]
+            yi = G[i, C_Y]
+            ri = G[i, C_RAD] + skin
+            for oy in range(-1, 2):
+                for ox in range(-1, 2):
+                    qx = cx + ox
+                    qy = cy + oy
+                    if 0 <= qx < ncx and 0 <= qy < ncy:
+                        cc = qy * ncx + qx
+                        for q in range(CL[cc, 0], CL[cc + 1, 0]):
+                            j = GI[q, J_CGR]
+                            if j > i:
+                                rc = ri + G[j, C_RAD]
+                                ex = G[j, C_X] - xi
+                                ey = G[j, C_Y] - yi
+                                if ex * ex + ey * ey < rc * rc:
+                                    if cnt < pcap:
+                                        PI[nb, cnt, 0] = i
+                                        PI[nb, cnt, 1] = j
+                                    cnt += 1
+            if cnt <= pcap:
+                for a in range(s + 1, cnt):
+                    key = PI[nb, a, 1]
+                    bb = a - 1
+                    while bb >= s and PI[nb, bb, 1] > key:
+                        PI[nb, bb + 1, 1] = PI[nb, bb, 1]
+                        bb -= 1
+                    PI[nb, bb + 1, 1] = key
+                q = 0
+                oe = 0
+                if i < nold:
+                    q = PS[ob, i]
+                    oe = PS[ob, i + 1]
+                for a in range(s, cnt):
+                    j = PI[nb, a, 1]
+                    while q < oe and PI[ob, q, 1] < j:
+                        q += 1
+                    if q < oe and PI[ob, q, 1] == j:
+                        PT[nb, a] = PT[ob, q]
+                        PI[nb, a, 2] = PI[ob, q, 2]
+                    else:
+                        PT[nb, a] = 0.0
+                        PI[nb, a, 2] = 0
+        PS[nb, n] = cnt
+        if cnt > pcap:
+            ist[I_NEED] = cnt
+            status = ST_NEED_PAIRS
+        else:
+            had = 0
+            for k in range(ti.cast(ist[I_NPAIR], ti.i32)):
+                had += PI[ob, k, 2]
+            kept = 0
+            for k in range(cnt):
+                kept += PI[nb, k, 2]
+            if had != kept:
+                ist[I_NEED] = had - kept
+                status = ST_LOST
+            else:
+                ist[I_BUF] = nb
+                ist[I_NPAIR] = cnt
+                ist[I_NBUILT] = n
+                ist[I_REBUILDS] += 1
+                ist[I_PENDING] = 0
+                for i in range(n):
+                    G[i, C_RX] = G[i, C_X]
+                    G[i, C_RY] = G[i, C_Y]
+    return status
