@@ -1,0 +1,114 @@
+"""Measurements of a pile as the paper makes them (numpy and scipy; no Taichi, no matplotlib).
+
+Every analysis takes one :class:`~taichipile.pile.Pile` or a list of piles (an ensemble)
+and returns small frozen dataclasses of plain numbers and arrays, with ``.err`` where an
+uncertainty makes sense. Definitions are in each module's docstring and in
+``docs/analysis.md``.
+
+>>> from taichipile import analysis as an
+>>> est = an.angle_of_repose(pile)        # .value [rad], .err       # doctest: +SKIP
+>>> bp = an.base_pressure(piles)          # .x, .p, .err, .dip()     # doctest: +SKIP
+>>> sf = an.stress_field(piles)           # .x, .z, .sxx .. .Y       # doctest: +SKIP
+>>> ct = an.chain_threshold(pile)         # .value, .xi_b            # doctest: +SKIP
+>>> rg = an.roughness(piles)              # .L, .W, .alpha, .err     # doctest: +SKIP
+"""
+
+from .basepressure import BasePressure, CriticalSize, Dip, base_pressure, critical_size
+from .chains import ChainThreshold, chain_threshold, spans
+from .repose import (
+    PadeFit,
+    Repose,
+    ReposeEnsemble,
+    SizeExponent,
+    TanPhiTable,
+    angle_of_repose,
+    exposed,
+    fit_pade,
+    fit_size_exponent,
+    fit_triangle,
+    size_exponent,
+    surface_points,
+    tanphi_by,
+)
+from .roughness import (
+    LengthScales,
+    Roughness,
+    SurfaceWidth,
+    length_scales,
+    roughness,
+    surface_width,
+)
+from .stress import (
+    SIDE,
+    Collapse,
+    Curves,
+    Grid,
+    PsiMaximum,
+    SeriesFit,
+    StressField,
+    TanhFit,
+    collapse,
+    fit_psi_series,
+    fit_psi_tanh,
+    grain_stress,
+    invariants,
+    load_across,
+    plaquette_stress,
+    psi_curves,
+    psi_maximum,
+    row_balance,
+    scaled_curves,
+    stress_field,
+    weight_above,
+)
+
+__all__ = [
+    "angle_of_repose",
+    "fit_triangle",
+    "exposed",
+    "surface_points",
+    "tanphi_by",
+    "fit_pade",
+    "fit_size_exponent",
+    "size_exponent",
+    "Repose",
+    "ReposeEnsemble",
+    "TanPhiTable",
+    "PadeFit",
+    "SizeExponent",
+    "base_pressure",
+    "critical_size",
+    "BasePressure",
+    "Dip",
+    "CriticalSize",
+    "SIDE",
+    "Grid",
+    "StressField",
+    "Curves",
+    "Collapse",
+    "TanhFit",
+    "SeriesFit",
+    "PsiMaximum",
+    "stress_field",
+    "plaquette_stress",
+    "invariants",
+    "grain_stress",
+    "load_across",
+    "weight_above",
+    "row_balance",
+    "psi_curves",
+    "scaled_curves",
+    "collapse",
+    "fit_psi_tanh",
+    "fit_psi_series",
+    "psi_maximum",
+    "chain_threshold",
+    "spans",
+    "ChainThreshold",
+    "roughness",
+    "surface_width",
+    "length_scales",
+    "Roughness",
+    "SurfaceWidth",
+    "LengthScales",
+]

@@ -1,0 +1,209 @@
+"""Base pressure: the floor's force on the grains touching it, in symmetric cells.
+
+Frame: storage frame, x from the deposition (symmetry) axis x = 0.
+
+Definitions
+-----------
+* **The pile proper** is the contact-connected cluster holding the most mass
+  (:func:`taichipile.analysis._util.pile_cluster`); grains that rolled away alone are
+  left out of everything below (their number is reported).
+* **Force per floor grain**: ``component='magnitude'`` (default, the paper's
+  "amplitude of the force"): ``|F|`` of the floor force on the grain;
+  ``component='normal'``: its vertical (normal) part ``F_y``.
+* **Cells**: width ``cell`` = 4 lambda, centred at ``x = cell * k`` (k integer), so
+  cell k covers ``[cell (k - 1/2), cell (k + 1/2))`` and the layout is mirror
+  symmetric about the axis. Cells run over every k that holds a floor grain of any pile
+  of the ensemble (all piles share one layout; a cell outside a pile has pressure 0).
+* **Pressure** in a cell: the sum of the floor-grain forces in it divided by the cell
+  width (a force per unit length, as the 2D stress).
+* **Normalisation**: ``M g / (2 x_max)`` with M the mass of the pile proper and
+  ``x_max = max_i (|x_i| + r_i)`` over its grains: the largest horizontal reach of the
+  pile from the axis (outer edge of the outermost grain).
+  Hence ``sum_k p_k * cell / (2 x_max) = sum F / (M g)``, which is exactly 1 for the
+  normal component at static equilibrium (the floor carries the weight).
+* **Ensemble**: the mean of the per-pile normalised profiles, error bar = standard
+  error over piles.
+* **Folded profile** (for the dip): each pile's profile mirror-averaged,
+  ``(p_k + p_-k) / 2``; error bar = standard error over piles, and for a single pile
+  the two-sample error ``|p_k - p_-k| / 2`` (NaN at the centre cell).
+* **Dip**: centre ``p_0`` against the peak ``max_{1 <= k, k cell <= x_max / 2}`` of the
+  folded profile: depth = peak - centre, error = both error bars in quadrature,
+  significance = depth / error. The maximum of noisy values is biased upwards;
+  compare significances, not bare depths.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..pile import Pile
+from ._util import as_piles, group_by, pile_cluster, sem
+
+CELL = 4.0
+COMPONENTS = ("magnitude", "normal")
+
+
+@dataclass(frozen=True)
+class Dip:
+    """The base-pressure dip: ``depth`` = peak - centre of the folded profile (in units of
+    M g / (2 x_max)), its ``err`` and ``significance`` = depth / err; ``x_peak`` is where
+    the peak is [lambda]."""
+
+    depth: float
+    err: float
+    significance: float
+    centre: float
+    peak: float
+    x_peak: float
+
+    def seen(self, threshold: float = 2.0) -> bool:
+        """True when the dip is deeper than ``threshold`` error bars."""
+        return bool(np.isfinite(self.significance) and self.significance > threshold)
+
+
+@dataclass(frozen=True)
+class BasePressure:
+    """Normalised base pressure on symmetric cells.
+
+    ``x`` (C,) cell centres [lambda]; ``p`` (C,) mean normalised pressure; ``err`` (C,)
+    its standard error (NaN for one pile); ``per_pile`` (n, C); ``x_max`` (n,) [lambda];
+    ``norm`` (n,) M g / (2 x_max) [force / lambda]; ``total`` (n,) sum of the floor
+    forces / (M g); ``excluded`` (n,) grains outside the pile proper.
+    """
+
+    x: np.ndarray
+    p: np.ndarray
+    err: np.ndarray
+    per_pile: np.ndarray
+    x_max: np.ndarray
+    norm: np.ndarray
+    total: np.ndarray
+    excluded: np.ndarray
+    component: str
+    cell: float
+
+    @property
+    def n_piles(self) -> int:
+        return len(self.x_max)
+
+    def folded(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(|x| centres, mirror-averaged profile, its error bars) for k >= 0."""
+        c = len(self.x) // 2
+        right = self.per_pile[:, c:]
+        left = self.per_pile[:, c::-1]
+        sym = 0.5 * (right + left)
+        if self.n_piles >= 2:
+            err = sem(sym)
+        else:
+            err = 0.5 * np.abs(right[0] - left[0])
+            err[0] = np.nan
+        return self.x[c:], sym.mean(axis=0), err
+
+    def dip(self) -> Dip:
+        """The dip under the apex against its error bar (see the module docstring)."""
+        xf, pf, ef = self.folded()
+        inner = (xf > 0) & (xf <= 0.5 * float(np.mean(self.x_max)))
+        if not inner.any():
+            return Dip(np.nan, np.nan, np.nan, float(pf[0]), np.nan, np.nan)
+        k = int(np.nonzero(inner)[0][np.argmax(pf[inner])])
+        depth = float(pf[k] - pf[0])
+        err = float(np.hypot(ef[k], ef[0]))
+        return Dip(
+            depth=depth,
+            err=err,
+            significance=depth / err if err > 0 else np.nan,
+            centre=float(pf[0]),
+            peak=float(pf[k]),
+            x_peak=float(xf[k]),
+        )
+
+
+def _one(pile: Pile, component: str, cell: float):
+    g = pile.params.model.g
+    keep = pile_cluster(pile)
+    fl = pile.floor
+    on = keep[fl.i] if len(fl) else np.zeros(0, bool)
+    idx = fl.i[on]
+    f = fl.force[on]
+    force = np.hypot(f[:, 0], f[:, 1]) if component == "magnitude" else f[:, 1]
+    mass = float(pile.mass[keep].sum())
+    x_max = float(np.max(np.abs(pile.x[keep, 0]) + pile.radius[keep]))
+    k = np.floor(pile.x[idx, 0] / cell + 0.5).astype(np.int64)
+    norm = mass * g / (2 * x_max)
+    return k, force, norm, x_max, float(force.sum() / (mass * g)), int((~keep).sum())
+
+
+def base_pressure(
+    piles: Pile | Iterable[Pile], component: str = "magnitude", cell: float = CELL
+) -> BasePressure:
+    """Normalised base pressure of one pile or the ensemble mean of several."""
+    if component not in COMPONENTS:
+        raise ValueError(f"component={component!r}: allowed values are {COMPONENTS}")
+    if not cell > 0:
+        raise ValueError(f"cell={cell!r}: must be > 0")
+    plist = as_piles(piles)
+    parts = [_one(p, component, cell) for p in plist]
+    if all(len(k) == 0 for k, *_ in parts):
+        raise ValueError("no grain of the pile touches the floor: no base pressure")
+    kmax = max(int(np.abs(k).max()) for k, *_ in parts if len(k))
+    ncell = 2 * kmax + 1
+    prof = np.zeros((len(plist), ncell))
+    for row, (k, force, norm, *_rest) in zip(prof, parts):
+        np.add.at(row, k + kmax, force / cell / norm)
+    return BasePressure(
+        x=cell * np.arange(-kmax, kmax + 1, dtype=float),
+        p=prof.mean(axis=0),
+        err=sem(prof),
+        per_pile=prof,
+        x_max=np.array([q[3] for q in parts]),
+        norm=np.array([q[2] for q in parts]),
+        total=np.array([q[4] for q in parts]),
+        excluded=np.array([q[5] for q in parts]),
+        component=component,
+        cell=float(cell),
+    )
+
+
+@dataclass(frozen=True)
+class CriticalSize:
+    """N_c at one mu: the smallest N from which on every larger N shows a significant dip.
+
+    ``n`` (k,) sizes, ``significance`` (k,) dip depth / error at each, ``n_c`` (NaN when no
+    size qualifies), ``n_below``: the largest size without a dip below n_c (NaN if none),
+    so that N_c lies in (n_below, n_c].
+    """
+
+    mu: float
+    n: np.ndarray
+    significance: np.ndarray
+    n_c: float
+    n_below: float
+
+
+def critical_size(
+    piles: Iterable[Pile], threshold: float = 2.0, component: str = "magnitude"
+) -> tuple[CriticalSize, ...]:
+    """N_c(mu), the size below which no dip is seen, from an ensemble at several mu and N.
+
+    A dip is 'seen' at (mu, N) when the ensemble's dip significance exceeds ``threshold``.
+    """
+    out = []
+    for mu, group in group_by(as_piles(piles), lambda p: float(p.params.model.mu)).items():
+        sizes, sig = [], []
+        for n, sub in group_by(group, lambda p: int(p.n)).items():
+            sizes.append(n)
+            sig.append(base_pressure(sub, component=component).dip().significance)
+        sizes_a, sig_a = np.array(sizes, float), np.array(sig, float)
+        seen = np.isfinite(sig_a) & (sig_a > threshold)
+        n_c, n_below = np.nan, np.nan
+        # the smallest index from which every larger size shows the dip
+        for k in range(len(seen)):
+            if seen[k:].all():
+                n_c = sizes_a[k]
+                n_below = sizes_a[k - 1] if k > 0 else np.nan
+                break
+        out.append(CriticalSize(mu, sizes_a, sig_a, float(n_c), float(n_below)))
+    return tuple(out)

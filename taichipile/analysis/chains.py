@@ -1,0 +1,143 @@
+"""Force chains: the strong network, its spanning threshold and its bifurcations.
+
+Definitions
+-----------
+* **Contact force** ``f = |F|``, the magnitude of the full (normal + tangential) contact
+  force; the floor contacts have ``f = |F_floor|``.
+* **Strong network at f***: the grain-grain contacts with ``f >= f*`` and the floor
+  contacts with ``f >= f*``, the floor being one node.
+* **Top region**: the grains of the pile proper whose top ``y_i + r_i`` lies within
+  ``top_depth`` of the highest top (default one large-grain diameter, 2 r_large).
+* **Spanning**: the strong network spans the pile when one of its connected clusters
+  holds the floor node and a grain of the top region, i.e. a chain of strong contacts
+  leads from a strong floor contact up to the apex region.
+* **Chain threshold**: the largest f* at which the strong network spans. It equals the
+  bottleneck (maximin) force of the best floor-to-top path; it is found by bisection on
+  the sorted forces. In units of m g it is of order the weight carried just below the
+  apex, since every spanning chain passes there.
+* **Bifurcation point**: a grain with at least 3 strong grain-grain contacts (the floor
+  is a boundary, not a branch). Density ``n`` = bifurcation points per unit area of the
+  pile (the convex hull of the pile proper's centres), and
+  ``xi_b = 1 / (n lambda)`` with lambda the small radius (section "New Length Scales").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import ConvexHull, QhullError
+
+from ..pile import Pile
+from ._util import pile_cluster
+
+
+@dataclass(frozen=True)
+class ChainThreshold:
+    """The spanning threshold of one pile and its strong network.
+
+    ``value`` f* [force units]; ``value_mg`` f* / (m_small g); ``strong`` (K,) bool over
+    pile.contacts, ``strong_floor`` (F,) bool over pile.floor; ``forces`` (K,) the
+    contact force magnitudes; ``top`` (N,) the top-region grains; ``n_bifurcations``;
+    ``density`` n [1 / lambda^2]; ``xi_b`` = 1 / (n lambda) [lambda]; ``area`` [lambda^2].
+    """
+
+    value: float
+    value_mg: float
+    strong: np.ndarray
+    strong_floor: np.ndarray
+    forces: np.ndarray
+    top: np.ndarray
+    top_depth: float
+    n_strong: int
+    n_bifurcations: int
+    density: float
+    xi_b: float
+    area: float
+
+
+def _top_region(pile: Pile, keep: np.ndarray, depth: float) -> np.ndarray:
+    tops = pile.x[:, 1] + pile.radius
+    return keep & (tops >= tops[keep].max() - depth)
+
+
+def spans(pile: Pile, threshold: float, top: np.ndarray | None = None) -> bool:
+    """True when the contacts and floor contacts with force >= threshold connect the floor
+    to a grain of the top region (``top``: (N,) bool, default as in the module docstring)."""
+    if top is None:
+        top = _top_region(pile, pile_cluster(pile), 2 * pile.params.model.radius_large)
+    fc = np.linalg.norm(pile.contacts.force, axis=1) if len(pile.contacts) else np.zeros(0)
+    ff = np.linalg.norm(pile.floor.force, axis=1) if len(pile.floor) else np.zeros(0)
+    return _spans(pile.n, pile.contacts.i, pile.contacts.j, fc, pile.floor.i, ff, top, threshold)
+
+
+def _spans(n, ci, cj, fc, fi, ff, top, threshold) -> bool:
+    floor_node, top_node = n, n + 1
+    sc, sf = fc >= threshold, ff >= threshold
+    ti = np.nonzero(top)[0]
+    rows = np.concatenate([ci[sc], fi[sf], ti])
+    cols = np.concatenate([cj[sc], np.full(int(sf.sum()), floor_node), np.full(len(ti), top_node)])
+    g = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + 2, n + 2))
+    _, lab = connected_components(g, directed=False)
+    return bool(lab[floor_node] == lab[top_node])
+
+
+def chain_threshold(pile: Pile, top_depth: float | None = None) -> ChainThreshold:
+    """The largest force threshold at which the strong network spans the pile.
+
+    Raises ValueError when even the full contact network does not connect the floor to
+    the top region.
+    """
+    if not isinstance(pile, Pile):
+        raise ValueError(f"chain_threshold takes one Pile, got {type(pile).__name__}")
+    model = pile.params.model
+    depth = 2 * model.radius_large if top_depth is None else float(top_depth)
+    keep = pile_cluster(pile)
+    top = _top_region(pile, keep, depth)
+    c, fl = pile.contacts, pile.floor
+    fc = np.linalg.norm(c.force, axis=1) if len(c) else np.zeros(0)
+    ff = np.linalg.norm(fl.force, axis=1) if len(fl) else np.zeros(0)
+    levels = np.unique(np.concatenate([fc, ff]))
+    levels = levels[levels > 0]
+    args = (pile.n, c.i, c.j, fc, fl.i, ff, top)
+    if len(levels) == 0 or not _spans(*args, levels[0]):
+        raise ValueError(
+            "the contact network does not span the pile: no chain of loaded contacts leads "
+            f"from the floor to the top region (top_depth = {depth})"
+        )
+    lo, hi = 0, len(levels) - 1  # spans at levels[lo]; find the largest such index
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if _spans(*args, levels[mid]):
+            lo = mid
+        else:
+            hi = mid - 1
+    f_star = float(levels[lo])
+    strong = fc >= f_star
+    degree = np.bincount(np.concatenate([c.i[strong], c.j[strong]]), minlength=pile.n)
+    n_bif = int(np.sum(degree >= 3))
+    pts = pile.x[keep]
+    try:
+        area = float(ConvexHull(pts).volume) if len(pts) >= 3 else 0.0
+    except QhullError:
+        area = 0.0
+    if area <= 0:
+        area = float(np.sum(np.pi * pile.radius[keep] ** 2))
+    density = n_bif / area
+    lam = model.radius_small
+    return ChainThreshold(
+        value=f_star,
+        value_mg=f_star / (model.mass_small * model.g),
+        strong=strong,
+        strong_floor=ff >= f_star,
+        forces=fc,
+        top=top,
+        top_depth=depth,
+        n_strong=int(strong.sum()),
+        n_bifurcations=n_bif,
+        density=density,
+        xi_b=1.0 / (density * lam) if density > 0 else np.inf,
+        area=area,
+    )

@@ -1,0 +1,217 @@
+"""Surface roughness W(L) over growth snapshots and realisations, the exponent alpha of
+eq. (kpz), and the length-scale estimates of section "New Length Scales".
+
+Definitions
+-----------
+* Each state (a growth snapshot, or the final state when it is not the last snapshot)
+  is fitted by the triangle of :mod:`taichipile.analysis.repose` (surface points = tops
+  of the exposed grains off the floor). States too small for the fit are skipped and
+  counted.
+* **Flank length** ``L = H / sin(phi)`` from the triangle fit: the length of a fitted
+  flank from the apex to the floor [lambda].
+* **Width** ``W``: each flank (surface points left and right of the apex x0) gets its own
+  straight-line fit; W is the rms of the perpendicular distances of the surface points
+  from their flank's line, both flanks pooled [lambda].
+* **Ensemble**: states are grouped by their grain count n (snapshots are taken at the
+  same n in every realisation); W(n) is the mean over realisations with its standard
+  error, L(n) the mean.
+* **alpha**: the slope of log W against log L, weighted by the error bars when every
+  size has one (two or more realisations), ordinary least squares otherwise; its error
+  is the fit's standard error. At least 3 sizes are needed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..pile import Pile
+from ._util import as_piles, sem, weighted_linear_fit
+from .repose import fit_triangle, surface_points
+
+MIN_SIZES = 3
+
+
+@dataclass(frozen=True)
+class SurfaceWidth:
+    """One state's flank length ``L``, width ``W`` [lambda], angle ``phi`` and grains ``n``."""
+
+    n: int
+    L: float
+    W: float
+    phi: float
+
+
+def surface_width(x: np.ndarray, radius: np.ndarray) -> SurfaceWidth:
+    """Flank length and rms width of the surface of grains at ``x`` with ``radius``."""
+    x = np.asarray(x, dtype=float)
+    r = np.asarray(radius, dtype=float)
+    fit = fit_triangle(x, r)
+    _, pts = surface_points(x, r)
+    u, h = pts[:, 0], pts[:, 1]
+    perp = []
+    for side in (u < fit.apex_x, u > fit.apex_x):
+        us, hs = u[side], h[side]
+        b, a = np.polyfit(us, hs, 1)
+        perp.append((hs - (a + b * us)) / np.sqrt(1 + b * b))
+    d = np.concatenate(perp)
+    return SurfaceWidth(
+        n=len(r),
+        L=fit.apex_height / np.sin(fit.value),
+        W=float(np.sqrt(np.mean(d * d))),
+        phi=fit.value,
+    )
+
+
+@dataclass(frozen=True)
+class Roughness:
+    """W(L) table and the fitted exponent.
+
+    ``n`` (k,) grain counts; ``L`` (k,) mean flank length; ``W`` (k,) mean width; ``W_err``
+    (k,) its standard error (NaN for one realisation); ``count`` (k,) realisations;
+    ``alpha`` with ``err``; ``amplitude`` A of W = A L^alpha with ``amplitude_err``;
+    ``n_piles``; ``skipped``: states too small to fit.
+    """
+
+    n: np.ndarray
+    L: np.ndarray
+    W: np.ndarray
+    W_err: np.ndarray
+    count: np.ndarray
+    alpha: float
+    err: float
+    amplitude: float
+    amplitude_err: float
+    n_piles: int
+    skipped: int
+
+    def __call__(self, L):
+        return self.amplitude * np.asarray(L, dtype=float) ** self.alpha
+
+
+def _states(pile: Pile):
+    snaps = pile.snapshots
+    seen = set()
+    for k in range(len(snaps)):
+        n = int(snaps.n[k])
+        seen.add(n)
+        yield n, lambda k=k: snaps.positions(k)
+    if pile.n not in seen:
+        yield pile.n, lambda: pile.x
+
+
+def roughness(piles: Pile | Iterable[Pile], min_n: int = 0) -> Roughness:
+    """W(L) over the growth snapshots (and final states) of one pile or a list of piles,
+    and the exponent alpha of W ~ L^alpha (eq. kpz). States with fewer than ``min_n``
+    grains are left out."""
+    plist = as_piles(piles)
+    by_n: dict[int, list[SurfaceWidth]] = {}
+    skipped = 0
+    for p in plist:
+        for n, pos in _states(p):
+            if n < max(min_n, 1):
+                continue
+            try:
+                w = surface_width(pos(), p.radius[:n])
+            except ValueError:
+                skipped += 1
+                continue
+            by_n.setdefault(n, []).append(w)
+    if len(by_n) < MIN_SIZES:
+        raise ValueError(
+            f"a roughness exponent needs surfaces of at least {MIN_SIZES} sizes, got "
+            f"{len(by_n)} ({skipped} states too small for a triangle fit)"
+        )
+    ns = np.array(sorted(by_n))
+    L = np.array([np.mean([w.L for w in by_n[n]]) for n in ns])
+    W = np.array([np.mean([w.W for w in by_n[n]]) for n in ns])
+    W_err = np.array([float(sem(np.array([w.W for w in by_n[n]]))) for n in ns])
+    count = np.array([len(by_n[n]) for n in ns])
+    lerr = W_err / W if np.all(np.isfinite(W_err) & (W_err > 0)) else None
+    basis = np.column_stack([np.ones(len(ns)), np.log(L)])
+    c, cov, _ = weighted_linear_fit(basis, np.log(W), lerr)
+    amp = float(np.exp(c[0]))
+    return Roughness(
+        n=ns,
+        L=L,
+        W=W,
+        W_err=W_err,
+        count=count,
+        alpha=float(c[1]),
+        err=float(np.sqrt(cov[1, 1])),
+        amplitude=amp,
+        amplitude_err=amp * float(np.sqrt(cov[0, 0])),
+        n_piles=len(plist),
+        skipped=skipped,
+    )
+
+
+# --------------------------------------------------------------------------- lengths
+
+
+@dataclass(frozen=True)
+class LengthScales:
+    """The estimates of section "New Length Scales" for N grains at angle phi with
+    W = A L^alpha (A = 1 and unit area per grain are the paper's choices).
+
+    ``z_max`` (eq. LN), ``L`` (eq. LN), ``W``, ``R = W / z_max`` (eq. R),
+    ``delta_phi = W / L`` (eq. finW), ``S_m = 1 - W / L`` (eq. finsm), ``phi_c``: the
+    angle at which R = 1 for this N (solved exactly; NaN when R < 1 at every angle up to
+    pi/4), ``phi_c_small``: the small-angle law (eq. predict; N^-1/3 for alpha = 1/2).
+    """
+
+    z_max: float
+    L: float
+    W: float
+    R: float
+    delta_phi: float
+    S_m: float
+    phi_c: float
+    phi_c_small: float
+
+
+def _zl(N, phi, a):
+    return np.sqrt(N * a * np.tan(phi)), np.sqrt(2 * N * a / np.sin(2 * phi))
+
+
+def length_scales(
+    N: float, phi: float, alpha: float, amplitude: float = 1.0, area_per_grain: float = 1.0
+) -> LengthScales:
+    """z_max, L, R, delta phi, S_m and phi_c from eqs. (LN), (R), (finW), (finsm), (predict),
+    for general alpha.
+
+    With alpha = 1/2 and A = 1, ``S_m = 1 - (2N / sin 2phi)^(-1/4)`` as eq. (finsm).
+    ``area_per_grain`` [lambda^2] is 1 in the paper's estimates; the measured area of a
+    pile per grain (triangle area / N) is several lambda^2 for these disks.
+    """
+    if not N >= 1:
+        raise ValueError(f"N={N!r}: must be >= 1")
+    if not 0 < phi < np.pi / 4 + 1e-12:
+        raise ValueError(f"phi={phi!r}: allowed range is (0, pi/4]")
+    if not 0 < alpha < 1:
+        raise ValueError(f"alpha={alpha!r}: allowed range is (0, 1)")
+    z, L = _zl(N, phi, area_per_grain)
+    W = amplitude * L**alpha
+
+    def r_minus_1(p):
+        zz, ll = _zl(N, p, area_per_grain)
+        return amplitude * ll**alpha / zz - 1.0
+
+    hi = np.pi / 4
+    phi_c = np.nan
+    if r_minus_1(hi) < 0:
+        phi_c = float(brentq(r_minus_1, 1e-12, hi, xtol=1e-14))
+    small = (amplitude * (N * area_per_grain) ** ((alpha - 1) / 2)) ** (2 / (alpha + 1))
+    return LengthScales(
+        z_max=float(z),
+        L=float(L),
+        W=float(W),
+        R=float(W / z),
+        delta_phi=float(W / L),
+        S_m=float(1 - W / L),
+        phi_c=phi_c,
+        phi_c_small=float(small),
+    )

@@ -1,0 +1,120 @@
+"""Base pressure: the normalisation identity, hand values, x_max, the dip and N_c."""
+
+import numpy as np
+import pytest
+
+from taichipile import analysis as an
+from taichipile.analysis import synthetic as syn
+from taichipile.analysis.basepressure import BasePressure
+
+MG = 0.001
+
+
+@pytest.mark.parametrize("which", ["stack", "lattice", "ensemble"])
+def test_normalised_pressure_integrates_to_its_definition(which, request):
+    piles = request.getfixturevalue(which)
+    piles = piles if isinstance(piles, list) else [piles]
+    for comp in ("normal", "magnitude"):
+        bp = an.base_pressure(piles, component=comp)
+        # sum_k p_k cell / (2 x_max) = sum F / (M g): exactly 1 for the normal component
+        integral = bp.per_pile.sum(axis=1) * bp.cell / (2 * bp.x_max)
+        np.testing.assert_allclose(integral, bp.total, rtol=1e-12)
+        for p, tot in zip(piles, bp.total):
+            f = p.floor.force
+            want = f[:, 1].sum() if comp == "normal" else np.hypot(*f.T).sum()
+            assert tot == pytest.approx(want / (p.mass.sum() * p.params.model.g), rel=1e-12)
+        if comp == "normal":
+            np.testing.assert_allclose(bp.total, 1.0, rtol=1e-12)
+
+
+def test_stack3_by_hand(stack):
+    bp = an.base_pressure(stack, component="normal")
+    assert bp.x.tolist() == [0.0]  # both floor grains (x = -1.2, 1.2) in the centre cell
+    assert bp.x_max[0] == pytest.approx(2.21)  # 1.2 + 1.01
+    norm = 3 * MG / (2 * 2.21)
+    assert bp.norm[0] == pytest.approx(norm)
+    assert bp.p[0] == pytest.approx(2 * 1.5 * MG / 4 / norm)
+    mag = an.base_pressure(stack)
+    assert mag.p[0] == pytest.approx(2 * MG * np.hypot(1 / 6, 1.5) / 4 / norm)
+
+
+def test_rolled_off_grain_is_not_the_pile(stack):
+    x = np.vstack([stack.x, [[30.0, 1.0]]])
+    floor = syn._floor(x, np.full(4, 1.01), [0, 1, 3], np.vstack([stack.floor.force, [0, MG]]))
+    p = syn.make_pile(x, 1.01, 1.0, stack.contacts, floor, n=4)
+    bp = an.base_pressure(p, component="normal")
+    assert bp.excluded[0] == 1 and bp.x_max[0] == pytest.approx(2.21)
+    assert bp.total[0] == pytest.approx(1.0) and bp.x.tolist() == [0.0]
+
+
+def test_ensemble_mean_and_error_bars(ensemble):
+    bp = an.base_pressure(ensemble)
+    assert bp.n_piles == 4 and len(bp.x) % 2 == 1 and bp.x[len(bp.x) // 2] == 0
+    np.testing.assert_allclose(bp.x, 4.0 * np.arange(-(len(bp.x) // 2), len(bp.x) // 2 + 1))
+    np.testing.assert_allclose(bp.p, bp.per_pile.mean(axis=0))
+    np.testing.assert_allclose(bp.err, bp.per_pile.std(axis=0, ddof=1) / 2)
+    assert np.isnan(an.base_pressure(ensemble[0]).err).all()
+
+
+def _bp(per_pile, x_max=20.0):
+    per_pile = np.asarray(per_pile, dtype=float)
+    k = per_pile.shape[1] // 2
+    n = len(per_pile)
+    return BasePressure(
+        x=4.0 * np.arange(-k, k + 1),
+        p=per_pile.mean(0),
+        err=np.zeros(per_pile.shape[1]),
+        per_pile=per_pile,
+        x_max=np.full(n, x_max),
+        norm=np.ones(n),
+        total=np.ones(n),
+        excluded=np.zeros(n),
+        component="normal",
+        cell=4.0,
+    )
+
+
+def test_dip_depth_against_its_error_bar():
+    # folded profiles (centre, 4, 8, 12) of three piles
+    piles = [p[:0:-1] + p for p in ([1.0, 1.2, 1.0], [1.2, 1.1, 1.2], [0.8, 1.0, 0.8])]
+    dip = _bp(piles).dip()
+    centre = np.array([1.0, 1.2, 0.8])
+    peak = np.array([1.2, 1.1, 1.0])  # at x = 4 (x = 8 > x_max / 2 is outside the search)
+    assert dip.depth == pytest.approx(peak.mean() - centre.mean())
+    se = lambda v: v.std(ddof=1) / np.sqrt(3)  # noqa: E731
+    assert dip.err == pytest.approx(np.hypot(se(peak), se(centre)))
+    assert dip.significance == pytest.approx(dip.depth / dip.err)
+    assert dip.x_peak == 4.0 and not dip.seen()
+    # one pile: the error bar comes from the two sides, none at the centre
+    one = _bp([[0.9, 1.3, 1.0, 1.1, 0.9]]).dip()
+    assert one.depth == pytest.approx(0.2) and np.isnan(one.err)
+    _, pf, ef = _bp([[0.9, 1.3, 1.0, 1.1, 0.9]]).folded()
+    assert pf.tolist() == pytest.approx([1.0, 1.2, 0.9]) and ef[1] == pytest.approx(0.1)
+
+
+def _floor_pile(profile, n, mu, seed):
+    """n grains: floor grains at x = 4k carrying `profile` (+ noise), the rest stacked
+    above them, all chained by zero-force contacts (one cluster)."""
+    rng = np.random.default_rng(seed)
+    prof = np.asarray(profile) + rng.normal(scale=0.02, size=len(profile))
+    k = len(prof) // 2
+    xs = [(4.0 * (q - k), 1.0) for q in range(len(prof))]
+    xs += [(0.0, 3.0 + 2 * q) for q in range(n - len(prof))]
+    x = np.array(xs)
+    pairs = [(q, q + 1) for q in range(n - 1)]
+    contacts = syn._contacts(x, np.ones(n), pairs, np.zeros((n - 1, 2)))
+    floor = syn._floor(x, np.ones(n), np.arange(len(prof)), np.column_stack([0 * prof, prof]))
+    return syn.make_pile(x, 1.0, 1.0, contacts, floor, n=n, mu=mu)
+
+
+def test_critical_size():
+    flat = [0.5, 1.0, 1.2, 1.5, 1.2, 1.0, 0.5]  # a peak under the apex: no dip
+    dipped = [0.5, 1.0, 1.3, 1.0, 1.3, 1.0, 0.5]
+    piles = []
+    for n, prof in ((60, flat), (100, dipped), (200, dipped)):
+        piles += [_floor_pile(prof, n, 1.0, seed) for seed in range(3)]
+    piles += [_floor_pile(flat, n, 0.1, s) for n in (60, 100) for s in range(3)]
+    (low, high) = an.critical_size(piles)
+    assert low.mu == 0.1 and np.isnan(low.n_c)
+    assert high.n.tolist() == [60, 100, 200] and high.n_c == 100 and high.n_below == 60
+    assert high.significance[1] > 5 and high.significance[0] < 0

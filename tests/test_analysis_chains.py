@@ -1,0 +1,67 @@
+"""Chain threshold on hand-built networks: the bottleneck of the best floor-to-top path."""
+
+import numpy as np
+import pytest
+
+from taichipile import analysis as an
+from taichipile.analysis import synthetic as syn
+
+
+def network(contact_forces, floor_forces, extra=()):
+    """Grains A(0) B(1) on the floor, C(2) above A, D(3) above B, E(4) on top.
+
+    contact_forces: magnitudes of A-C, C-E, B-D, D-E, C-D; floor_forces: A, B. The
+    geometry is schematic (only the graph and the magnitudes matter here)."""
+    x = np.array([[0.0, 1.0], [5.0, 1.0], [0.0, 3.0], [5.0, 3.0], [2.5, 5.0]] + list(extra))
+    pairs = [(0, 2), (2, 4), (1, 3), (3, 4), (2, 3)]
+    n = len(x)
+    f = np.column_stack([np.zeros(5), -np.asarray(contact_forces, float)])
+    contacts = syn._contacts(x, np.ones(n), pairs, f)
+    ff = np.column_stack([np.zeros(2), floor_forces])
+    floor = syn._floor(x, np.ones(n), [0, 1], ff)
+    return syn.make_pile(x, 1.0, 1.0, contacts, floor, n=n, g=1.0)
+
+
+def test_threshold_is_the_best_bottleneck():
+    # path A: floor 4, A-C 5, C-E 3 -> 3; path B: floor 10, B-D 6, D-E 1 -> 1;
+    # via the cross link: floor 10, B-D 6, D-C 2, C-E 3 -> 2
+    pile = network([5, 3, 6, 1, 2], [4, 10])
+    ct = an.chain_threshold(pile, top_depth=0.5)
+    assert ct.value == pytest.approx(3.0) and ct.value_mg == pytest.approx(3.0)
+    assert ct.top.tolist() == [False, False, False, False, True]
+    assert ct.strong.tolist() == [True, True, True, False, False]
+    assert ct.strong_floor.tolist() == [True, True]
+    assert an.spans(pile, 3.0, ct.top) and not an.spans(pile, 3.0 + 1e-9, ct.top)
+
+
+def test_a_weak_floor_contact_limits_the_chain():
+    pile = network([5, 3, 6, 1, 2], [2.5, 10])  # path A now bottlenecked by its floor
+    assert an.chain_threshold(pile, top_depth=0.5).value == pytest.approx(2.5)
+
+
+def test_bifurcations_and_their_length():
+    # a star: C has strong contacts to A, E and D, and D-E is strong too
+    pile = network([5, 4, 6, 4, 4], [5, 6])
+    ct = an.chain_threshold(pile, top_depth=0.5)
+    assert ct.value == pytest.approx(4.0)
+    degree = np.bincount(np.r_[pile.contacts.i[ct.strong], pile.contacts.j[ct.strong]])
+    assert degree.tolist() == [1, 1, 3, 3, 2]
+    assert ct.n_bifurcations == 2  # C and D
+    assert ct.area == pytest.approx(5.0 * 2 + 0.5 * 5.0 * 2)  # hull of the centres
+    assert ct.density == pytest.approx(2 / 15)
+    assert ct.xi_b == pytest.approx(1 / (ct.density * 1.0))
+
+
+def test_a_network_that_does_not_span_is_an_error():
+    pile = network([5, 0, 6, 0, 0], [4, 10])  # nothing loaded reaches E
+    with pytest.raises(ValueError, match="does not span"):
+        an.chain_threshold(pile, top_depth=0.5)
+
+
+def test_threshold_is_maximal_on_a_balanced_pile(ensemble):
+    pile = ensemble[0]
+    ct = an.chain_threshold(pile)
+    forces = np.unique(np.r_[ct.forces, np.linalg.norm(pile.floor.force, axis=1)])
+    above = forces[forces > ct.value]
+    assert an.spans(pile, ct.value) and not an.spans(pile, above[0])
+    assert 0 < ct.n_strong < len(pile.contacts)
