@@ -1,0 +1,85 @@
+"""Render a scene of one recording or of an ensemble of recordings, headless.
+
+    python apps/render.py recordings/pile.h5 --scene chains
+    python apps/render.py runs/*.h5 --scene psi --out psi.svg --size 10 5 --dpi 200
+
+Several recordings make an ensemble (averaged scenes average over them; single-pile
+scenes show the first). The default output is ``<first recording>_<scene>.png`` next to
+the first recording. A missing, truncated or foreign recording, or a pile too small for
+the scene, gives a one-line error naming the file, exit status 2, and no file written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+LOAD_ERRORS = (FileNotFoundError, OSError, ValueError, KeyError)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2, no traceback
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser(scenes: tuple[str, ...]) -> OneLineParser:
+    p = OneLineParser(prog="render.py", description=__doc__.split("\n")[0])
+    p.add_argument("recordings", nargs="+", type=Path, metavar="RECORDING")
+    p.add_argument("--scene", required=True, choices=scenes, help="what to draw")
+    p.add_argument("--out", type=Path, help="image path: .png (default), .svg or .pdf")
+    p.add_argument(
+        "--size",
+        nargs=2,
+        type=float,
+        metavar=("W", "H"),
+        default=(6.4, 4.8),
+        help="image size in inches (default 6.4 4.8)",
+    )
+    p.add_argument("--dpi", type=float, default=150, help="dots per inch (default 150)")
+    p.add_argument("--color", help="colouring: pile 'size'|'pressure', psi 'Y'|'P'")
+    return p
+
+
+def _one_line(path: Path, e: BaseException) -> str:
+    msg = " ".join(str(e).split()) or e.__class__.__name__
+    if isinstance(e, KeyError):
+        msg = f"malformed recording (missing {msg})"
+    return msg if msg.startswith(str(path)) else f"{path}: {msg}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    import taichipile
+    from taichipile.render import FORMATS, SCENES, render_scene
+
+    parser = build_parser(tuple(SCENES))
+    args = parser.parse_args(argv)
+    out = args.out or args.recordings[0].with_name(f"{args.recordings[0].stem}_{args.scene}.png")
+    if out.suffix.lower() not in FORMATS:
+        parser.error(f"{out}: unknown image format {out.suffix!r}; use .png, .svg or .pdf")
+    options = {}
+    if args.color is not None:
+        if "color" not in SCENES[args.scene].options:
+            parser.error(f"scene {args.scene!r} takes no --color")
+        options["color"] = args.color
+    piles = []
+    for path in args.recordings:
+        if not path.is_file():
+            parser.error(f"{path}: no such file")
+        try:
+            piles.append(taichipile.load(path))
+        except LOAD_ERRORS as e:
+            parser.error(_one_line(path, e))
+    try:
+        render_scene(args.scene, piles, out, size=tuple(args.size), dpi=args.dpi, **options)
+    except (ValueError, OSError, KeyError) as e:
+        where = ", ".join(str(p) for p in args.recordings)
+        parser.error(f"scene {args.scene!r} of {where}: {' '.join(str(e).split())}")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
