@@ -64,7 +64,7 @@ class Dip:
         return bool(np.isfinite(self.significance) and self.significance > threshold)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BasePressure:
     """Normalised base pressure on symmetric cells.
 
@@ -167,7 +167,7 @@ def base_pressure(
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CriticalSize:
     """N_c at one mu: the smallest N from which on every larger N shows a significant dip.
 

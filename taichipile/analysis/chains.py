@@ -34,7 +34,7 @@ from ..pile import Pile
 from ._util import pile_cluster
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ChainThreshold:
     """The spanning threshold of one pile and its strong network.
 

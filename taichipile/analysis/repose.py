@@ -79,7 +79,7 @@ class Repose:
         return np.maximum(self.apex_height - self.tan * np.abs(np.asarray(x) - self.apex_x), 0.0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ReposeEnsemble:
     """Angle of repose of an ensemble: the mean of the per-pile phi and its standard error.
 
@@ -241,7 +241,7 @@ def ensemble_repose(fits: Sequence[Repose]) -> ReposeEnsemble:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TanPhiTable:
     """tan(phi) grouped by a parameter: ``key`` values, mean ``tan``, its ``err`` (standard
     error over piles; the fit error for a single pile) and the pile ``count``."""
@@ -324,7 +324,7 @@ def fit_pade(mu, tan, err=None) -> PadeFit:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SizeExponent:
     """tan(phi) ~ A N^-x fitted on log-log axes: ``x`` with ``err``, prefactor ``A``."""
 

@@ -66,7 +66,7 @@ def surface_width(x: np.ndarray, radius: np.ndarray) -> SurfaceWidth:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Roughness:
     """W(L) table and the fitted exponent.
 

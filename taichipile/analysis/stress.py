@@ -277,7 +277,7 @@ def grain_stress(pile: Pile) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------- the field
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StressField:
     """Mean contact stress of an ensemble on a plaquette grid, and what follows from it.
 
@@ -466,7 +466,7 @@ def stress_field(
 # --------------------------------------------------------------------------- curves
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Curves:
     """Values along plaquette rows: ``z`` (k,) heights from the apex, ``row`` (k,) row
     indices, ``S`` (k, ncol), ``value`` and ``err`` (k, ncol); NaN where masked
@@ -535,7 +535,7 @@ def scaled_curves(
     return _curves("s_" + name, field, v, e, heights, min_coverage, min_z)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Collapse:
     """How far curves at different z are from one function of S.
 
@@ -615,7 +615,7 @@ class TanhFit:
         return a * np.tanh(self.beta * np.asarray(S)) / np.tanh(self.beta)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SeriesFit:
     """Psi(S) = alpha S - beta S^3 + gamma S^5 (eq. psiex) on 0 <= S <= s_max."""
 
