@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.collections import EllipseCollection, LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import FormatStrFormatter
 
 from .. import analysis as an
 from ..analysis._util import as_piles
@@ -289,10 +290,24 @@ def _cmap(name: str):
     return colormaps[name]
 
 
+MAX_CURVES = 6
+
+
+def _heights(sf: an.StressField, heights):
+    """The requested heights, or up to MAX_CURVES rows evenly spread over z >= 2 side."""
+    if heights is not None:
+        return heights
+    z = sf.z[sf.z >= 2 * sf.grid.side]
+    if len(z) <= MAX_CURVES:
+        return None
+    pick = np.unique(np.round(np.linspace(0, len(z) - 1, MAX_CURVES)).astype(int))
+    return z[pick]
+
+
 def draw_psilines(fig: Figure, piles: list[Pile], heights=None, side: float = an.SIDE) -> None:
     """Psi(S, z) along plaquette rows at several heights z, and the surface value of eq. psi1."""
     sf = an.stress_field(piles, side)
-    curves = an.psi_curves(sf, heights)
+    curves = an.psi_curves(sf, _heights(sf, heights))
     ax = fig.add_subplot()
     _curve_axes(ax, curves, "\u03a8 (rad)")
     a = (np.pi - 2 * sf.phi) / 4
@@ -308,6 +323,7 @@ def draw_sij(fig: Figure, piles: list[Pile], heights=None, side: float = an.SIDE
     """s_xx, s_xz, s_zz (S, z) = sigma / (rho g z) along rows at several heights."""
     sf = an.stress_field(piles, side)
     axes = fig.subplots(1, 3, sharex=True)
+    heights = _heights(sf, heights)
     for ax, name in zip(axes, ("zz", "xz", "xx")):
         _curve_axes(ax, an.scaled_curves(sf, name, heights), f"s_{name}")
         ax.set_xlim(-1.3, 1.3)
@@ -338,6 +354,9 @@ def draw_roughness(fig: Figure, piles: list[Pile], min_n: int = 0) -> None:
     )
     ax.set_xscale("log")
     ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(FormatStrFormatter("%g"))
+        axis.set_minor_formatter(FormatStrFormatter("%g"))
     ax.set_xlabel("flank length L / \u03bb")
     ax.set_ylabel("surface width W / \u03bb")
     ax.legend(fontsize=7)
