@@ -71,13 +71,12 @@ def default_out(params: Params) -> Path:
 
 def quick_repose(x: np.ndarray, r: np.ndarray) -> str:
     """Angle of repose from the current positions, for the live view only."""
-    from taichipile.analysis.repose import surface_slope
+    from taichipile.analysis.repose import fit_triangle
 
     try:
-        t = surface_slope(x, r)
+        return f"{np.degrees(fit_triangle(x, r).value):.1f}°"
     except ValueError:
         return "—"
-    return f"{np.degrees(np.arctan(t)):.1f}°"
 
 
 class LiveView:
@@ -134,7 +133,7 @@ def render_images(recording: Path, console) -> list[Path]:
     out = []
     for scene in SCENES:
         path = recording.with_name(f"{recording.stem}_{scene}.png")
-        render_scene(scene, [pile], path)
+        render_scene(scene, [pile], path, size=(10, 4.5), dpi=120)
         out.append(path)
     return out
 
