@@ -66,14 +66,15 @@ class _Log:
         self.rows: dict[str, list] = {k: [] for k in LOG_FIELDS}
         if initial:
             for k in LOG_FIELDS:
-                self.rows[k] = list(np.asarray(initial[k]).tolist())
+                self.rows[k] = np.asarray(initial[k]).tolist()
 
     def append(self, report: Any, seconds: float) -> None:
         for k in LOG_FIELDS:
             self.rows[k].append(seconds if k == "seconds" else getattr(report, k))
 
     def arrays(self) -> dict[str, np.ndarray]:
-        out = {k: np.asarray(v, dtype=float) for k, v in self.rows.items()}
+        out = {k: np.asarray(v, dtype=float) for k, v in self.rows.items() if k != "stop_reason"}
+        out["stop_reason"] = np.asarray(self.rows["stop_reason"], dtype=str)
         for k in ("iterations", "slips", "contacts_made", "contacts_broken"):
             out[k] = out[k].astype(np.int64)
         out["converged"] = out["converged"].astype(bool)

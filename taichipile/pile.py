@@ -100,6 +100,7 @@ LOG_FIELDS = (
     "energy",
     "seconds",
     "converged",
+    "stop_reason",
 )
 
 

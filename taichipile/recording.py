@@ -101,7 +101,10 @@ def _write(
 
     obs = h5.create_group("observables/growth")
     for name in LOG_FIELDS:
-        obs.create_dataset(name, data=np.asarray(pile.log.get(name, np.zeros(pile.n))))
+        values = np.asarray(pile.log.get(name, np.zeros(pile.n)))
+        if values.dtype.kind == "U":  # HDF5 stores text as bytes
+            values = np.char.encode(values, "ascii")
+        obs.create_dataset(name, data=values)
 
     st = h5.create_group("state")
     st.create_dataset("position", data=pile.x)
@@ -170,6 +173,8 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
         )
         floor = FloorContacts(f["i"][()], f["overlap"][()], f["spring"][()], f["force"][()])
         log = {name: h5["observables/growth"][name][()] for name in LOG_FIELDS}
+        if log["stop_reason"].dtype.kind == "S":
+            log["stop_reason"] = np.char.decode(log["stop_reason"], "ascii")
         steps = g["position/step"][()]
         rng_json = st.attrs["rng_state"]
         pile = Pile(

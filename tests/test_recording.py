@@ -25,6 +25,7 @@ def synthetic_pile(n=5, seed=1):
     )
     log = {k: rng.random(n) for k in tp.pile.LOG_FIELDS}
     log["converged"] = rng.random(n) > 0.5
+    log["stop_reason"] = np.where(log["converged"], "converged", "max_iter")
     frames = [x[:2].copy(), x[:4].copy()]
     return Pile(
         Params.from_kwargs(n=n, mu=0.3),
@@ -55,6 +56,7 @@ def test_round_trip_is_exact(tmp_path):
     np.testing.assert_array_equal(back.snapshots.positions(1), pile.x[:4])
     assert back.log["converged"].dtype == bool
     np.testing.assert_array_equal(back.log["converged"], pile.log["converged"])
+    np.testing.assert_array_equal(back.log["stop_reason"], pile.log["stop_reason"])
     with h5py.File(path) as h5:  # H5MD shape
         assert list(h5["h5md"].attrs["version"]) == [1, 1]
         assert h5["particles/grains/box"].attrs["dimension"] == 2
