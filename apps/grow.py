@@ -133,7 +133,11 @@ def render_images(recording: Path, console) -> list[Path]:
     out = []
     for scene in SCENES:
         path = recording.with_name(f"{recording.stem}_{scene}.png")
-        render_scene(scene, [pile], path, size=(10, 4.5), dpi=120)
+        try:
+            render_scene(scene, [pile], path, size=(10, 4.5), dpi=120)
+        except ValueError as e:  # e.g. a pile too small for a triangle fit
+            console.print(f"skipped the {scene} image: {e}")
+            continue
         out.append(path)
     return out
 

@@ -346,6 +346,14 @@ class Params:
         unknown = set(data) - set(_GROUPS)
         if unknown:
             raise ValueError(f"unknown parameter groups {sorted(unknown)} in JSON")
+        for g, values in data.items():
+            known = {f.name for f in dataclasses.fields(_GROUPS[g])}
+            extra = sorted(set(values) - known)
+            if extra:
+                raise ValueError(
+                    f"unknown parameter(s) {', '.join(extra)} in group {g!r} "
+                    f"(written by another taichipile version?)"
+                )
         return cls(**{g: _GROUPS[g](**data.get(g, {})) for g in _GROUPS})
 
 

@@ -57,3 +57,12 @@ def test_groups_are_frozen():
     with pytest.raises(AttributeError):
         GrainModel().mu = 2.0  # type: ignore[misc]
     assert Growth(n=5).n == 5 and Relaxation(solver="cg").solver == "cg"
+
+
+def test_json_with_unknown_field_is_a_clear_error():
+    import json
+
+    data = json.loads(Params().to_json())
+    data["relax"]["warp_factor"] = 9
+    with pytest.raises(ValueError, match="warp_factor"):
+        Params.from_json(json.dumps(data))
