@@ -77,6 +77,7 @@ def main():
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("-v", action="store_true")
+    ap.add_argument("--set", nargs="*", default=[], help="more Relaxation fields, k=v")
     a = ap.parse_args()
     model = GrainModel(mu=a.mu, floor=a.floor)
     kw = {"tol": a.tol}
@@ -84,19 +85,26 @@ def main():
         kw["dt"] = a.dt
     if a.dt_max is not None:
         kw["dt_max"] = a.dt_max
+    for item in a.set:
+        k, v = item.split("=")
+        kw[k] = float(v) if any(c in v for c in ".e") else int(v)
     relax = Relaxation(**kw)
     t0 = time.perf_counter()
+    c0 = time.process_time()
     eng, reps = grow(a.n, model, relax, a.seed, a.threads, a.v)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     its = np.array([r.iterations for r in reps])
     st = eng.state()
     print(
         json.dumps(
             {
                 "n": a.n,
+                "set": a.set,
                 "mu": a.mu,
                 "floor": a.floor,
                 "wall_s": round(wall, 2),
+                "cpu_s": round(cpu, 2),
                 "relax_s": round(sum(r.seconds for r in reps), 2),
                 "iters_median": float(np.median(its)),
                 "iters_p90": float(np.percentile(its, 90)),

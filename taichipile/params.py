@@ -230,16 +230,30 @@ class Relaxation:
         metadata=_num(1, doc="iteration cap per relaxation (reported as not converged)"),
     )
     dt: float = field(
-        default=0.5,
+        default=0.3,
         metadata=_num(
-            0, lo_open=True, doc="initial FIRE time step [sqrt(lambda/g) units of the model]"
+            0,
+            lo_open=True,
+            doc="initial FIRE time step, in units of the contact time t_c = sqrt(m_min / "
+            "k_max) (k_max the stiffest spring; t_c = 3.16 for the paper's model)",
         ),
     )
-    dt_max: float = field(default=2.0, metadata=_num(0, lo_open=True, doc="largest FIRE time step"))
+    dt_max: float = field(
+        default=0.57,
+        metadata=_num(
+            0,
+            lo_open=True,
+            doc="largest FIRE time step [t_c]; measured stability edge of the paper's "
+            "piles: ~0.65 t_c",
+        ),
+    )
     skin: float = field(
         default=0.4,
         metadata=_num(
-            0, lo_open=True, doc="Verlet skin: neighbour list rebuilt when a grain moved skin/2"
+            0,
+            lo_open=True,
+            doc="Verlet skin [lambda]: the neighbour list holds pairs closer than r_i + r_j + "
+            "skin and is rebuilt once the two largest displacements sum to more than skin",
         ),
     )
     dmax: float = field(
@@ -259,10 +273,17 @@ class Relaxation:
         default=0.5, metadata=_num(0, 1, lo_open=True, hi_open=True, doc="FIRE 2.0 dt cut")
     )
     alpha0: float = field(
-        default=0.25, metadata=_num(0, 1, doc="FIRE 2.0 initial velocity-mixing alpha")
+        default=0.1,
+        metadata=_num(
+            0,
+            1,
+            doc="FIRE 2.0 initial velocity-mixing alpha (Guenole et al.: 0.25; 0.1 with "
+            "f_alpha 0.9 measured ~3x fewer iterations on growing piles)",
+        ),
     )
     f_alpha: float = field(
-        default=0.99, metadata=_num(0, 1, lo_open=True, doc="FIRE 2.0 alpha decay factor")
+        default=0.9,
+        metadata=_num(0, 1, lo_open=True, doc="FIRE 2.0 alpha decay factor (paper: 0.99)"),
     )
     dt_min_frac: float = field(
         default=0.02, metadata=_num(0, 1, lo_open=True, doc="FIRE dt_min as a fraction of dt")

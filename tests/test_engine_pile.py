@@ -37,12 +37,14 @@ def test_three_grain_stack_carries_the_weights_above(ti_backend):
     s = eng.state()
     g = m.g
     assert list(zip(s.contacts.i, s.contacts.j)) == [(0, 1), (1, 2)]
-    # force on the lower grain from the upper one = minus the weight above
+    # force on the lower grain from the upper one = minus the weight above, within
+    # the residual allowed on each grain above (tol * m g each)
     tol = 1e-4 * g
-    np.testing.assert_allclose(s.contacts.force[1], [0.0, -masses[2] * g], atol=tol)
-    np.testing.assert_allclose(s.contacts.force[0], [0.0, -(masses[1] + masses[2]) * g], atol=tol)
+    np.testing.assert_allclose(s.contacts.force[1], [0.0, -masses[2] * g], atol=tol * masses[2])
+    w12 = masses[1] + masses[2]
+    np.testing.assert_allclose(s.contacts.force[0], [0.0, -w12 * g], atol=tol * w12)
     assert list(s.floor.i) == [0]
-    np.testing.assert_allclose(s.floor.force[0], [0.0, sum(masses) * g], atol=tol)
+    np.testing.assert_allclose(s.floor.force[0], [0.0, sum(masses) * g], atol=tol * sum(masses))
     assert np.allclose(s.x[:, 0], 0.0)
 
 

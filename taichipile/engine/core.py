@@ -99,9 +99,9 @@ class Engine:
         p[L.P_EPS] = r.slip_eps * r.tol * min(m.mass_small, m.mass_large) * m.g
         p[L.P_TOL] = r.tol
         p[L.P_SKIN] = r.skin
-        p[L.P_DT0] = r.dt
-        p[L.P_DTMAX] = r.dt_max
-        p[L.P_DTMIN] = r.dt_min_frac * r.dt
+        p[L.P_DT0] = r.dt * self.contact_time
+        p[L.P_DTMAX] = r.dt_max * self.contact_time
+        p[L.P_DTMIN] = r.dt_min_frac * r.dt * self.contact_time
         p[L.P_FINC] = r.f_inc
         p[L.P_FDEC] = r.f_dec
         p[L.P_ALPHA0] = r.alpha0
@@ -116,6 +116,17 @@ class Engine:
         p[L.P_CELL] = r.skin
         p[L.P_FIXFLOOR] = 1.0 if m.floor == "fixed" else 0.0
         return p
+
+    @property
+    def contact_time(self) -> float:
+        """t_c = sqrt(m_min / k_max): the unit of Relaxation.dt and dt_max."""
+        m = self.model
+        k = [m.k_n, m.kn_f]
+        if m.mu > 0:
+            k.append(m.k_t)
+        if m.mu_f > 0:
+            k.append(m.kt_f)
+        return math.sqrt(min(m.mass_small, m.mass_large) / max(k))
 
     # ------------------------------------------------------------------ storage
     @property
@@ -360,6 +371,7 @@ class Engine:
         G[:n, L.C_MASS] = mass
         G[:n, L.C_IM] = 1.0 / mass
         G[:n, L.C_II] = 1.0 / (0.5 * mass * rad * rad)
+        G[:n, L.C_IR] = 1.0 / rad
         GI[:n, L.J_FIXED] = fixed
         fl = s.floor
         fi = np.asarray(fl.i, np.int64)

@@ -8,88 +8,14 @@ Determinism: every kernel that sums floats runs inside one serialized loop
 (Taichi runs loops nested in a serialized loop serially), so forces are summed in
 the canonical pair order whatever the thread count. One launch of
 :func:`fire_run` runs up to ``steps`` iterations, rebuilding the neighbour list
-in-kernel when a grain has moved more than skin/2; it returns when the relaxation
+in-kernel when two grains together have moved more than the skin; it returns when the relaxation
 stops, when a capacity must grow (Python reallocates and calls again), or when
 the batch is done.
 """
 
 import taichi as ti
 
-from .laws import (
-    C_DTH,
-    C_DX,
-    C_DY,
-    C_FX,
-    C_FY,
-    C_II,
-    C_IM,
-    C_MASS,
-    C_OM,
-    C_RAD,
-    C_RX,
-    C_RY,
-    C_TF,
-    C_TH,
-    C_TQ,
-    C_VX,
-    C_VY,
-    C_X,
-    C_Y,
-    I_BROKEN,
-    I_BUF,
-    I_DTMIN,
-    I_FIXED_NEW,
-    I_ITER,
-    I_MADE,
-    I_NBUILT,
-    I_NEED,
-    I_NEG,
-    I_NPAIR,
-    I_PENDING,
-    I_POS,
-    I_REBUILDS,
-    I_SLIPS,
-    J_FIXED,
-    J_TFT,
-    N_IST,
-    P_ALPHA0,
-    P_CELL,
-    P_DMAX,
-    P_DT0,
-    P_DTMAX,
-    P_DTMIN,
-    P_FALPHA,
-    P_FDEC,
-    P_FINC,
-    P_FIXFLOOR,
-    P_G,
-    P_KN,
-    P_KNF,
-    P_KT,
-    P_KTF,
-    P_MAXIT,
-    P_NDELAY,
-    P_NNEG,
-    P_ROLL,
-    P_SKIN,
-    P_TOL,
-    S_ALPHA,
-    S_DT,
-    S_ENERGY,
-    S_FMAX,
-    S_P,
-    S_TMAX,
-    ST_CONVERGED,
-    ST_DTMIN,
-    ST_MAXIT,
-    ST_NAN,
-    ST_RUNNING,
-    ST_STALLED,
-    energy,
-    floor_pass,
-    pair_pass,
-    rebuild,
-)
+from . import laws as L
 
 F1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
 F2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
@@ -105,13 +31,14 @@ def set_grain(G: F2, GI: I2, ctl: F1, i: ti.i32, px: ti.f64, py: ti.f64, r: ti.f
         G[i, c] = 0.0
     for c in range(GI.shape[1]):
         GI[i, c] = 0
-    G[i, C_X] = px
-    G[i, C_Y] = py
-    G[i, C_RAD] = r
-    G[i, C_MASS] = m
-    G[i, C_IM] = 1.0 / m
-    G[i, C_II] = 1.0 / (0.5 * m * r * r)
-    ctl[P_CELL] = ti.max(ctl[P_CELL], 2.0 * r + ctl[P_SKIN])
+    G[i, L.C_X] = px
+    G[i, L.C_Y] = py
+    G[i, L.C_RAD] = r
+    G[i, L.C_MASS] = m
+    G[i, L.C_IM] = 1.0 / m
+    G[i, L.C_II] = 1.0 / (0.5 * m * r * r)
+    G[i, L.C_IR] = 1.0 / r
+    ctl[L.P_CELL] = ti.max(ctl[L.P_CELL], 2.0 * r + ctl[L.P_SKIN])
 
 
 @ti.kernel
@@ -139,121 +66,123 @@ def fire_run(
     semi-implicit Euler move with a per-iteration cap ``dmax`` on |dx| and r|dtheta|.
 
     Returns (status, iterations, max_force, max_torque, slips, made, broken,
-    energy, rebuilds, need, newly_fixed, dt).
+    L.energy, rebuilds, need, newly_fixed, dt).
     """
-    status = ST_RUNNING
-    g = ctl[P_G]
-    tol2 = ctl[P_TOL] * ctl[P_TOL]
-    dtmax = ctl[P_DTMAX]
-    dtmin = ctl[P_DTMIN]
-    finc = ctl[P_FINC]
-    fdec = ctl[P_FDEC]
-    alpha0 = ctl[P_ALPHA0]
-    falpha = ctl[P_FALPHA]
-    dmax = ctl[P_DMAX]
-    ndelay = ti.cast(ctl[P_NDELAY], ti.i64)
-    nnegmax = ti.cast(ctl[P_NNEG], ti.i64)
-    maxit = ti.cast(ctl[P_MAXIT], ti.i64)
-    hs2 = 0.25 * ctl[P_SKIN] * ctl[P_SKIN]
+    status = L.ST_RUNNING
+    g = ctl[L.P_G]
+    tol2 = ctl[L.P_TOL] * ctl[L.P_TOL]
+    dtmax = ctl[L.P_DTMAX]
+    dtmin = ctl[L.P_DTMIN]
+    finc = ctl[L.P_FINC]
+    fdec = ctl[L.P_FDEC]
+    alpha0 = ctl[L.P_ALPHA0]
+    falpha = ctl[L.P_FALPHA]
+    dmax = ctl[L.P_DMAX]
+    ndelay = ti.cast(ctl[L.P_NDELAY], ti.i64)
+    nnegmax = ti.cast(ctl[L.P_NNEG], ti.i64)
+    maxit = ti.cast(ctl[L.P_MAXIT], ti.i64)
+    skin = ctl[L.P_SKIN]
     ti.loop_config(serialize=True)
     for step in range(steps):
         if step == 0 and fresh == 1:
             for i in range(n):
-                G[i, C_VX] = 0.0
-                G[i, C_VY] = 0.0
-                G[i, C_OM] = 0.0
-                G[i, C_DX] = 0.0
-                G[i, C_DY] = 0.0
-                G[i, C_DTH] = 0.0
-            ctl[S_DT] = ctl[P_DT0]
-            ctl[S_ALPHA] = alpha0
-            ctl[S_FMAX] = 0.0
-            ctl[S_TMAX] = 0.0
-            ctl[S_P] = 0.0
-            for k in range(N_IST):
-                if k != I_BUF and k != I_NPAIR and k != I_NBUILT:  # these persist
+                G[i, L.C_VX] = 0.0
+                G[i, L.C_VY] = 0.0
+                G[i, L.C_OM] = 0.0
+                G[i, L.C_DX] = 0.0
+                G[i, L.C_DY] = 0.0
+                G[i, L.C_DTH] = 0.0
+            ctl[L.S_DT] = ctl[L.P_DT0]
+            ctl[L.S_ALPHA] = alpha0
+            ctl[L.S_FMAX] = 0.0
+            ctl[L.S_TMAX] = 0.0
+            ctl[L.S_P] = 0.0
+            for k in range(L.N_IST):
+                if k != L.I_BUF and k != L.I_NPAIR and k != L.I_NBUILT:  # these persist
                     ist[k] = 0
-            ist[I_PENDING] = 1
-        if ist[I_PENDING] == 1:
-            status = rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
-            if status != ST_RUNNING:
+            ist[L.I_PENDING] = 1
+            L.floor_pass(G, GI, ctl, ist, n)  # later evaluations: fused into the move
+        if ist[L.I_PENDING] == 1:
+            status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
+            if status != L.ST_RUNNING:
                 break
-        floor_pass(G, GI, ctl, ist, n)
-        pair_pass(G, PI, PT, ctl, ist)
+        L.pair_pass(G, PI, PT, ctl, ist)
         fmax2 = 0.0
         tmax2 = 0.0
         power = 0.0
         vv = 0.0
         ff = 0.0
         for i in range(n):
-            if GI[i, J_FIXED] == 0:
-                imass = G[i, C_IM]
-                ir = 1.0 / G[i, C_RAD]
-                fx = G[i, C_FX]
-                fy = G[i, C_FY]
-                tq = G[i, C_TQ]
+            if GI[i, L.J_FIXED] == 0:
+                imass = G[i, L.C_IM]
+                ir = G[i, L.C_IR]
+                fx = G[i, L.C_FX]
+                fy = G[i, L.C_FY]
+                tq = G[i, L.C_TQ]
                 f2 = fx * fx + fy * fy
                 t2 = tq * tq * ir * ir
                 fmax2 = ti.max(fmax2, f2 * imass * imass)
                 tmax2 = ti.max(tmax2, t2 * imass * imass)
-                om = G[i, C_OM]
-                power += fx * G[i, C_VX] + fy * G[i, C_VY] + tq * om
-                vv += G[i, C_VX] ** 2 + G[i, C_VY] ** 2 + (om * G[i, C_RAD]) ** 2
+                om = G[i, L.C_OM]
+                power += fx * G[i, L.C_VX] + fy * G[i, L.C_VY] + tq * om
+                vv += G[i, L.C_VX] ** 2 + G[i, L.C_VY] ** 2 + (om * G[i, L.C_RAD]) ** 2
                 ff += f2 + t2
         ig = 1.0 / g
-        ctl[S_FMAX] = ti.sqrt(fmax2) * ig
-        ctl[S_TMAX] = ti.sqrt(tmax2) * ig
-        ctl[S_P] = power
-        it = ist[I_ITER]
+        ctl[L.S_FMAX] = ti.sqrt(fmax2) * ig
+        ctl[L.S_TMAX] = ti.sqrt(tmax2) * ig
+        ctl[L.S_P] = power
+        it = ist[L.I_ITER]
         if not (ff < 1e300 and power == power):
-            status = ST_NAN
+            status = L.ST_NAN
             break
         gg = g * g
         if fmax2 < tol2 * gg and tmax2 < tol2 * gg:
-            status = ST_CONVERGED
+            status = L.ST_CONVERGED
             break
         if it >= maxit:
-            status = ST_MAXIT
+            status = L.ST_MAXIT
             break
-        dt = ctl[S_DT]
-        alpha = ctl[S_ALPHA]
+        dt = ctl[L.S_DT]
+        alpha = ctl[L.S_ALPHA]
         back = 0
         if power > 0.0:
-            ist[I_POS] += 1
-            ist[I_NEG] = 0
-            if ist[I_POS] > ndelay:
+            ist[L.I_POS] += 1
+            ist[L.I_NEG] = 0
+            if ist[L.I_POS] > ndelay:
                 dt = ti.min(dt * finc, dtmax)
                 alpha *= falpha
         else:
-            ist[I_POS] = 0
-            ist[I_NEG] += 1
-            if ist[I_NEG] > nnegmax:
-                status = ST_STALLED
+            ist[L.I_POS] = 0
+            ist[L.I_NEG] += 1
+            if ist[L.I_NEG] > nnegmax:
+                status = L.ST_STALLED
                 break
             if it >= ndelay:
                 if dt * fdec >= dtmin:
                     dt *= fdec
                 else:
-                    ist[I_DTMIN] += 1
-                    if ist[I_DTMIN] > nnegmax:
-                        status = ST_DTMIN
+                    ist[L.I_DTMIN] += 1
+                    if ist[L.I_DTMIN] > nnegmax:
+                        status = L.ST_DTMIN
                         break
                 alpha = alpha0
             back = 1
-        ctl[S_DT] = dt
-        ctl[S_ALPHA] = alpha
+        ctl[L.S_DT] = dt
+        ctl[L.S_ALPHA] = alpha
         c1 = 1.0
         c2 = 0.0
         if back == 0 and ff > 0.0:
             c1 = 1.0 - alpha
             c2 = alpha * ti.sqrt(vv / ff)
-        need = 0
+        m1 = 0.0  # the two largest squared displacements since the last L.rebuild
+        m2 = 0.0
+        cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
         for i in range(n):
-            if GI[i, J_FIXED] == 0:
-                r = G[i, C_RAD]
-                vx = G[i, C_VX]
-                vy = G[i, C_VY]
-                om = G[i, C_OM]
+            if GI[i, L.J_FIXED] == 0:
+                r = G[i, L.C_RAD]
+                vx = G[i, L.C_VX]
+                vy = G[i, L.C_VY]
+                om = G[i, L.C_OM]
                 bx = 0.0
                 by = 0.0
                 bt = 0.0
@@ -264,12 +193,13 @@ def fire_run(
                     vx = 0.0
                     vy = 0.0
                     om = 0.0
-                fx = G[i, C_FX]
-                fy = G[i, C_FY]
-                tq = G[i, C_TQ]
-                vx = c1 * (vx + dt * fx * G[i, C_IM]) + c2 * fx
-                vy = c1 * (vy + dt * fy * G[i, C_IM]) + c2 * fy
-                om = c1 * (om + dt * tq * G[i, C_II]) + c2 * tq / (r * r)
+                fx = G[i, L.C_FX]
+                fy = G[i, L.C_FY]
+                tq = G[i, L.C_TQ]
+                vx = c1 * (vx + dt * fx * G[i, L.C_IM]) + c2 * fx
+                vy = c1 * (vy + dt * fy * G[i, L.C_IM]) + c2 * fy
+                ir = G[i, L.C_IR]
+                om = c1 * (om + dt * tq * G[i, L.C_II]) + c2 * tq * ir * ir
                 s2 = (vx * vx + vy * vy) * dt * dt
                 if s2 > dmax * dmax:
                     sc = dmax / ti.sqrt(s2)
@@ -281,51 +211,63 @@ def fire_run(
                 ddx = bx + dt * vx
                 ddy = by + dt * vy
                 ddt = bt + dt * om
-                x = G[i, C_X] + ddx
-                y = G[i, C_Y] + ddy
-                G[i, C_X] = x
-                G[i, C_Y] = y
-                G[i, C_TH] += ddt
-                G[i, C_DX] = ddx
-                G[i, C_DY] = ddy
-                G[i, C_DTH] = ddt
-                G[i, C_VX] = vx
-                G[i, C_VY] = vy
-                G[i, C_OM] = om
-                ex = x - G[i, C_RX]
-                ey = y - G[i, C_RY]
-                if ex * ex + ey * ey > hs2:
-                    need = 1
-        ist[I_ITER] = it + 1
-        if need == 1:
-            ist[I_PENDING] = 1
-    if status != ST_RUNNING and status <= ST_DTMIN:
-        ctl[S_ENERGY] = energy(G, GI, PI, PT, ctl, ist, n)
-        if status == ST_CONVERGED and ctl[P_FIXFLOOR] > 0.5:
+                x = G[i, L.C_X] + ddx
+                y = G[i, L.C_Y] + ddy
+                G[i, L.C_X] = x
+                G[i, L.C_Y] = y
+                G[i, L.C_TH] += ddt
+                G[i, L.C_DX] = ddx
+                G[i, L.C_DY] = ddy
+                G[i, L.C_DTH] = ddt
+                G[i, L.C_VX] = vx
+                G[i, L.C_VY] = vy
+                G[i, L.C_OM] = om
+                ex = x - G[i, L.C_RX]
+                ey = y - G[i, L.C_RY]
+                e2 = ex * ex + ey * ey
+                if e2 > m2:
+                    if e2 > m1:
+                        m2 = m1
+                        m1 = e2
+                    else:
+                        m2 = e2
+            # start the next evaluation: gravity and floor at the new position
+            cnt += L.floor_one(G, GI, ctl, i)
+        ist[L.I_SLIPS] += cnt[0]
+        ist[L.I_MADE] += cnt[1]
+        ist[L.I_BROKEN] += cnt[2]
+        ist[L.I_ITER] = it + 1
+        # a pair left out of the list (d > r_i + r_j + skin when it was built) can only
+        # touch once two grains together moved more than the skin
+        if ti.sqrt(m1) + ti.sqrt(m2) > skin:
+            ist[L.I_PENDING] = 1
+    if status != L.ST_RUNNING and status <= L.ST_DTMIN:
+        ctl[L.S_ENERGY] = L.energy(G, GI, PI, PT, ctl, ist, n)
+        if status == L.ST_CONVERGED and ctl[L.P_FIXFLOOR] > 0.5:
             c = 0
             for i in range(n):
-                if GI[i, J_FIXED] == 0 and G[i, C_RAD] - G[i, C_Y] > 0.0:
-                    GI[i, J_FIXED] = 1
-                    GI[i, J_TFT] = 0
-                    G[i, C_TF] = 0.0
-                    G[i, C_VX] = 0.0
-                    G[i, C_VY] = 0.0
-                    G[i, C_OM] = 0.0
+                if GI[i, L.J_FIXED] == 0 and G[i, L.C_RAD] - G[i, L.C_Y] > 0.0:
+                    GI[i, L.J_FIXED] = 1
+                    GI[i, L.J_TFT] = 0
+                    G[i, L.C_TF] = 0.0
+                    G[i, L.C_VX] = 0.0
+                    G[i, L.C_VY] = 0.0
+                    G[i, L.C_OM] = 0.0
                     c += 1
-            ist[I_FIXED_NEW] = c
+            ist[L.I_FIXED_NEW] = c
     return OUT(
         status,
-        ist[I_ITER],
-        ctl[S_FMAX],
-        ctl[S_TMAX],
-        ist[I_SLIPS],
-        ist[I_MADE],
-        ist[I_BROKEN],
-        ctl[S_ENERGY],
-        ist[I_REBUILDS],
-        ist[I_NEED],
-        ist[I_FIXED_NEW],
-        ctl[S_DT],
+        ist[L.I_ITER],
+        ctl[L.S_FMAX],
+        ctl[L.S_TMAX],
+        ist[L.I_SLIPS],
+        ist[L.I_MADE],
+        ist[L.I_BROKEN],
+        ctl[L.S_ENERGY],
+        ist[L.I_REBUILDS],
+        ist[L.I_NEED],
+        ist[L.I_FIXED_NEW],
+        ctl[L.S_DT],
     )
 
 
@@ -334,11 +276,11 @@ def rebuild_now(
     G: F2, GI: I2, PI: I3, PT: F2, PS: I2, CL: I2, ctl: F1, ist: I1, n: ti.i32
 ) -> ti.types.vector(2, ti.i64):
     """Rebuild the neighbour list now; returns (status, need)."""
-    status = ST_RUNNING
+    status = L.ST_RUNNING
     ti.loop_config(serialize=True)
     for _ in range(1):
-        status = rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
-    return ti.types.vector(2, ti.i64)(status, ist[I_NEED])
+        status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
+    return ti.types.vector(2, ti.i64)(status, ist[L.I_NEED])
 
 
 @ti.kernel
@@ -347,52 +289,52 @@ def displace(G: F2, GI: I2, PI: I3, PT: F2, D: F2, ctl: F1, ist: I1, n: ti.i32):
     ti.loop_config(serialize=True)
     for _ in range(1):
         for i in range(n):
-            G[i, C_X] += D[i, 0]
-            G[i, C_Y] += D[i, 1]
-            G[i, C_TH] += D[i, 2]
-            G[i, C_DX] = D[i, 0]
-            G[i, C_DY] = D[i, 1]
-            G[i, C_DTH] = D[i, 2]
-        floor_pass(G, GI, ctl, ist, n)
-        pair_pass(G, PI, PT, ctl, ist)
+            G[i, L.C_X] += D[i, 0]
+            G[i, L.C_Y] += D[i, 1]
+            G[i, L.C_TH] += D[i, 2]
+            G[i, L.C_DX] = D[i, 0]
+            G[i, L.C_DY] = D[i, 1]
+            G[i, L.C_DTH] = D[i, 2]
+        L.floor_pass(G, GI, ctl, ist, n)
+        L.pair_pass(G, PI, PT, ctl, ist)
         for i in range(n):
-            G[i, C_DX] = 0.0
-            G[i, C_DY] = 0.0
-            G[i, C_DTH] = 0.0
+            G[i, L.C_DX] = 0.0
+            G[i, L.C_DY] = 0.0
+            G[i, L.C_DTH] = 0.0
 
 
 @ti.kernel
 def eval_state(
     G: F2, GI: I2, PI: I3, PT: F2, ctl: F1, ist: I1, n: ti.i32, OP: F2, OG: F2
 ) -> ti.f64:
-    """Forces of the current state, no spring touched; returns the energy.
+    """Forces of the current state, no spring touched; returns the L.energy.
 
     OP[k] = (fx, fy, overlap): full force on pi[k] from pj[k] (zero unless overlap > 0).
     OG[i] = (floor fx, floor fy, floor overlap, net fx, net fy, net torque); the floor
     force of a fixed grain is left out of OG (the engine reports its reaction).
     """
-    kn = ctl[P_KN]
-    kt = ctl[P_KT]
-    knf = ctl[P_KNF]
-    ktf = ctl[P_KTF]
-    g = ctl[P_G]
-    roll = ctl[P_ROLL]
-    b = ti.cast(ist[I_BUF], ti.i32)
-    npair = ti.cast(ist[I_NPAIR], ti.i32)
+    kn = ctl[L.P_KN]
+    kt = ctl[L.P_KT]
+    knf = ctl[L.P_KNF]
+    ktf = ctl[L.P_KTF]
+    g = ctl[L.P_G]
+    roll = ctl[L.P_ROLL]
+    b = ti.cast(ist[L.I_BUF], ti.i32)
+    npair = ti.cast(ist[L.I_NPAIR], ti.i32)
     e = 0.0
     ti.loop_config(serialize=True)
     for _ in range(1):
         for i in range(n):
-            r = G[i, C_RAD]
-            fo = r - G[i, C_Y]
+            r = G[i, L.C_RAD]
+            fo = r - G[i, L.C_Y]
             OG[i, 0] = 0.0
             OG[i, 1] = 0.0
             OG[i, 2] = fo
             OG[i, 3] = 0.0
-            OG[i, 4] = -G[i, C_MASS] * g
+            OG[i, 4] = -G[i, L.C_MASS] * g
             OG[i, 5] = 0.0
-            if GI[i, J_FIXED] == 0 and fo > 0.0:
-                t = G[i, C_TF] if GI[i, J_TFT] != 0 else 0.0
+            if GI[i, L.J_FIXED] == 0 and fo > 0.0:
+                t = G[i, L.C_TF] if GI[i, L.J_TFT] != 0 else 0.0
                 OG[i, 0] = -ktf * t
                 OG[i, 1] = knf * fo
                 OG[i, 3] += OG[i, 0]
@@ -401,11 +343,11 @@ def eval_state(
         for k in range(npair):
             i = PI[b, k, 0]
             j = PI[b, k, 1]
-            ex = G[j, C_X] - G[i, C_X]
-            ey = G[j, C_Y] - G[i, C_Y]
+            ex = G[j, L.C_X] - G[i, L.C_X]
+            ey = G[j, L.C_Y] - G[i, L.C_Y]
             dist = ti.sqrt(ex * ex + ey * ey)
-            ri = G[i, C_RAD]
-            rj = G[j, C_RAD]
+            ri = G[i, L.C_RAD]
+            rj = G[j, L.C_RAD]
             delta = ri + rj - dist
             OP[k, 0] = 0.0
             OP[k, 1] = 0.0
@@ -426,5 +368,5 @@ def eval_state(
                 OG[j, 4] -= fy
                 OG[i, 5] += ri * ft
                 OG[j, 5] += rj * ft
-        e = energy(G, GI, PI, PT, ctl, ist, n)
+        e = L.energy(G, GI, PI, PT, ctl, ist, n)
     return e

@@ -57,8 +57,8 @@ T = ti.template()
 
 # per-grain f64 columns of G
 (C_X, C_Y, C_VX, C_VY, C_FX, C_FY, C_DX, C_DY, C_RX, C_RY) = range(10)
-(C_TH, C_OM, C_TQ, C_DTH, C_RAD, C_MASS, C_TF, C_IM, C_II) = range(10, 19)
-NG = 19
+(C_TH, C_OM, C_TQ, C_DTH, C_RAD, C_MASS, C_TF, C_IM, C_II, C_IR) = range(10, 20)
+NG = 20
 # per-grain i32 columns of GI
 J_FIXED, J_TFT, J_CELL, J_CGR = range(4)
 NGI = 4
@@ -82,63 +82,71 @@ ST_NEED_CELLS, ST_NEED_PAIRS, ST_LOST, ST_NAN = range(5, 9)
 
 
 @ti.func
-def floor_pass(G: T, GI: T, ctl: T, ist: T, n: T):
-    """Start a force evaluation: gravity and the floor on every free grain.
+def floor_one(G: T, GI: T, ctl: T, i: T) -> ti.types.vector(3, ti.i32):
+    """Gravity and the floor on grain i (free or fixed): overwrites its F and torque.
 
-    Consumes (dx, dth) into the floor springs; overwrites F and torque.
+    Consumes (dx, dth) of a free grain into its floor spring. Returns the counts
+    (slips, made, broken) of its floor contact.
     """
-    g = ctl[P_G]
-    knf = ctl[P_KNF]
-    ktf = ctl[P_KTF]
-    muf = ctl[P_MUF]
-    ret = ctl[P_RET]
-    eps = ctl[P_EPS]
-    use_tf = ctl[P_USE_TF] > 0.5
-    roll = ctl[P_ROLL]
-    slips = 0
+    slip = 0
     made = 0
     broken = 0
+    fx = 0.0
+    fy = -G[i, C_MASS] * ctl[P_G]
+    tq = 0.0
+    if GI[i, J_FIXED] == 0:
+        r = G[i, C_RAD]
+        df = r - G[i, C_Y]
+        if df > 0.0:
+            roll = ctl[P_ROLL]
+            ktf = ctl[P_KTF]
+            fn = ctl[P_KNF] * df
+            t = 0.0
+            if GI[i, J_TFT] != 0:
+                if ctl[P_USE_TF] > 0.5:
+                    t = G[i, C_TF] + G[i, C_DX] + roll * r * G[i, C_DTH]
+            else:
+                made = 1
+                GI[i, J_TFT] = 1
+            ft = -ktf * t
+            lim = ctl[P_MUF] * fn
+            if ti.abs(ft) > lim + ctl[P_EPS]:
+                slip = 1
+                ret = ctl[P_RET]
+                ft = ret * lim if ft > 0.0 else -ret * lim
+                t = -ft / ktf
+            G[i, C_TF] = t
+            fx += ft
+            fy += fn
+            tq += roll * r * ft
+        elif GI[i, J_TFT] != 0:
+            GI[i, J_TFT] = 0
+            G[i, C_TF] = 0.0
+            broken = 1
+    G[i, C_FX] = fx
+    G[i, C_FY] = fy
+    G[i, C_TQ] = tq
+    return ti.types.vector(3, ti.i32)(slip, made, broken)
+
+
+@ti.func
+def floor_pass(G: T, GI: T, ctl: T, ist: T, n: T):
+    """Start a force evaluation: gravity and the floor on every grain (see floor_one)."""
+    cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
     for i in range(n):
-        fx = 0.0
-        fy = -G[i, C_MASS] * g
-        tq = 0.0
-        if GI[i, J_FIXED] == 0:
-            r = G[i, C_RAD]
-            df = r - G[i, C_Y]
-            if df > 0.0:
-                fn = knf * df
-                t = 0.0
-                if GI[i, J_TFT] != 0:
-                    if use_tf:
-                        t = G[i, C_TF] + G[i, C_DX] + roll * r * G[i, C_DTH]
-                else:
-                    made += 1
-                    GI[i, J_TFT] = 1
-                ft = -ktf * t
-                lim = muf * fn
-                if ti.abs(ft) > lim + eps:
-                    slips += 1
-                    ft = ret * lim if ft > 0.0 else -ret * lim
-                    t = -ft / ktf
-                G[i, C_TF] = t
-                fx += ft
-                fy += fn
-                tq += roll * r * ft
-            elif GI[i, J_TFT] != 0:
-                GI[i, J_TFT] = 0
-                G[i, C_TF] = 0.0
-                broken += 1
-        G[i, C_FX] = fx
-        G[i, C_FY] = fy
-        G[i, C_TQ] = tq
-    ist[I_SLIPS] += slips
-    ist[I_MADE] += made
-    ist[I_BROKEN] += broken
+        cnt += floor_one(G, GI, ctl, i)
+    ist[I_SLIPS] += cnt[0]
+    ist[I_MADE] += cnt[1]
+    ist[I_BROKEN] += cnt[2]
 
 
 @ti.func
 def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T):
-    """Add the grain-grain contact forces (consuming dx, dth into the springs)."""
+    """Add the grain-grain contact forces (consuming dx, dth into the springs).
+
+    Pairs are sorted by i, so grain i's share is summed in registers and written once
+    per grain; grain j's share is scattered. Serial: the order is canonical.
+    """
     kn = ctl[P_KN]
     kt = ctl[P_KT]
     mu = ctl[P_MU]
@@ -150,16 +158,40 @@ def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T):
     slips = 0
     made = 0
     broken = 0
+    cur = -1
+    ax = 0.0
+    ay = 0.0
+    at = 0.0
+    xi = 0.0
+    yi = 0.0
+    ri = 0.0
+    dxi = 0.0
+    dyi = 0.0
+    dti = 0.0
     for k in range(npair):
         i = PI[b, k, 0]
         j = PI[b, k, 1]
-        ex = G[j, C_X] - G[i, C_X]
-        ey = G[j, C_Y] - G[i, C_Y]
+        if i != cur:
+            if cur >= 0:
+                G[cur, C_FX] += ax
+                G[cur, C_FY] += ay
+                G[cur, C_TQ] += at
+            cur = i
+            ax = 0.0
+            ay = 0.0
+            at = 0.0
+            xi = G[i, C_X]
+            yi = G[i, C_Y]
+            ri = G[i, C_RAD]
+            dxi = G[i, C_DX]
+            dyi = G[i, C_DY]
+            dti = G[i, C_DTH]
+        ex = G[j, C_X] - xi
+        ey = G[j, C_Y] - yi
         d2 = ex * ex + ey * ey
-        ri = G[i, C_RAD]
         rj = G[j, C_RAD]
         rs = ri + rj
-        if d2 < rs * rs and d2 > 0.0:
+        if d2 < rs * rs:
             dist = ti.sqrt(d2)
             inv = 1.0 / dist
             nx = ex * inv
@@ -170,9 +202,9 @@ def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T):
                 if use_t:
                     t = (
                         PT[b, k]
-                        - (G[j, C_DX] - G[i, C_DX]) * ny
-                        + (G[j, C_DY] - G[i, C_DY]) * nx
-                        - ri * G[i, C_DTH]
+                        - (G[j, C_DX] - dxi) * ny
+                        + (G[j, C_DY] - dyi) * nx
+                        - ri * dti
                         - rj * G[j, C_DTH]
                     )
             else:
@@ -188,16 +220,20 @@ def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T):
             PT[b, k] = t
             fx = -fn * nx - ft * ny
             fy = -fn * ny + ft * nx
-            G[i, C_FX] += fx
-            G[i, C_FY] += fy
+            ax += fx
+            ay += fy
+            at += ri * ft
             G[j, C_FX] -= fx
             G[j, C_FY] -= fy
-            G[i, C_TQ] += ri * ft
             G[j, C_TQ] += rj * ft
         elif PI[b, k, 2] != 0:
             PI[b, k, 2] = 0
             PT[b, k] = 0.0
             broken += 1
+    if cur >= 0:
+        G[cur, C_FX] += ax
+        G[cur, C_FY] += ay
+        G[cur, C_TQ] += at
     ist[I_SLIPS] += slips
     ist[I_MADE] += made
     ist[I_BROKEN] += broken
