@@ -230,21 +230,88 @@ class Relaxation:
         metadata=_num(1, doc="iteration cap per relaxation (reported as not converged)"),
     )
     dt: float = field(
-        default=1.0,
+        default=0.3,
         metadata=_num(
-            0, lo_open=True, doc="initial FIRE time step [sqrt(lambda/g) units of the model]"
+            0,
+            lo_open=True,
+            doc="initial FIRE time step, in units of the contact time t_c = sqrt(m_min / "
+            "k_max) (k_max the stiffest spring; t_c = 3.16 for the paper's model)",
         ),
     )
-    dt_max: float = field(default=3.0, metadata=_num(0, lo_open=True, doc="largest FIRE time step"))
+    dt_max: float = field(
+        default=0.57,
+        metadata=_num(
+            0,
+            lo_open=True,
+            doc="largest FIRE time step [t_c]; measured stability edge of the paper's "
+            "piles: ~0.65 t_c",
+        ),
+    )
     skin: float = field(
         default=0.4,
         metadata=_num(
-            0, lo_open=True, doc="Verlet skin: neighbour list rebuilt when a grain moved skin/2"
+            0,
+            lo_open=True,
+            doc="Verlet skin [lambda]: the neighbour list holds pairs closer than r_i + r_j + "
+            "skin and is rebuilt once the two largest displacements sum to more than skin",
         ),
+    )
+    dmax: float = field(
+        default=0.1,
+        metadata=_num(
+            0,
+            lo_open=True,
+            doc="largest displacement of a grain (and r * rotation) in one FIRE iteration "
+            "[lambda]; must be below skin/3",
+        ),
+    )
+    n_delay: int = field(
+        default=20, metadata=_num(0, doc="FIRE 2.0 N_delay: P > 0 steps before dt may grow")
+    )
+    f_inc: float = field(default=1.1, metadata=_num(1, doc="FIRE 2.0 time-step growth factor"))
+    f_dec: float = field(
+        default=0.5, metadata=_num(0, 1, lo_open=True, hi_open=True, doc="FIRE 2.0 dt cut")
+    )
+    alpha0: float = field(
+        default=0.1,
+        metadata=_num(
+            0,
+            1,
+            doc="FIRE 2.0 initial velocity-mixing alpha (Guenole et al.: 0.25; 0.1 with "
+            "f_alpha 0.9 measured ~3x fewer iterations on growing piles)",
+        ),
+    )
+    f_alpha: float = field(
+        default=0.9,
+        metadata=_num(0, 1, lo_open=True, doc="FIRE 2.0 alpha decay factor (paper: 0.99)"),
+    )
+    dt_min_frac: float = field(
+        default=0.02, metadata=_num(0, 1, lo_open=True, doc="FIRE dt_min as a fraction of dt")
+    )
+    n_neg_max: int = field(
+        default=2000,
+        metadata=_num(1, doc="FIRE: consecutive P <= 0 steps before stopping as 'stalled'"),
+    )
+    slip_eps: float = field(
+        default=0.01,
+        metadata=_num(
+            0,
+            doc="Coulomb test tolerance as a fraction of the force tolerance: a contact slips "
+            "when K_T|t| > mu K_N delta + slip_eps * tol * m_small * g",
+        ),
+    )
+    batch: int = field(
+        default=4000,
+        metadata=_num(1, 10_000_000, doc="solver iterations per kernel launch (performance)"),
     )
 
     def __post_init__(self) -> None:
         _validate(self)
+        if not self.dmax < self.skin / 3:
+            raise ValueError(
+                f"dmax={self.dmax!r} is out of range (Relaxation.dmax): "
+                f"allowed range is (0, skin/3={self.skin / 3!r})"
+            )
         if self.dt_max < self.dt:
             raise ValueError(
                 f"dt_max={self.dt_max!r} is out of range (Relaxation.dt_max): "
@@ -300,6 +367,14 @@ class Params:
         unknown = set(data) - set(_GROUPS)
         if unknown:
             raise ValueError(f"unknown parameter groups {sorted(unknown)} in JSON")
+        for g, values in data.items():
+            known = {f.name for f in dataclasses.fields(_GROUPS[g])}
+            extra = sorted(set(values) - known)
+            if extra:
+                raise ValueError(
+                    f"unknown parameter(s) {', '.join(extra)} in group {g!r} "
+                    f"(written by another taichipile version?)"
+                )
         return cls(**{g: _GROUPS[g](**data.get(g, {})) for g in _GROUPS})
 
 

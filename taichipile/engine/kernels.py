@@ -1,0 +1,372 @@
+"""Taichi kernels of the engine: the relaxation loop, rebuilds, read-out.
+
+All storage is packed ``ti.ndarray`` arguments (layout in :mod:`.laws`), so
+capacities grow by reallocation without recompiling, and a launch passes few
+arrays. Importing this module imports Taichi but does not start it.
+
+Determinism: every kernel that sums floats runs inside one serialized loop
+(Taichi runs loops nested in a serialized loop serially), so forces are summed in
+the canonical pair order whatever the thread count. One launch of
+:func:`fire_run` runs up to ``steps`` iterations, rebuilding the neighbour list
+in-kernel when two grains together have moved more than the skin; it returns when the relaxation
+stops, when a capacity must grow (Python reallocates and calls again), or when
+the batch is done.
+"""
+
+import taichi as ti
+
+from . import laws as L
+
+F1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
+F2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
+I1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
+I2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
+I3 = ti.types.ndarray(dtype=ti.i32, ndim=3)
+OUT = ti.types.vector(12, ti.f64)
+
+
+@ti.kernel
+def set_grain(G: F2, GI: I2, ctl: F1, i: ti.i32, px: ti.f64, py: ti.f64, r: ti.f64, m: ti.f64):
+    for c in range(G.shape[1]):
+        G[i, c] = 0.0
+    for c in range(GI.shape[1]):
+        GI[i, c] = 0
+    G[i, L.C_X] = px
+    G[i, L.C_Y] = py
+    G[i, L.C_RAD] = r
+    G[i, L.C_MASS] = m
+    G[i, L.C_IM] = 1.0 / m
+    G[i, L.C_II] = 1.0 / (0.5 * m * r * r)
+    G[i, L.C_IR] = 1.0 / r
+    ctl[L.P_CELL] = ti.max(ctl[L.P_CELL], 2.0 * r + ctl[L.P_SKIN])
+
+
+@ti.kernel
+def fire_run(
+    G: F2,
+    GI: I2,
+    PI: I3,
+    PT: F2,
+    PS: I2,
+    CL: I2,
+    ctl: F1,
+    ist: I1,
+    n: ti.i32,
+    steps: ti.i32,
+    fresh: ti.i32,
+) -> OUT:
+    """FIRE 2.0 with rotations; up to ``steps`` iterations of this relaxation.
+
+    ``fresh = 1`` starts a relaxation: velocities, pending increments and the FIRE
+    state are reset and the neighbour list is rebuilt, so the outcome depends only
+    on the state at the start. One iteration: evaluate forces at the current
+    positions (consuming dx, dth into the springs), test convergence, FIRE
+    bookkeeping (P = F.v + tau omega over free grains; velocity mixing with the
+    generalised norms |v|^2 = v^2 + (omega r)^2, |F|^2 = F^2 + (tau/r)^2),
+    semi-implicit Euler move with a per-iteration cap ``dmax`` on |dx| and r|dtheta|.
+
+    Returns (status, iterations, max_force, max_torque, slips, made, broken,
+    L.energy, rebuilds, need, newly_fixed, dt).
+    """
+    status = L.ST_RUNNING
+    g = ctl[L.P_G]
+    tol2 = ctl[L.P_TOL] * ctl[L.P_TOL]
+    dtmax = ctl[L.P_DTMAX]
+    dtmin = ctl[L.P_DTMIN]
+    finc = ctl[L.P_FINC]
+    fdec = ctl[L.P_FDEC]
+    alpha0 = ctl[L.P_ALPHA0]
+    falpha = ctl[L.P_FALPHA]
+    dmax = ctl[L.P_DMAX]
+    ndelay = ti.cast(ctl[L.P_NDELAY], ti.i64)
+    nnegmax = ti.cast(ctl[L.P_NNEG], ti.i64)
+    maxit = ti.cast(ctl[L.P_MAXIT], ti.i64)
+    skin = ctl[L.P_SKIN]
+    ti.loop_config(serialize=True)
+    for step in range(steps):
+        if step == 0 and fresh == 1:
+            for i in range(n):
+                G[i, L.C_VX] = 0.0
+                G[i, L.C_VY] = 0.0
+                G[i, L.C_OM] = 0.0
+                G[i, L.C_DX] = 0.0
+                G[i, L.C_DY] = 0.0
+                G[i, L.C_DTH] = 0.0
+            ctl[L.S_DT] = ctl[L.P_DT0]
+            ctl[L.S_ALPHA] = alpha0
+            ctl[L.S_FMAX] = 0.0
+            ctl[L.S_TMAX] = 0.0
+            ctl[L.S_P] = 0.0
+            for k in range(L.N_IST):
+                if k != L.I_BUF and k != L.I_NPAIR and k != L.I_NBUILT:  # these persist
+                    ist[k] = 0
+            ist[L.I_PENDING] = 1
+            L.floor_pass(G, GI, ctl, ist, n)  # later evaluations: fused into the move
+        if ist[L.I_PENDING] == 1:
+            status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
+            if status != L.ST_RUNNING:
+                break
+        L.pair_pass(G, PI, PT, ctl, ist)
+        fmax2 = 0.0
+        tmax2 = 0.0
+        power = 0.0
+        vv = 0.0
+        ff = 0.0
+        for i in range(n):
+            if GI[i, L.J_FIXED] == 0:
+                imass = G[i, L.C_IM]
+                ir = G[i, L.C_IR]
+                fx = G[i, L.C_FX]
+                fy = G[i, L.C_FY]
+                tq = G[i, L.C_TQ]
+                f2 = fx * fx + fy * fy
+                t2 = tq * tq * ir * ir
+                fmax2 = ti.max(fmax2, f2 * imass * imass)
+                tmax2 = ti.max(tmax2, t2 * imass * imass)
+                om = G[i, L.C_OM]
+                power += fx * G[i, L.C_VX] + fy * G[i, L.C_VY] + tq * om
+                vv += G[i, L.C_VX] ** 2 + G[i, L.C_VY] ** 2 + (om * G[i, L.C_RAD]) ** 2
+                ff += f2 + t2
+        ig = 1.0 / g
+        ctl[L.S_FMAX] = ti.sqrt(fmax2) * ig
+        ctl[L.S_TMAX] = ti.sqrt(tmax2) * ig
+        ctl[L.S_P] = power
+        it = ist[L.I_ITER]
+        if not (ff < 1e300 and power == power):
+            status = L.ST_NAN
+            break
+        gg = g * g
+        if fmax2 < tol2 * gg and tmax2 < tol2 * gg:
+            status = L.ST_CONVERGED
+            break
+        if it >= maxit:
+            status = L.ST_MAXIT
+            break
+        dt = ctl[L.S_DT]
+        alpha = ctl[L.S_ALPHA]
+        back = 0
+        if power > 0.0:
+            ist[L.I_POS] += 1
+            ist[L.I_NEG] = 0
+            if ist[L.I_POS] > ndelay:
+                dt = ti.min(dt * finc, dtmax)
+                alpha *= falpha
+        else:
+            ist[L.I_POS] = 0
+            ist[L.I_NEG] += 1
+            if ist[L.I_NEG] > nnegmax:
+                status = L.ST_STALLED
+                break
+            if it >= ndelay:
+                if dt * fdec >= dtmin:
+                    dt *= fdec
+                else:
+                    ist[L.I_DTMIN] += 1
+                    if ist[L.I_DTMIN] > nnegmax:
+                        status = L.ST_DTMIN
+                        break
+                alpha = alpha0
+            back = 1
+        ctl[L.S_DT] = dt
+        ctl[L.S_ALPHA] = alpha
+        c1 = 1.0
+        c2 = 0.0
+        if back == 0 and ff > 0.0:
+            c1 = 1.0 - alpha
+            c2 = alpha * ti.sqrt(vv / ff)
+        m1 = 0.0  # the two largest squared displacements since the last L.rebuild
+        m2 = 0.0
+        cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
+        for i in range(n):
+            if GI[i, L.J_FIXED] == 0:
+                r = G[i, L.C_RAD]
+                vx = G[i, L.C_VX]
+                vy = G[i, L.C_VY]
+                om = G[i, L.C_OM]
+                bx = 0.0
+                by = 0.0
+                bt = 0.0
+                if back == 1:
+                    bx = -0.5 * dt * vx
+                    by = -0.5 * dt * vy
+                    bt = -0.5 * dt * om
+                    vx = 0.0
+                    vy = 0.0
+                    om = 0.0
+                fx = G[i, L.C_FX]
+                fy = G[i, L.C_FY]
+                tq = G[i, L.C_TQ]
+                vx = c1 * (vx + dt * fx * G[i, L.C_IM]) + c2 * fx
+                vy = c1 * (vy + dt * fy * G[i, L.C_IM]) + c2 * fy
+                ir = G[i, L.C_IR]
+                om = c1 * (om + dt * tq * G[i, L.C_II]) + c2 * tq * ir * ir
+                s2 = (vx * vx + vy * vy) * dt * dt
+                if s2 > dmax * dmax:
+                    sc = dmax / ti.sqrt(s2)
+                    vx *= sc
+                    vy *= sc
+                s = dt * ti.abs(om) * r
+                if s > dmax:
+                    om *= dmax / s
+                ddx = bx + dt * vx
+                ddy = by + dt * vy
+                ddt = bt + dt * om
+                x = G[i, L.C_X] + ddx
+                y = G[i, L.C_Y] + ddy
+                G[i, L.C_X] = x
+                G[i, L.C_Y] = y
+                G[i, L.C_TH] += ddt
+                G[i, L.C_DX] = ddx
+                G[i, L.C_DY] = ddy
+                G[i, L.C_DTH] = ddt
+                G[i, L.C_VX] = vx
+                G[i, L.C_VY] = vy
+                G[i, L.C_OM] = om
+                ex = x - G[i, L.C_RX]
+                ey = y - G[i, L.C_RY]
+                e2 = ex * ex + ey * ey
+                if e2 > m2:
+                    if e2 > m1:
+                        m2 = m1
+                        m1 = e2
+                    else:
+                        m2 = e2
+            # start the next evaluation: gravity and floor at the new position
+            cnt += L.floor_one(G, GI, ctl, i)
+        ist[L.I_SLIPS] += cnt[0]
+        ist[L.I_MADE] += cnt[1]
+        ist[L.I_BROKEN] += cnt[2]
+        ist[L.I_ITER] = it + 1
+        # a pair left out of the list (d > r_i + r_j + skin when it was built) can only
+        # touch once two grains together moved more than the skin
+        if ti.sqrt(m1) + ti.sqrt(m2) > skin:
+            ist[L.I_PENDING] = 1
+    if status != L.ST_RUNNING and status <= L.ST_DTMIN:
+        ctl[L.S_ENERGY] = L.energy(G, GI, PI, PT, ctl, ist, n)
+        if status == L.ST_CONVERGED and ctl[L.P_FIXFLOOR] > 0.5:
+            c = 0
+            for i in range(n):
+                if GI[i, L.J_FIXED] == 0 and G[i, L.C_RAD] - G[i, L.C_Y] > 0.0:
+                    GI[i, L.J_FIXED] = 1
+                    GI[i, L.J_TFT] = 0
+                    G[i, L.C_TF] = 0.0
+                    G[i, L.C_VX] = 0.0
+                    G[i, L.C_VY] = 0.0
+                    G[i, L.C_OM] = 0.0
+                    c += 1
+            ist[L.I_FIXED_NEW] = c
+    return OUT(
+        status,
+        ist[L.I_ITER],
+        ctl[L.S_FMAX],
+        ctl[L.S_TMAX],
+        ist[L.I_SLIPS],
+        ist[L.I_MADE],
+        ist[L.I_BROKEN],
+        ctl[L.S_ENERGY],
+        ist[L.I_REBUILDS],
+        ist[L.I_NEED],
+        ist[L.I_FIXED_NEW],
+        ctl[L.S_DT],
+    )
+
+
+@ti.kernel
+def rebuild_now(
+    G: F2, GI: I2, PI: I3, PT: F2, PS: I2, CL: I2, ctl: F1, ist: I1, n: ti.i32
+) -> ti.types.vector(2, ti.i64):
+    """Rebuild the neighbour list now; returns (status, need)."""
+    status = L.ST_RUNNING
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
+    return ti.types.vector(2, ti.i64)(status, ist[L.I_NEED])
+
+
+@ti.kernel
+def displace(G: F2, GI: I2, PI: I3, PT: F2, D: F2, ctl: F1, ist: I1, n: ti.i32):
+    """Move grains by D[i] = (dx, dy, dtheta) and evaluate forces once (loads springs)."""
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        for i in range(n):
+            G[i, L.C_X] += D[i, 0]
+            G[i, L.C_Y] += D[i, 1]
+            G[i, L.C_TH] += D[i, 2]
+            G[i, L.C_DX] = D[i, 0]
+            G[i, L.C_DY] = D[i, 1]
+            G[i, L.C_DTH] = D[i, 2]
+        L.floor_pass(G, GI, ctl, ist, n)
+        L.pair_pass(G, PI, PT, ctl, ist)
+        for i in range(n):
+            G[i, L.C_DX] = 0.0
+            G[i, L.C_DY] = 0.0
+            G[i, L.C_DTH] = 0.0
+
+
+@ti.kernel
+def eval_state(
+    G: F2, GI: I2, PI: I3, PT: F2, ctl: F1, ist: I1, n: ti.i32, OP: F2, OG: F2
+) -> ti.f64:
+    """Forces of the current state, no spring touched; returns the L.energy.
+
+    OP[k] = (fx, fy, overlap): full force on pi[k] from pj[k] (zero unless overlap > 0).
+    OG[i] = (floor fx, floor fy, floor overlap, net fx, net fy, net torque); the floor
+    force of a fixed grain is left out of OG (the engine reports its reaction).
+    """
+    kn = ctl[L.P_KN]
+    kt = ctl[L.P_KT]
+    knf = ctl[L.P_KNF]
+    ktf = ctl[L.P_KTF]
+    g = ctl[L.P_G]
+    roll = ctl[L.P_ROLL]
+    b = ti.cast(ist[L.I_BUF], ti.i32)
+    npair = ti.cast(ist[L.I_NPAIR], ti.i32)
+    e = 0.0
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        for i in range(n):
+            r = G[i, L.C_RAD]
+            fo = r - G[i, L.C_Y]
+            OG[i, 0] = 0.0
+            OG[i, 1] = 0.0
+            OG[i, 2] = fo
+            OG[i, 3] = 0.0
+            OG[i, 4] = -G[i, L.C_MASS] * g
+            OG[i, 5] = 0.0
+            if GI[i, L.J_FIXED] == 0 and fo > 0.0:
+                t = G[i, L.C_TF] if GI[i, L.J_TFT] != 0 else 0.0
+                OG[i, 0] = -ktf * t
+                OG[i, 1] = knf * fo
+                OG[i, 3] += OG[i, 0]
+                OG[i, 4] += OG[i, 1]
+                OG[i, 5] += roll * r * OG[i, 0]
+        for k in range(npair):
+            i = PI[b, k, 0]
+            j = PI[b, k, 1]
+            ex = G[j, L.C_X] - G[i, L.C_X]
+            ey = G[j, L.C_Y] - G[i, L.C_Y]
+            dist = ti.sqrt(ex * ex + ey * ey)
+            ri = G[i, L.C_RAD]
+            rj = G[j, L.C_RAD]
+            delta = ri + rj - dist
+            OP[k, 0] = 0.0
+            OP[k, 1] = 0.0
+            OP[k, 2] = delta
+            if delta > 0.0 and dist > 0.0:
+                nx = ex / dist
+                ny = ey / dist
+                t = PT[b, k] if PI[b, k, 2] != 0 else 0.0
+                fn = kn * delta
+                ft = kt * t
+                fx = -fn * nx - ft * ny
+                fy = -fn * ny + ft * nx
+                OP[k, 0] = fx
+                OP[k, 1] = fy
+                OG[i, 3] += fx
+                OG[i, 4] += fy
+                OG[j, 3] -= fx
+                OG[j, 4] -= fy
+                OG[i, 5] += ri * ft
+                OG[j, 5] += rj * ft
+        e = L.energy(G, GI, PI, PT, ctl, ist, n)
+    return e
