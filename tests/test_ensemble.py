@@ -343,11 +343,72 @@ def test_streaming_aggregation_equals_all_piles_at_once(tmp_path):
                 var = np.nanvar(stack, axis=0, ddof=1)
             np.testing.assert_allclose(point.mean(key), mean, rtol=1e-12, atol=1e-12 * scale)
             np.testing.assert_allclose(point.var(key), var, rtol=1e-12, atol=1e-12 * scale**2)
+        stack = np.array([m["stress"] for m in measured])  # kept with covariances
+        c = point.cov("stress")
+        for iy, ix in ((0, c.shape[1] // 2), (1, c.shape[1] // 2 + 1)):
+            np.testing.assert_allclose(
+                c[iy, ix], np.cov(stack[:, iy, ix].T), rtol=1e-10, atol=1e-12 * scale**2
+            )
         seeds = point.per_pile("seed")
         assert sorted(seeds.tolist()) == [0, 1, 2, 3, 4]
         tan = point.per_pile("tan_phi")
         np.testing.assert_allclose(point.mean("tan_phi"), tan.mean(), rtol=1e-12)
     assert s.select(mu=0.1)[0].params.model.mu == 0.1
+
+
+def test_summary_fields_equal_the_analysis_over_all_piles(tmp_path):
+    from taichipile import analysis as an
+    from taichipile.ensemble.measures import stress_grid
+
+    camp = _camp(n=40, seeds=6, mus="1")
+    root = tmp_path / "f"
+    tasks = _offline_campaign(root, camp, grow_now=list(range(6)))
+    ens.aggregate(root)
+    (pt,) = ens.Summary(root / "summary.h5").points
+    piles = [tp.load(root / t.recording) for t in tasks]
+    sf = an.stress_field(piles, grid=stress_grid(piles[0].params))
+    mine = pt.stress()
+    for k in ("sxx", "sxz", "szz", "P", "R", "psi", "Y", "coverage", "z"):
+        np.testing.assert_allclose(mine[k], getattr(sf, k), rtol=1e-10, atol=1e-14, err_msg=k)
+    assert mine["phi"] == pytest.approx(sf.phi, rel=1e-12)
+    assert mine["density"] == pytest.approx(sf.density, rel=1e-12)
+    # linear components: standard error = the jackknife exactly; non-linear: to first order
+    for k in ("sxx", "szz", "P"):
+        np.testing.assert_allclose(mine[k + "_err"], getattr(sf, k + "_err"), rtol=1e-8, atol=1e-14)
+    ok = sf.coverage > 0.5
+    for k in ("R", "psi"):
+        a, b = mine[k + "_err"][ok], getattr(sf, k + "_err")[ok]
+        good = np.isfinite(a) & np.isfinite(b) & (b > 0)
+        assert good.sum() > 10 and np.median(np.abs(np.log(a[good] / b[good]))) < 0.2, k
+    fold = pt.stress(folded=True)
+    sff = sf.folded()
+    nx = len(sf.x) // 2
+    for k in ("sxx", "sxz", "szz", "psi", "coverage"):
+        np.testing.assert_allclose(fold[k], getattr(sff, k)[:, nx:], rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(fold["sxx_err"], sff.sxx_err[:, nx:], rtol=1e-8, atol=1e-14)
+    # base pressure and its folded profile, on the cells both have
+    bp = an.base_pressure(piles)
+    b = pt.base_pressure()
+    at = np.searchsorted(b["x"], bp.x)
+    np.testing.assert_allclose(b["p"][at], bp.p, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(b["err"][at], bp.err, rtol=1e-10, atol=1e-15)
+    assert np.all(b["p"][np.setdiff1d(np.arange(len(b["x"])), at)] == 0)
+    xf, pf, ef = bp.folded()
+    bf = pt.base_pressure(folded=True)
+    np.testing.assert_allclose(bf["p"][: len(xf)], pf, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(bf["err"][: len(xf)], ef, rtol=1e-10, atol=1e-15)
+    # roughness: W(n), its error and L(n) on the states the analysis fits
+    rg = an.roughness(piles)
+    mr = pt.roughness()
+    at = np.searchsorted(mr["n"], rg.n)
+    np.testing.assert_allclose(mr["W"][at], rg.W, rtol=1e-12)
+    np.testing.assert_allclose(mr["L"][at], rg.L, rtol=1e-12)
+    np.testing.assert_allclose(mr["W_err"][at], rg.W_err, rtol=1e-10)
+    np.testing.assert_array_equal(mr["count"][at], rg.count)
+    rep = an.angle_of_repose(piles)
+    assert pt.mean("tan_phi") == pytest.approx(np.mean([r.tan for r in rep.per_pile]), rel=1e-12)
+    assert pt.mean("phi") == pytest.approx(rep.value, rel=1e-12)
+    assert pt.sem("phi") == pytest.approx(rep.err, rel=1e-10)
 
 
 def test_corrupted_recording_reported_and_skipped(tmp_path):
@@ -420,3 +481,4 @@ def test_real_piles_campaign_equals_plain_loop_and_survives_a_kill(client, tmp_p
         assert_same_recording(tmp_path / "c" / res.index.tasks[name].recording, path)
         assert_same_recording(tmp_path / "k" / killed.index.tasks[name].recording, path)
     assert {t.arch for t in res.index.tasks.values()} <= {"x64", "arm64"}
+    assert {t.threads for t in res.index.tasks.values()} == {1}  # one Taichi thread per worker

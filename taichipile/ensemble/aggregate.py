@@ -81,8 +81,9 @@ def _split(measured: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, n
 class _Point:
     """One point's state during an aggregation (loaded from the old summary if any)."""
 
-    def __init__(self, name: str, old: h5py.Group | None):
+    def __init__(self, name: str, old: h5py.Group | None, cov: tuple[str, ...] = ()):
         self.name = name
+        self.cov = cov
         self.acc = Accumulator()
         self.grid: dict[str, np.ndarray] = {}
         self.keys: list[str] | None = None
@@ -110,7 +111,7 @@ class _Point:
         for k, v in grid.items():
             if k in self.grid and not np.array_equal(v, self.grid[k]):
                 raise MeasureError(f"grid/{k} differs from the other piles of this point")
-        self.acc.add_many(values)  # checks shapes and finiteness before adding anything
+        self.acc.add_many(values, cov=self.cov)  # checks everything before adding anything
         self.keys = keys
         self.grid.update(grid)
         self.piles["name"].append(name)
@@ -188,7 +189,7 @@ def aggregate(
             for point in sorted(by_point):
                 names = sorted(by_point[point])
                 og = old["points"][point] if old is not None and point in old["points"] else None
-                pt = _Point(point, og)
+                pt = _Point(point, og, tuple(getattr(fn, "covariant", ())))
                 done = pt.included
                 for name in names:
                     t = index.tasks[name]
@@ -275,8 +276,102 @@ class PointSummary:
     def count(self, name: str) -> np.ndarray:
         return self._acc(name).count(name)
 
+    def cov(self, name: str) -> np.ndarray:
+        return self._acc(name).cov(name)
+
     def grid(self, name: str) -> np.ndarray:
         return self._read(f"grid/{name}")
+
+    # ------------------------------------------------------------- for the figures
+    def base_pressure(self, folded: bool = False) -> dict[str, np.ndarray]:
+        """x (cell centres), p (mean normalised pressure), err (standard error), count;
+        ``folded``: the mirror-averaged profile on x >= 0 (the dip's input)."""
+        name = "base_pressure_folded" if folded else "base_pressure"
+        acc = self._acc(name)
+        return {
+            "x": self.grid("base_x_folded" if folded else "base_x"),
+            "p": acc.mean(name),
+            "err": acc.sem(name),
+            "count": acc.count(name),
+        }
+
+    def roughness(self) -> dict[str, np.ndarray]:
+        """W(L) per growth state n: n, L (mean), W (mean), W_err (standard error), count."""
+        aw, al = self._acc("roughness_W"), self._acc("roughness_L")
+        return {
+            "n": self.grid("roughness_n"),
+            "L": al.mean("roughness_L"),
+            "W": aw.mean("roughness_W"),
+            "W_err": aw.sem("roughness_W"),
+            "count": aw.count("roughness_W"),
+        }
+
+    def stress(self, folded: bool = False) -> dict[str, Any]:
+        """The mean stress field and what follows from it, as ``an.stress_field`` gives
+        it for all the piles at once: x, y, z = H - y (H the mean apex height), sxx, sxz
+        (symmetric part), szz, asym, P, R, psi, Y from the mean tensor, with phi the mean
+        angle of repose; ``*_err``: standard errors, propagated linearly through the
+        component covariances to P, R, psi and Y (the delta method; the analysis uses
+        the jackknife, which agrees to first order); coverage; density (mean triangle
+        density); n_piles. ``folded``: the mirror-averaged field on x >= 0."""
+        from ..analysis import invariants
+
+        name = "stress_folded" if folded else "stress"
+        acc = self._acc(name)
+        m = acc.mean(name)
+        n = acc.count(name)[..., None, None]
+        c = acc.cov(name) / np.maximum(n, 1)  # covariance of the mean
+        phi = float(self.mean("phi"))
+        sxx, sxz, szx, szz = (m[..., k] for k in range(4))
+        sym = 0.5 * (sxz + szx)
+        P, R, psi, Y = invariants(sxx, sym, szz, phi)
+        a = 0.5 * (szz - sxx)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            J = {
+                "sxx": np.stack([np.ones_like(a), 0 * a, 0 * a, 0 * a], -1),
+                "sxz": np.stack([0 * a, 0.5 + 0 * a, 0.5 + 0 * a, 0 * a], -1),
+                "szz": np.stack([0 * a, 0 * a, 0 * a, np.ones_like(a)], -1),
+                "P": np.stack([0.5 + 0 * a, 0 * a, 0 * a, 0.5 + 0 * a], -1),
+                "R": np.stack([-a, sym, sym, a], -1) / (2 * R[..., None]),
+                "psi": np.stack([sym, a, a, -sym], -1) / (4 * R[..., None] ** 2),
+            }
+            dR, dP = J["R"], J["P"]
+            J["Y"] = (dR * P[..., None] - R[..., None] * dP) / (P[..., None] ** 2 * np.sin(phi))
+            errs = {
+                f"{k}_err": np.sqrt(np.einsum("...i,...ij,...j->...", v, c, v))
+                for k, v in J.items()
+            }
+        x = self.grid("stress_x")
+        if folded:
+            x = x[len(x) // 2 :]
+        y = self.grid("stress_y")
+        cov_name = "stress_coverage"
+        coverage = self.mean(cov_name)
+        if folded:
+            k = coverage.shape[1] // 2
+            coverage = 0.5 * (coverage + coverage[:, ::-1])[:, k:]
+        H = float(self.mean("apex_height"))
+        return {
+            "x": x,
+            "y": y,
+            "z": H - y,
+            "apex_height": H,
+            "phi": phi,
+            "tan_phi": float(np.tan(phi)),
+            "density": float(self.mean("density")),
+            "g": self.params.model.g,
+            "n_piles": self.n_piles,
+            "sxx": sxx,
+            "sxz": sym,
+            "szz": szz,
+            "asym": 0.5 * (sxz - szx),
+            "P": P,
+            "R": R,
+            "psi": psi,
+            "Y": Y,
+            "coverage": coverage,
+            **errs,
+        }
 
     def per_pile(self, name: str) -> np.ndarray:
         """A scalar measure (or 'name', 'seed') for every included pile, in order."""

@@ -25,7 +25,8 @@ TOML form (``tomllib``)::
     seeds = 16
 
 Piles are named from their parameters: ``<label>-<hash>-s<seed>`` where the label
-lists the parameters that differ from the defaults (``mu0.1_n200``) and the hash is
+lists the parameters that differ from the defaults (``mu0.1_n200``; checkpoint_every,
+which does not change the pile, is left out of the label) and the hash is
 that of the full parameter set without the seed, so two grids that reach the same
 parameters name the same pile, and a change of defaults never mixes piles.
 """
@@ -46,6 +47,7 @@ from ..params import Params
 
 TOP_KEYS = ("name", "description", "seeds", "seed_start", "base", "grid")
 GRID_KEYS = ("seeds", "seed_start")
+LABEL_SKIP = ("checkpoint_every",)  # left out of names' labels (still in their hash)
 
 
 class CampaignError(ValueError):
@@ -112,7 +114,7 @@ def point_name(params: Params) -> str:
     """Deterministic name of a parameter point (everything but the seed)."""
     p = params.replace(seed=0)
     digest = hashlib.sha1(p.to_json().encode()).hexdigest()[:8]
-    over = point_overrides(p)
+    over = {k: v for k, v in point_overrides(p).items() if k not in LABEL_SKIP}
     label = "_".join(f"{k.replace('_', '')}{_fmt(v)}" for k, v in sorted(over.items()))
     if len(label) > 80:
         label = label[:80]

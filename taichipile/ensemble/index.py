@@ -56,6 +56,7 @@ class TaskRecord:
     finished: float | None = None
     n_done: int | None = None  # grains in the recording when last seen
     arch: str | None = None  # the Taichi backend that actually started for the last attempt
+    threads: int | None = None  # its CPU threads
 
     @classmethod
     def from_task(cls, t: Task) -> TaskRecord:

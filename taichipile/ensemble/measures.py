@@ -1,39 +1,45 @@
 """Per-pile measurements that the aggregation averages: ``pile_measures(pile) -> dict``.
 
-PLACEHOLDER: simple numpy stand-ins, to be switched to ``taichipile.analysis``
-(``an.angle_of_repose``, ``an.base_pressure``, ``an.stress_field``, ``an.roughness``)
-once that module lands on main. The aggregation only relies on the contract below, so
-the switch changes this file and :data:`MEASURES_ID` only (a summary built with another
-id is rebuilt from scratch).
+Everything is measured by :mod:`taichipile.analysis` (definitions in docs/analysis.md);
+this module only puts each pile's results on grids that are fixed per parameter point,
+so that running means over piles are the ensemble means the analysis would compute
+over all piles at once.
 
-Contract of a measure function ``f(pile) -> dict[str, np.ndarray | float]``:
+Contract of a measure function ``f(pile) -> dict[str, np.ndarray | float]`` (any
+function can replace :func:`pile_measures`: ``aggregate(..., measures=f)``):
 
 * every value is a float or an array whose shape depends only on the pile's parameter
   point (not on the pile): all piles of a point are on the same grids;
 * a key ``"grid/<name>"`` is a coordinate array, the same for every pile of a point
   (stored once; the aggregation refuses a pile whose grid differs);
-* NaN marks a missing element (a grid cell a pile does not reach); it is not averaged;
-* a pile the function cannot measure raises (``MeasureError``): it is reported and
-  skipped, never averaged in.
+* NaN marks a missing element (a state too small for a fit): it is not averaged;
+* ``f.covariant`` (optional): names whose last axis holds components whose covariances
+  the accumulator keeps (for errors of non-linear functions of the mean);
+* a pile that cannot be measured raises: it is reported and skipped, never averaged in.
 
-The placeholder's grids, sized from the parameters alone (N, the radii and an estimate
-of the slope from the paper's Pade law, with a wide margin):
+What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y):
 
-* ``base_pressure``: symmetric cells of width 4 (centre cell [-2, 2]); in each, the sum
-  of the magnitudes of the floor forces on the grains in the cell divided by the width,
-  normalised by M g / (2 x_max), x_max = max |x_i| + r_i (the spread from the insertion
-  axis x = 0); ``grid/base_x``: cell centres;
-* ``stress_xx, stress_xz, stress_zz``: contact stress on 2.4 x 2.4 plaquettes in apex
-  coordinates (x from the axis, z = H - y down from the top of the pile, compression
-  positive): sigma = -(1/A) sum f (x) b over contacts whose contact point lies in the
-  plaquette (b the branch vector from the grain to its partner, or to the floor contact
-  point); ``grid/stress_x``, ``grid/stress_z``: plaquette centres;
-* ``roughness_W``: the rms height of the surface grains about a straight line fitted
-  to each flank, over the growth snapshots, binned by the surface half-width L on a
-  fixed logarithmic grid (``grid/roughness_L``, bin centres); NaN in bins no snapshot
-  reached;
-* ``tan_phi``: slope of one straight line fitted to the tops of the surface grains of
-  both flanks (middle 70 % of each flank); ``x_max``, ``height``: scalars.
+* scalars ``tan_phi``, ``phi`` [rad], ``apex_height`` (``an.angle_of_repose``: triangle
+  fit), ``slope_left``, ``slope_right``, ``residual_rms``; ``x_max``, ``base_total``
+  (sum F / M g), ``excluded`` (``an.base_pressure``); ``density`` = M / (H^2 / tan phi)
+  (the 'triangle' density of ``an.stress_field``); ``n`` grains;
+* ``base_pressure`` on cells of width 4 centred at x = 4k, k = -K..K (``grid/base_x``),
+  the pile's normalised profile (``an.base_pressure(pile).per_pile[0]``, zero outside
+  it); ``base_pressure_folded``: (p_k + p_-k)/2 for k >= 0 (``grid/base_x_folded``),
+  averaged per pile so that its standard error is the analysis' folded error;
+* ``stress`` (ny, ncol, 4): ``an.plaquette_stress`` on the floor-anchored grid
+  (``grid/stress_x`` column centres, ``grid/stress_y`` row centres above the floor), in
+  the paper's frame, components (s_xx, s_xz, s_zx, s_zz), with covariances;
+  ``stress_folded`` (ny, nx+1, 4): each pile averaged with its mirror image (s_xx, s_zz
+  even, s_xz odd), columns x >= 0, with covariances; ``stress_coverage`` (ny, ncol): 1
+  where the plaquette centre lies inside the pile's fitted triangle;
+* ``roughness_W``, ``roughness_L`` on the growth states n = snapshot_every,
+  2 snapshot_every, ..., N (``grid/roughness_n``): ``an.surface_width`` of each
+  snapshot; NaN for states too small for a triangle fit.
+
+The grids are sized from the parameters alone (N, the radii and a slope estimate from
+the paper's Pade law, with a wide margin); a pile reaching past them raises
+:class:`MeasureError` rather than losing part of its base or stress.
 """
 
 from __future__ import annotations
@@ -42,24 +48,37 @@ import math
 
 import numpy as np
 
+from .. import analysis as an
+from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
 
-MEASURES_ID = "taichipile.ensemble.measures:pile_measures/placeholder-1"
-BASE_CELL = 4.0
-PLAQUETTE = 2.4
-ROUGHNESS_BINS = 12
+MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-1"
+BASE_CELL = 4.0  # an.base_pressure's default cell
+PLAQUETTE = an.SIDE  # 2.4
+SCALARS = (
+    "tan_phi",
+    "phi",
+    "apex_height",
+    "slope_left",
+    "slope_right",
+    "residual_rms",
+    "x_max",
+    "base_total",
+    "excluded",
+    "density",
+    "n",
+)
 
 
 class MeasureError(ValueError):
-    """A pile that this measurement cannot be made on (too small, not finite, off-grid)."""
+    """A pile that these measurements cannot be made on (too small, off the grids)."""
 
 
 def _tan_estimate(mu: float) -> float:
     """Rough slope from the paper's Pade law (C1 = 2.5, phi_max = 24 deg), for grid sizes."""
     c1, tmax = 2.5, math.tan(math.radians(24.0))
-    t = c1 * mu / (1.0 + c1 * mu / tmax)
-    return max(t, 0.01)
+    return max(c1 * mu / (1.0 + c1 * mu / tmax), 0.01)
 
 
 def grid_extent(params: Params) -> tuple[float, float]:
@@ -73,144 +92,101 @@ def grid_extent(params: Params) -> tuple[float, float]:
     return half, height
 
 
-def grids(params: Params) -> dict[str, np.ndarray]:
-    """The edges of the fixed grids of a parameter point (depend on params only)."""
+def base_cells(params: Params) -> int:
+    """K: the base-pressure grid has cells k = -K..K."""
+    return math.ceil(grid_extent(params)[0] / BASE_CELL)
+
+
+def stress_grid(params: Params) -> an.Grid:
     half, height = grid_extent(params)
-    k = math.ceil(max(half - BASE_CELL / 2, 0) / BASE_CELL)
-    base = BASE_CELL * (np.arange(-k - 1, k + 1) + 0.5)  # edges, centre cell [-2, 2]
-    kx = math.ceil(max(half - PLAQUETTE / 2, 0) / PLAQUETTE)
-    sx = PLAQUETTE * (np.arange(-kx - 1, kx + 1) + 0.5)
-    sz = PLAQUETTE * np.arange(0, math.ceil(height / PLAQUETTE) + 1)
-    lo = 2.0 * params.model.radius_large
-    rl = np.geomspace(lo, max(half, 2 * lo), ROUGHNESS_BINS + 1)
-    return {"base": base, "stress_x": sx, "stress_z": sz, "roughness_L": rl}
+    return an.Grid(PLAQUETTE, math.ceil(half / PLAQUETTE), math.ceil(height / PLAQUETTE))
 
 
-def _centres(edges: np.ndarray) -> np.ndarray:
-    return 0.5 * (edges[1:] + edges[:-1])
-
-
-def surface_grains(x: np.ndarray, r: np.ndarray, width: float) -> np.ndarray:
-    """Indices of the grains whose top is highest in each column of ``width``."""
-    top = x[:, 1] + r
-    col = np.floor(x[:, 0] / width).astype(np.int64)
-    order = np.lexsort((-top, col))
-    first = np.ones(len(order), bool)
-    first[1:] = col[order][1:] != col[order][:-1]
-    return order[first]
-
-
-def _flank_points(x: np.ndarray, r: np.ndarray, width: float):
-    s = surface_grains(x, r, width)
-    xs, top = x[s, 0], x[s, 1] + r[s]
-    w = np.max(np.abs(xs)) if len(xs) else 0.0
-    keep = (np.abs(xs) > 0.15 * w) & (np.abs(xs) < 0.85 * w)
-    return xs[keep], top[keep], w
-
-
-def tan_phi(x: np.ndarray, r: np.ndarray, width: float = 2.0) -> float:
-    """Slope of top = a - t |x| over the middle of both flanks (placeholder fit)."""
-    xs, top, _ = _flank_points(x, r, width)
-    if len(xs) < 4:
-        raise MeasureError(f"tan_phi: only {len(xs)} surface grains on the flanks (need 4)")
-    a = np.column_stack([np.ones_like(xs), -np.abs(xs)])
-    coef, *_ = np.linalg.lstsq(a, top, rcond=None)
-    return float(coef[1])
-
-
-def _roughness(x: np.ndarray, r: np.ndarray, width: float) -> tuple[float, float] | None:
-    """(L, W) of one surface: half-width and rms residual about a line on each flank."""
-    xs, top, w = _flank_points(x, r, width)
-    res = []
-    for side in (xs > 0, xs < 0):
-        if side.sum() < 3:
-            return None
-        c = np.polyfit(xs[side], top[side], 1)
-        res.append(top[side] - np.polyval(c, xs[side]))
-    return w, float(np.sqrt(np.mean(np.concatenate(res) ** 2)))
-
-
-def _bin(values: np.ndarray, coords: np.ndarray, edges: np.ndarray, what: str) -> np.ndarray:
-    k = np.searchsorted(edges, coords, side="right") - 1
-    if len(k) and (k.min() < 0 or k.max() >= len(edges) - 1):
-        bad = coords[(k < 0) | (k >= len(edges) - 1)][0]
-        raise MeasureError(
-            f"{what}: a contribution at {bad:.3g} lies outside the fixed grid "
-            f"[{edges[0]:.3g}, {edges[-1]:.3g}] of this parameter point"
-        )
-    out = np.zeros(len(edges) - 1)
-    np.add.at(out, k, values)
-    return out
+def growth_states(params: Params) -> np.ndarray:
+    """Grain counts of the snapshots growth records (every snapshot_every, and N)."""
+    g = params.growth
+    ns = list(range(g.snapshot_every, g.n + 1, g.snapshot_every))
+    if not ns or ns[-1] != g.n:
+        ns.append(g.n)
+    return np.array(ns, dtype=np.int64)
 
 
 def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
-    """The per-pile quantities the ensemble averages (PLACEHOLDER; see the module doc)."""
+    """The per-pile quantities the ensemble averages (see the module docstring)."""
     p = pile.params
-    if pile.n < 8:
-        raise MeasureError(f"pile of {pile.n} grains: too small to measure (need 8)")
-    arrays = (pile.x, pile.radius, pile.mass, pile.contacts.force, pile.floor.force)
-    if not all(np.isfinite(a).all() for a in arrays):
-        raise MeasureError("the pile holds non-finite positions or forces")
-    g = grids(p)
-    x, r = pile.x, pile.radius
-    mg = pile.total_mass * p.model.g
-    x_max = float(np.max(np.abs(x[:, 0]) + r))
-    height = float(np.max(x[:, 1] + r))
-    width = 2.0 * p.model.radius_small
+    try:
+        rep = an.angle_of_repose(pile)
+        bp = an.base_pressure(pile)
+    except ValueError as e:
+        raise MeasureError(str(e)) from None
 
-    # base pressure: |floor force| summed per cell / cell width, over M g / (2 x_max)
-    fi = pile.floor.i
-    amp = np.hypot(*pile.floor.force.T) if len(fi) else np.zeros(0)
-    base = _bin(amp, x[fi, 0], g["base"], "base_pressure") / BASE_CELL / (mg / (2 * x_max))
+    # base pressure on the fixed cells k = -K..K
+    K = base_cells(p)
+    k = np.rint(bp.x / bp.cell).astype(np.int64)
+    if np.abs(k).max() > K:
+        raise MeasureError(
+            f"base pressure reaches x = {bp.x[np.abs(k).argmax()]:.4g}, past the fixed "
+            f"grid of this point (|x| <= {K * BASE_CELL:g})"
+        )
+    base = np.zeros(2 * K + 1)
+    base[k + K] = bp.per_pile[0]
+    base_folded = 0.5 * (base[K:] + base[K::-1])
 
-    # contact stress on plaquettes, apex frame (z down), compression positive
-    ci, cj, f = pile.contacts.i, pile.contacts.j, pile.contacts.force
-    b = x[cj] - x[ci]
-    point = x[ci] + b * (r[ci] / (r[ci] + r[cj]))[:, None]
-    bf = np.column_stack([np.zeros(len(fi)), -x[fi, 1]])  # grain -> floor contact point
-    fb = np.concatenate([f, pile.floor.force])
-    bb = np.concatenate([b, bf])
-    pts = np.concatenate([point, x[fi] + bf])
-    # storage (x, y up) -> apex (x, z = H - y): b_z = -b_y, f_z = -f_y
-    sxx = -fb[:, 0] * bb[:, 0]
-    szz = -fb[:, 1] * bb[:, 1]
-    sxz = 0.5 * (fb[:, 0] * bb[:, 1] + fb[:, 1] * bb[:, 0])
-    ex, ez = g["stress_x"], g["stress_z"]
-    zx = np.column_stack([height - pts[:, 1], pts[:, 0]])
-    for coord, edges, what in ((zx[:, 1], ex, "stress x"), (zx[:, 0], ez, "stress z")):
-        _bin(np.zeros(len(coord)), coord, edges, what)  # raises when off the grid
-    area = PLAQUETTE**2
-    stress = {}
-    for name, v in (("stress_xx", sxx), ("stress_xz", sxz), ("stress_zz", szz)):
-        h, _, _ = np.histogram2d(zx[:, 0], zx[:, 1], bins=(ez, ex), weights=v)
-        stress[name] = h / area
+    # plaquette stress on the fixed floor-anchored grid, paper frame
+    grid = stress_grid(p)
+    need = an.Grid.covering(pile, PLAQUETTE)
+    if need.nx > grid.nx or need.ny > grid.ny:
+        raise MeasureError(
+            f"the pile needs a {need.ny} x {need.ncol} plaquette grid, past the fixed "
+            f"{grid.ny} x {grid.ncol} of this point"
+        )
+    sigma = np.stack(to_paper_frame(an.plaquette_stress(pile, grid)), axis=-1)
+    mirror = sigma[:, ::-1, :] * np.array([1.0, -1.0, -1.0, 1.0])
+    stress_folded = 0.5 * (sigma + mirror)[:, grid.nx :, :]
+    xc, yc = grid.x_centres[None, :], grid.y_centres[:, None]
+    coverage = (yc < rep.height(xc)).astype(float)
 
-    # roughness W(L) over the growth snapshots, binned on the fixed L grid
-    el = g["roughness_L"]
-    wsum = np.zeros(len(el) - 1)
-    wcnt = np.zeros(len(el) - 1)
-    for n_k, pos in pile.snapshots:
-        if n_k < 16:
+    # roughness over the growth states
+    states = growth_states(p)
+    W = np.full(len(states), np.nan)
+    L = np.full(len(states), np.nan)
+    where = {int(n): i for i, n in enumerate(states)}
+    snaps = pile.snapshots
+    for s in range(len(snaps)):
+        n = int(snaps.n[s])
+        if n not in where:
             continue
-        lw = _roughness(pos, r[:n_k], width)
-        if lw is None:
+        try:
+            sw = an.surface_width(snaps.positions(s), pile.radius[:n])
+        except ValueError:
             continue
-        k = np.searchsorted(el, lw[0], side="right") - 1
-        if 0 <= k < len(wsum):
-            wsum[k] += lw[1]
-            wcnt[k] += 1
-    with np.errstate(invalid="ignore", divide="ignore"):
-        wl = np.where(wcnt > 0, wsum / np.maximum(wcnt, 1), np.nan)
+        W[where[n]], L[where[n]] = sw.W, sw.L
 
     return {
-        "tan_phi": tan_phi(x, r, width),
-        "x_max": x_max,
-        "height": height,
+        "tan_phi": float(rep.tan),
+        "phi": float(rep.value),
+        "apex_height": float(rep.apex_height),
+        "slope_left": float(rep.slope_left),
+        "slope_right": float(rep.slope_right),
+        "residual_rms": float(rep.residual_rms),
+        "x_max": float(bp.x_max[0]),
+        "base_total": float(bp.total[0]),
+        "excluded": float(bp.excluded[0]),
+        "density": float(pile.mass.sum() / rep.area),
+        "n": float(pile.n),
         "base_pressure": base,
-        "grid/base_x": _centres(g["base"]),
-        **stress,
-        "grid/stress_x": _centres(ex),
-        "grid/stress_z": _centres(ez),
-        "roughness_W": wl,
-        "grid/roughness_L": np.sqrt(el[1:] * el[:-1]),
+        "grid/base_x": BASE_CELL * np.arange(-K, K + 1, dtype=float),
+        "base_pressure_folded": base_folded,
+        "grid/base_x_folded": BASE_CELL * np.arange(0, K + 1, dtype=float),
+        "stress": sigma,
+        "stress_folded": stress_folded,
+        "stress_coverage": coverage,
+        "grid/stress_x": grid.x_centres,
+        "grid/stress_y": grid.y_centres,
+        "roughness_W": W,
+        "roughness_L": L,
+        "grid/roughness_n": states.astype(float),
     }
+
+
+pile_measures.covariant = ("stress", "stress_folded")

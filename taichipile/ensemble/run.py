@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import inspect
+import io
 import logging
 import os
 import threading
@@ -52,7 +53,18 @@ def _init_engine(arch: str, threads: int | None) -> str | None:
     kwargs: dict[str, Any] = {"arch": arch}
     if threads is not None and "threads" in inspect.signature(init).parameters:
         kwargs["threads"] = threads
-    return init(**kwargs)
+    with contextlib.redirect_stdout(io.StringIO()):  # ti.init prints "[Taichi] Starting on"
+        return init(**kwargs)
+
+
+def _engine_threads() -> int | None:
+    """CPU threads of this process's Taichi runtime (None if unknown)."""
+    try:
+        import taichi as ti
+
+        return int(ti.lang.impl.current_cfg().cpu_max_num_threads)
+    except Exception:
+        return None
 
 
 def _emit(msg: dict[str, Any]) -> None:
@@ -88,11 +100,12 @@ def run_pile(
     t_start = time.time()
     _emit({"event": "start", "name": name, "start": t_start})
     params = Params.from_json(spec["params"])
-    active = None
+    active = used_threads = None
     if grow is None:
         from ..growth import grow
     if getattr(grow, "uses_engine", True):
         active = _init_engine(arch, threads)
+        used_threads = _engine_threads()
     path.parent.mkdir(parents=True, exist_ok=True)
     resume = path.exists()
     last = [time.monotonic()]
@@ -113,6 +126,7 @@ def run_pile(
         "n": int(pile.n),
         "complete": bool(pile.complete),
         "arch": active,
+        "threads": used_threads,
         "pid": os.getpid(),
         "start": t_start,
     }
@@ -362,6 +376,7 @@ def _run(client, index, todo, prog, grow, arch, threads, on_update) -> RunResult
                     rec.resumed = res["resumed"]
                     rec.n_done = res["n"]
                     rec.arch = res.get("arch")
+                    rec.threads = res.get("threads")
                     rec.started = res["start"]
                     starts.setdefault(name, set()).add(res["start"])
                     rec.attempts = len(starts[name])
