@@ -146,3 +146,18 @@ def fail_for_seed(params, *, recording, resume=False, callback=None, arch="cpu",
 
 
 fail_for_seed.uses_engine = False
+
+
+def slow_grow(params, *, recording=None, resume=False, callback=None, arch="cpu", **_):
+    """fake_grow at 0.05 s per grain (for interrupting a campaign mid-pile)."""
+    import time
+
+    def cb(ev):
+        time.sleep(0.05)
+        if callback is not None:
+            callback(ev)
+
+    return fake_grow(params, recording=recording, resume=resume, callback=cb, arch=arch)
+
+
+slow_grow.uses_engine = False

@@ -452,6 +452,15 @@ def test_unmeasurable_pile_skipped_and_other_measures_rebuild(tmp_path):
     assert rep.rebuilt and len(rep.added) == 2
 
 
+def test_recording_of_other_parameters_is_skipped(tmp_path):
+    camp = _camp(n=30, seeds=2, mus="1")
+    root = tmp_path / "o"
+    tasks = _offline_campaign(root, camp, grow_now=[0])
+    fake_grow(tasks[0].params.replace(mu=0.5), recording=root / tasks[1].recording)
+    rep = ens.aggregate(root)
+    assert rep.added == [tasks[0].name] and "not those its name" in rep.skipped[tasks[1].name]
+
+
 def test_index_survives_unknown_fields_and_refresh(tmp_path):
     camp = _camp(n=20, seeds=1, mus="1")
     tasks = _offline_campaign(tmp_path, camp, grow_now=[0])
@@ -482,3 +491,31 @@ def test_real_piles_campaign_equals_plain_loop_and_survives_a_kill(client, tmp_p
         assert_same_recording(tmp_path / "k" / killed.index.tasks[name].recording, path)
     assert {t.arch for t in res.index.tasks.values()} <= {"x64", "arm64"}
     assert {t.threads for t in res.index.tasks.values()} == {1}  # one Taichi thread per worker
+
+
+@engine
+def test_app_ctrl_c_keeps_checkpoints_and_says_how_to_resume(tmp_path):
+    import signal
+
+    out = tmp_path / "i"
+    cmd = [*APP, "run", "--grid", "n=900", "--seeds", "2", "--set", "checkpoint_every=20"]
+    proc = subprocess.Popen(
+        [*cmd, "--out", str(out), "--workers", "2", "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not list((out / "piles").glob("*.h5")):
+        time.sleep(0.2)
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "resume with" in err
+    assert time.monotonic() - t0 < 20
+    idx = Index.load(out)
+    assert {t.status for t in idx.tasks.values()} == {"pending"}
+    kept = [t for t in idx.tasks.values() if t.n_done]
+    assert kept and all(t.n_done % 20 == 0 and t.n_done < 900 for t in kept)
+    assert not CampaignLock.held(out)

@@ -46,6 +46,7 @@ import numpy as np
 from ..params import Params
 from ..recording import load_pile
 from .accumulate import Accumulator
+from .campaign import point_name
 from .index import Index, recording_state
 from .measures import MEASURES_ID, MeasureError, pile_measures
 
@@ -87,8 +88,10 @@ class _Point:
         self.acc = Accumulator()
         self.grid: dict[str, np.ndarray] = {}
         self.keys: list[str] | None = None
+        self.params: str | None = None  # JSON of the point's Params (seed 0), from its piles
         self.piles: dict[str, list] = {"name": [], "seed": []}
         if old is not None:
+            self.params = str(old.attrs["params"])
             self.acc = Accumulator.load(old["acc"])
             self.grid = {k: v[()] for k, v in old["grid"].items()}
             self.keys = json.loads(old.attrs["keys"])
@@ -100,7 +103,17 @@ class _Point:
     def included(self) -> set[str]:
         return set(self.piles["name"])
 
-    def add(self, name: str, seed: int, measured: dict[str, Any]) -> None:
+    def check_params(self, params: Params) -> str:
+        """The pile's parameters (seed 0) must be the point's: its JSON, or raise."""
+        text = params.replace(seed=0).to_json()
+        if self.params is not None and text != self.params:
+            raise MeasureError(
+                "the recording's parameters differ from those of the other piles of its "
+                "point (a file from another campaign or another version?)"
+            )
+        return text
+
+    def add(self, name: str, seed: int, measured: dict[str, Any], params: str) -> None:
         """Fold one pile in, or raise (nothing changed) when it does not fit."""
         keys = sorted(measured)
         if self.keys is not None and keys != self.keys:
@@ -113,6 +126,7 @@ class _Point:
                 raise MeasureError(f"grid/{k} differs from the other piles of this point")
         self.acc.add_many(values, cov=self.cov)  # checks everything before adding anything
         self.keys = keys
+        self.params = params
         self.grid.update(grid)
         self.piles["name"].append(name)
         self.piles["seed"].append(int(seed))
@@ -120,9 +134,9 @@ class _Point:
             if v.ndim == 0:
                 self.piles.setdefault(k, []).append(float(v))
 
-    def write(self, g: h5py.Group, overrides: dict[str, Any], params: Params) -> None:
+    def write(self, g: h5py.Group, overrides: dict[str, Any]) -> None:
         g.attrs["overrides"] = json.dumps(overrides, sort_keys=True)
-        g.attrs["params"] = params.replace(seed=0).to_json()
+        g.attrs["params"] = self.params
         g.attrs["keys"] = json.dumps(self.keys or [])
         gg = g.create_group("grid")
         for k, v in self.grid.items():
@@ -203,7 +217,7 @@ def aggregate(
                 if pt.piles["name"]:
                     t0 = index.tasks[names[0]]
                     over = {k: v for k, v in t0.overrides.items() if k != "seed"}
-                    pt.write(pts.create_group(point), over, t0.task.params)
+                    pt.write(pts.create_group(point), over)
             if old is not None:  # points no longer in the index: keep what they had
                 for point in old["points"]:
                     if point not in pts:
@@ -228,7 +242,12 @@ def _one(path: Path, name: str, seed: int, pt: _Point, fn: MeasureFn, rep) -> st
         if not pile.complete:
             rep.pending.append(name)
             return "pending"
-        pt.add(name, seed, fn(pile))
+        if point_name(pile.params).rsplit("-", 1)[-1] != pt.name.rsplit("-", 1)[-1]:
+            raise MeasureError(
+                f"the recording's parameters are not those its name {name!r} stands for"
+            )
+        text = pt.check_params(pile.params)
+        pt.add(name, seed, fn(pile), text)
     except Exception as e:  # reported and skipped, never averaged in
         rep.skipped[name] = f"{path.name}: {type(e).__name__}: {e}"
         return "skipped"

@@ -48,6 +48,8 @@ class SchedulerUnreachable(ConnectionError):
 def _init_engine(arch: str, threads: int | None) -> str | None:
     """Start this worker's Taichi runtime once, with ``threads`` CPU threads."""
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+    import taichi  # noqa: F401  (imported with the real stdout: it inspects it)
+
     from ..engine import init  # the engine's guarded ti.init
 
     kwargs: dict[str, Any] = {"arch": arch}
@@ -279,6 +281,9 @@ def run_campaign(
     lock = CampaignLock(out)
     lock.acquire()
     own = None
+    index = None
+    names: list[str] = []
+    ended = False
     try:
         index = Index.open(out, campaign)
         names = [t.name for t in (campaign or index.stored_campaign()).tasks()]
@@ -289,13 +294,16 @@ def run_campaign(
         prog.done = prog.done_before = len(names) - len(todo)
         prog.cost_total = sum(_cost(index.tasks[n].task.params.growth.n) for n in todo)
         if not todo:
+            ended = True
             return RunResult(index, prog)
         if client is None:
             client, own = connect(scheduler, workers, connect_timeout)
             own = (client, own)
         prog.workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
         prog.where = scheduler or ("LocalCluster" if own else str(client.scheduler.address))
-        return _run(client, index, todo, prog, grow, arch, threads, on_update)
+        result = _run(client, index, todo, prog, grow, arch, threads, on_update)
+        ended = True
+        return result
     finally:
         if own is not None:
             c, cluster = own
@@ -304,6 +312,13 @@ def run_campaign(
             if cluster is not None:
                 with contextlib.suppress(Exception):
                     cluster.close()
+        if not ended and index is not None and names:
+            # interrupted: with the local workers gone the recordings are final; note
+            # how far each pile got (a remote cluster may still be finishing its tasks:
+            # the next run reconciles)
+            with contextlib.suppress(Exception):
+                index.refresh(names)
+                index.save()
         lock.release()
 
 
@@ -406,7 +421,5 @@ def _run(client, index, todo, prog, grow, arch, threads, on_update) -> RunResult
             for name in list(prog.running):
                 if index.tasks[name].status == "running":
                     index.tasks[name].status = "pending"
-            if interrupted:
-                index.refresh(todo)
             index.save()
     return RunResult(index, prog, interrupted)
