@@ -519,3 +519,15 @@ def test_app_ctrl_c_keeps_checkpoints_and_says_how_to_resume(tmp_path):
     kept = [t for t in idx.tasks.values() if t.n_done]
     assert kept and all(t.n_done % 20 == 0 and t.n_done < 900 for t in kept)
     assert not CampaignLock.held(out)
+
+
+def test_unreadable_recording_fails_its_pile_with_the_reason(client, tmp_path):
+    camp = _camp(n=20, seeds=2, mus="1")
+    root = tmp_path / "u"
+    ens.run_campaign(camp, root, client=client, grow=fake_grow)
+    bad = root / camp.tasks()[0].recording
+    bad.write_bytes(b"not hdf5 at all")
+    res = ens.run_campaign(None, root, client=client, grow=fake_grow)
+    (err,) = res.failed.values()
+    assert "RecordingError" in err and "not a readable HDF5 file" in err
+    assert bad.read_bytes() == b"not hdf5 at all"  # left for a person to look at
