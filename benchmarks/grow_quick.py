@@ -87,7 +87,13 @@ def main():
         kw["dt_max"] = a.dt_max
     for item in a.set:
         k, v = item.split("=")
-        kw[k] = float(v) if any(c in v for c in ".e") else int(v)
+        try:
+            kw[k] = int(v)
+        except ValueError:
+            try:
+                kw[k] = float(v)
+            except ValueError:
+                kw[k] = v
     relax = Relaxation(**kw)
     t0 = time.perf_counter()
     c0 = time.process_time()

@@ -300,6 +300,22 @@ class Relaxation:
             "when K_T|t| > mu K_N delta + slip_eps * tol * m_small * g",
         ),
     )
+    cg_restart: int = field(
+        default=50,
+        metadata=_num(1, doc="CG: restart with steepest descent every this many iterations"),
+    )
+    cg_ls_tol: float = field(
+        default=0.1,
+        metadata=_num(
+            0,
+            1,
+            lo_open=True,
+            doc="CG line search: accept when |F(alpha).d| <= cg_ls_tol * F(0).d",
+        ),
+    )
+    cg_ls_max: int = field(
+        default=8, metadata=_num(1, 100, doc="CG line search: most trial force evaluations")
+    )
     batch: int = field(
         default=4000,
         metadata=_num(1, 10_000_000, doc="solver iterations per kernel launch (performance)"),

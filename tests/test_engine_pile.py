@@ -235,3 +235,32 @@ def test_bad_arch_is_refused():
 
     with pytest.raises(BackendError, match="arch='gpu' is invalid"):
         init(arch="gpu")
+
+
+def test_cg_grows_a_pile_in_balance(ti_backend):
+    m = GrainModel()
+    eng = engine(m, solver="cg")
+    reps = grow(eng, m, 12, seed=4)
+    assert all(r.converged for r in reps)
+    s = eng.state()
+    f, tq = balance(s, m.g)
+    free = ~s.fixed
+    w = s.mass * m.g
+    assert np.all(np.linalg.norm(f[free], axis=1) / w[free] < 1.0001e-4)
+    assert np.all(np.abs(tq[free]) / (w[free] * s.radius[free]) < 1.0001e-4)
+    c = s.contacts
+    nrm = (s.x[c.j] - s.x[c.i]) / np.linalg.norm(s.x[c.j] - s.x[c.i], axis=1)[:, None]
+    fn = -(c.force * nrm).sum(axis=1)
+    ft = c.force[:, 1] * nrm[:, 0] - c.force[:, 0] * nrm[:, 1]
+    assert np.all(np.abs(ft) <= m.mu * fn + 1e-9 * m.g)
+
+
+def test_cg_three_grain_stack(ti_backend):
+    m = GrainModel(floor="rolling")
+    eng = engine(m, solver="cg")
+    for y in (1.0, 3.01, 5.02):
+        eng.add_grain(0.0, y, 1.0, 1.0)
+    r = eng.relax()
+    assert r.converged and r.iterations > 0
+    s = eng.state()
+    np.testing.assert_allclose(s.floor.force[0], [0.0, 3 * m.g], atol=3e-4 * m.g)

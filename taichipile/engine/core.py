@@ -50,10 +50,6 @@ class Engine:
             raise TypeError(f"relax must be a Relaxation, got {type(relax).__name__}")
         if isinstance(capacity, bool) or int(capacity) != capacity or capacity < 1:
             raise ValueError(f"capacity={capacity!r} is out of range: allowed range is [1, inf)")
-        if relax.solver != "fire":
-            raise NotImplementedError(
-                f"solver={relax.solver!r}: only 'fire' is implemented in this engine so far"
-            )
         backend.ensure()
         import taichi as ti
 
@@ -115,6 +111,9 @@ class Engine:
         p[L.P_MAXIT] = r.max_iter
         p[L.P_CELL] = r.skin
         p[L.P_FIXFLOOR] = 1.0 if m.floor == "fixed" else 0.0
+        p[L.P_CG_RESTART] = r.cg_restart
+        p[L.P_CG_LSTOL] = r.cg_ls_tol
+        p[L.P_CG_LSMAX] = r.cg_ls_max
         return p
 
     @property
@@ -238,9 +237,10 @@ class Engine:
         if n == 0:
             return RelaxReport(0, 0.0, 0.0, 0, 0, 0, 0.0, True, "converged", 0.0, 0)
         batch = int(self.relax_params.batch)
+        run = self._K.cg_run if self.relax_params.solver == "cg" else self._K.fire_run
         fresh = 1
         while True:
-            out = self._K.fire_run(*self._arrays(), n, batch, fresh)
+            out = run(*self._arrays(), n, batch, fresh)
             fresh = 0
             st = int(out[0])
             if st == L.ST_RUNNING:

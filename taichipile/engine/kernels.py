@@ -23,6 +23,7 @@ I1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
 I2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 I3 = ti.types.ndarray(dtype=ti.i32, ndim=3)
 OUT = ti.types.vector(12, ti.f64)
+T = ti.template()
 
 
 @ti.kernel
@@ -39,6 +40,283 @@ def set_grain(G: F2, GI: I2, ctl: F1, i: ti.i32, px: ti.f64, py: ti.f64, r: ti.f
     G[i, L.C_II] = 1.0 / (0.5 * m * r * r)
     G[i, L.C_IR] = 1.0 / r
     ctl[L.P_CELL] = ti.max(ctl[L.P_CELL], 2.0 * r + ctl[L.P_SKIN])
+
+
+@ti.func
+def finish(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, status: T):
+    """End of a relaxation (serial): energy; floor='fixed' freezes grains on the floor."""
+    if status != L.ST_RUNNING and status <= L.ST_DTMIN:
+        ctl[L.S_ENERGY] = L.energy(G, GI, PI, PT, ctl, ist, n)
+        if status == L.ST_CONVERGED and ctl[L.P_FIXFLOOR] > 0.5:
+            c = 0
+            for i in range(n):
+                if GI[i, L.J_FIXED] == 0 and G[i, L.C_RAD] - G[i, L.C_Y] > 0.0:
+                    GI[i, L.J_FIXED] = 1
+                    GI[i, L.J_TFT] = 0
+                    G[i, L.C_TF] = 0.0
+                    G[i, L.C_VX] = 0.0
+                    G[i, L.C_VY] = 0.0
+                    G[i, L.C_OM] = 0.0
+                    c += 1
+            ist[L.I_FIXED_NEW] = c
+
+
+@ti.func
+def report(ctl: T, ist: T, status: T) -> OUT:
+    return OUT(
+        status,
+        ist[L.I_ITER],
+        ctl[L.S_FMAX],
+        ctl[L.S_TMAX],
+        ist[L.I_SLIPS],
+        ist[L.I_MADE],
+        ist[L.I_BROKEN],
+        ctl[L.S_ENERGY],
+        ist[L.I_REBUILDS],
+        ist[L.I_NEED],
+        ist[L.I_FIXED_NEW],
+        ctl[L.S_DT],
+    )
+
+
+@ti.func
+def residuals(G: T, GI: T, ctl: T, n: T) -> ti.types.vector(3, ti.f64):
+    """(max |F|^2/m^2, max tau^2/(m r)^2, sum |F|^2 + (tau/r)^2) over free grains."""
+    fmax2 = 0.0
+    tmax2 = 0.0
+    ff = 0.0
+    for i in range(n):
+        if GI[i, L.J_FIXED] == 0:
+            imass = G[i, L.C_IM]
+            ir = G[i, L.C_IR]
+            fx = G[i, L.C_FX]
+            fy = G[i, L.C_FY]
+            tq = G[i, L.C_TQ]
+            f2 = fx * fx + fy * fy
+            t2 = tq * tq * ir * ir
+            fmax2 = ti.max(fmax2, f2 * imass * imass)
+            tmax2 = ti.max(tmax2, t2 * imass * imass)
+            ff += f2 + t2
+    return ti.types.vector(3, ti.f64)(fmax2, tmax2, ff)
+
+
+@ti.func
+def cg_eval(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, alpha: T, commit: ti.template()):
+    """Forces at x0 + alpha d (springs: anchors + increment); returns F(alpha) . d.
+
+    With ``commit`` the point becomes the new base: springs, flags, slips are written.
+    Generalised coordinates (x, y, u = r theta): d = (d_x, d_y, d_u), force (F, tau/r).
+    """
+    cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
+    for i in range(n):
+        if GI[i, L.J_FIXED] == 0:
+            ddx = alpha * G[i, L.C_VX]
+            ddy = alpha * G[i, L.C_VY]
+            ddt = alpha * G[i, L.C_OM] * G[i, L.C_IR]
+            G[i, L.C_X] = G[i, L.C_X0] + ddx
+            G[i, L.C_Y] = G[i, L.C_Y0] + ddy
+            G[i, L.C_TH] = G[i, L.C_TH0] + ddt
+            G[i, L.C_DX] = ddx
+            G[i, L.C_DY] = ddy
+            G[i, L.C_DTH] = ddt
+        cnt += L.floor_one(G, GI, ctl, i, commit)
+    L.pair_pass(G, PI, PT, ctl, ist, commit)
+    if ti.static(commit):
+        ist[L.I_SLIPS] += cnt[0]
+        ist[L.I_MADE] += cnt[1]
+        ist[L.I_BROKEN] += cnt[2]
+        for i in range(n):
+            G[i, L.C_X0] = G[i, L.C_X]
+            G[i, L.C_Y0] = G[i, L.C_Y]
+            G[i, L.C_TH0] = G[i, L.C_TH]
+            G[i, L.C_DX] = 0.0
+            G[i, L.C_DY] = 0.0
+            G[i, L.C_DTH] = 0.0
+    gd = 0.0
+    for i in range(n):
+        if GI[i, L.J_FIXED] == 0:
+            gd += (
+                G[i, L.C_FX] * G[i, L.C_VX]
+                + G[i, L.C_FY] * G[i, L.C_VY]
+                + G[i, L.C_TQ] * G[i, L.C_IR] * G[i, L.C_OM]
+            )
+    return gd
+
+
+@ti.kernel
+def cg_run(
+    G: F2,
+    GI: I2,
+    PI: I3,
+    PT: F2,
+    PS: I2,
+    CL: I2,
+    ctl: F1,
+    ist: I1,
+    n: ti.i32,
+    steps: ti.i32,
+    fresh: ti.i32,
+) -> OUT:
+    """Nonlinear conjugate gradients (Polak-Ribiere+) with in-kernel line searches.
+
+    The tangential anchors are frozen during a line search: every trial point is
+    evaluated from the springs at the base point plus the increment of the trial
+    displacement (a pure function of alpha), and a spring beyond the Coulomb limit
+    gives the capped force. The line search looks for F(alpha) . d = 0 (the minimum of
+    the spring-plus-gravity energy along d for a conservative law) by secant /
+    regula falsi, with |alpha d| <= dmax per grain. The accepted point is committed
+    (springs updated, Coulomb slips applied); CG restarts (d = F) after a slip, every
+    ``cg_restart`` iterations and whenever d is not a descent direction.
+    ``ist[I_ITER]`` counts force evaluations (the cost), ``I_CGIT`` CG iterations.
+    """
+    status = L.ST_RUNNING
+    g = ctl[L.P_G]
+    tol2 = ctl[L.P_TOL] * ctl[L.P_TOL]
+    dmax = ctl[L.P_DMAX]
+    maxit = ti.cast(ctl[L.P_MAXIT], ti.i64)
+    nrestart = ti.cast(ctl[L.P_CG_RESTART], ti.i64)
+    lstol = ctl[L.P_CG_LSTOL]
+    lsmax = ti.cast(ctl[L.P_CG_LSMAX], ti.i32)
+    margin = ctl[L.P_SKIN] - 2.0 * dmax
+    ti.loop_config(serialize=True)
+    for step in range(steps):
+        if step == 0 and fresh == 1:
+            for i in range(n):
+                G[i, L.C_X0] = G[i, L.C_X]
+                G[i, L.C_Y0] = G[i, L.C_Y]
+                G[i, L.C_TH0] = G[i, L.C_TH]
+                G[i, L.C_DX] = 0.0
+                G[i, L.C_DY] = 0.0
+                G[i, L.C_DTH] = 0.0
+                G[i, L.C_VX] = 0.0
+                G[i, L.C_VY] = 0.0
+                G[i, L.C_OM] = 0.0
+            ctl[L.S_ALPHA] = 1.0
+            ctl[L.S_FMAX] = 0.0
+            ctl[L.S_TMAX] = 0.0
+            for k in range(L.N_IST):
+                if k != L.I_BUF and k != L.I_NPAIR and k != L.I_NBUILT:
+                    ist[k] = 0
+            ist[L.I_PENDING] = 1
+            ist[L.I_NEEDEVAL] = 1
+            ist[L.I_RESTART] = 1
+        if ist[L.I_PENDING] == 1:
+            status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
+            if status != L.ST_RUNNING:
+                break
+        if ist[L.I_NEEDEVAL] == 1:
+            cg_eval(G, GI, PI, PT, ctl, ist, n, 0.0, True)
+            ist[L.I_ITER] += 1
+            ist[L.I_NEEDEVAL] = 0
+        res = residuals(G, GI, ctl, n)
+        ig = 1.0 / g
+        ctl[L.S_FMAX] = ti.sqrt(res[0]) * ig
+        ctl[L.S_TMAX] = ti.sqrt(res[1]) * ig
+        ff = res[2]
+        if not (ff < 1e300):
+            status = L.ST_NAN
+            break
+        if res[0] < tol2 * g * g and res[1] < tol2 * g * g:
+            status = L.ST_CONVERGED
+            break
+        if ist[L.I_ITER] >= maxit:
+            status = L.ST_MAXIT
+            break
+        # search direction (generalised: F_u = tau / r)
+        beta = 0.0
+        if ist[L.I_RESTART] == 0 and ist[L.I_CGIT] % nrestart != 0 and ctl[L.S_GG] > 0.0:
+            num = 0.0
+            for i in range(n):
+                if GI[i, L.J_FIXED] == 0:
+                    fu = G[i, L.C_TQ] * G[i, L.C_IR]
+                    num += (
+                        G[i, L.C_FX] * (G[i, L.C_FX] - G[i, L.C_GX])
+                        + G[i, L.C_FY] * (G[i, L.C_FY] - G[i, L.C_GY])
+                        + fu * (fu - G[i, L.C_GU])
+                    )
+            beta = ti.max(0.0, num / ctl[L.S_GG])
+        gd0 = 0.0
+        dm = 0.0
+        for i in range(n):
+            if GI[i, L.J_FIXED] == 0:
+                fu = G[i, L.C_TQ] * G[i, L.C_IR]
+                G[i, L.C_VX] = G[i, L.C_FX] + beta * G[i, L.C_VX]
+                G[i, L.C_VY] = G[i, L.C_FY] + beta * G[i, L.C_VY]
+                G[i, L.C_OM] = fu + beta * G[i, L.C_OM]
+                gd0 += G[i, L.C_FX] * G[i, L.C_VX] + G[i, L.C_FY] * G[i, L.C_VY] + fu * G[i, L.C_OM]
+        if gd0 <= 0.0:
+            gd0 = 0.0
+            for i in range(n):
+                if GI[i, L.J_FIXED] == 0:
+                    G[i, L.C_VX] = G[i, L.C_FX]
+                    G[i, L.C_VY] = G[i, L.C_FY]
+                    G[i, L.C_OM] = G[i, L.C_TQ] * G[i, L.C_IR]
+            gd0 = ff
+        for i in range(n):
+            if GI[i, L.J_FIXED] == 0:
+                G[i, L.C_GX] = G[i, L.C_FX]
+                G[i, L.C_GY] = G[i, L.C_FY]
+                G[i, L.C_GU] = G[i, L.C_TQ] * G[i, L.C_IR]
+                d2 = G[i, L.C_VX] ** 2 + G[i, L.C_VY] ** 2
+                dm = ti.max(dm, ti.max(d2, G[i, L.C_OM] ** 2))
+        ctl[L.S_GG] = ff
+        ist[L.I_RESTART] = 0
+        amax = dmax / ti.sqrt(dm)
+        # line search on the directional derivative
+        a = 0.0
+        ga = gd0
+        bnd = -1.0
+        gb = 0.0
+        alpha = ti.min(ctl[L.S_ALPHA], amax)
+        for _ls in range(lsmax):
+            gv = cg_eval(G, GI, PI, PT, ctl, ist, n, alpha, False)
+            ist[L.I_ITER] += 1
+            if ti.abs(gv) <= lstol * gd0:
+                break
+            nxt = alpha
+            if gv > 0.0:
+                a = alpha
+                ga = gv
+                if bnd < 0.0:
+                    if alpha >= amax:
+                        break
+                    grow = 4.0
+                    if gv < gd0:
+                        grow = ti.min(4.0, gd0 / (gd0 - gv))
+                    nxt = ti.min(alpha * grow, amax)
+                else:
+                    nxt = a + (bnd - a) * ga / (ga - gb)
+            else:
+                bnd = alpha
+                gb = gv
+                nxt = a + (bnd - a) * ga / (ga - gb)
+            alpha = nxt
+        s0 = ist[L.I_SLIPS]
+        cg_eval(G, GI, PI, PT, ctl, ist, n, alpha, True)
+        ist[L.I_ITER] += 1
+        ist[L.I_CGIT] += 1
+        if ist[L.I_SLIPS] > s0:
+            ist[L.I_RESTART] = 1
+        ctl[L.S_ALPHA] = ti.max(alpha, 1e-3 * amax)
+        m1 = 0.0
+        m2 = 0.0
+        for i in range(n):
+            ex = G[i, L.C_X] - G[i, L.C_RX]
+            ey = G[i, L.C_Y] - G[i, L.C_RY]
+            e2 = ex * ex + ey * ey
+            if e2 > m2:
+                if e2 > m1:
+                    m2 = m1
+                    m1 = e2
+                else:
+                    m2 = e2
+        # trial points move each grain by at most dmax from the base: rebuild early
+        if ti.sqrt(m1) + ti.sqrt(m2) > margin:
+            ist[L.I_PENDING] = 1
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        finish(G, GI, PI, PT, ctl, ist, n, status)
+    return report(ctl, ist, status)
 
 
 @ti.kernel
@@ -106,7 +384,7 @@ def fire_run(
             status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
             if status != L.ST_RUNNING:
                 break
-        L.pair_pass(G, PI, PT, ctl, ist)
+        L.pair_pass(G, PI, PT, ctl, ist, True)
         fmax2 = 0.0
         tmax2 = 0.0
         power = 0.0
@@ -232,7 +510,7 @@ def fire_run(
                     else:
                         m2 = e2
             # start the next evaluation: gravity and floor at the new position
-            cnt += L.floor_one(G, GI, ctl, i)
+            cnt += L.floor_one(G, GI, ctl, i, True)
         ist[L.I_SLIPS] += cnt[0]
         ist[L.I_MADE] += cnt[1]
         ist[L.I_BROKEN] += cnt[2]
@@ -241,34 +519,10 @@ def fire_run(
         # touch once two grains together moved more than the skin
         if ti.sqrt(m1) + ti.sqrt(m2) > skin:
             ist[L.I_PENDING] = 1
-    if status != L.ST_RUNNING and status <= L.ST_DTMIN:
-        ctl[L.S_ENERGY] = L.energy(G, GI, PI, PT, ctl, ist, n)
-        if status == L.ST_CONVERGED and ctl[L.P_FIXFLOOR] > 0.5:
-            c = 0
-            for i in range(n):
-                if GI[i, L.J_FIXED] == 0 and G[i, L.C_RAD] - G[i, L.C_Y] > 0.0:
-                    GI[i, L.J_FIXED] = 1
-                    GI[i, L.J_TFT] = 0
-                    G[i, L.C_TF] = 0.0
-                    G[i, L.C_VX] = 0.0
-                    G[i, L.C_VY] = 0.0
-                    G[i, L.C_OM] = 0.0
-                    c += 1
-            ist[L.I_FIXED_NEW] = c
-    return OUT(
-        status,
-        ist[L.I_ITER],
-        ctl[L.S_FMAX],
-        ctl[L.S_TMAX],
-        ist[L.I_SLIPS],
-        ist[L.I_MADE],
-        ist[L.I_BROKEN],
-        ctl[L.S_ENERGY],
-        ist[L.I_REBUILDS],
-        ist[L.I_NEED],
-        ist[L.I_FIXED_NEW],
-        ctl[L.S_DT],
-    )
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        finish(G, GI, PI, PT, ctl, ist, n, status)
+    return report(ctl, ist, status)
 
 
 @ti.kernel
@@ -296,7 +550,7 @@ def displace(G: F2, GI: I2, PI: I3, PT: F2, D: F2, ctl: F1, ist: I1, n: ti.i32):
             G[i, L.C_DY] = D[i, 1]
             G[i, L.C_DTH] = D[i, 2]
         L.floor_pass(G, GI, ctl, ist, n)
-        L.pair_pass(G, PI, PT, ctl, ist)
+        L.pair_pass(G, PI, PT, ctl, ist, True)
         for i in range(n):
             G[i, L.C_DX] = 0.0
             G[i, L.C_DY] = 0.0

@@ -58,7 +58,10 @@ T = ti.template()
 # per-grain f64 columns of G
 (C_X, C_Y, C_VX, C_VY, C_FX, C_FY, C_DX, C_DY, C_RX, C_RY) = range(10)
 (C_TH, C_OM, C_TQ, C_DTH, C_RAD, C_MASS, C_TF, C_IM, C_II, C_IR) = range(10, 20)
-NG = 20
+# CG only: base point of the line search and the previous generalised force
+# (the search direction lives in C_VX, C_VY, C_OM: (d_x, d_y, d_u = r d_theta))
+(C_X0, C_Y0, C_TH0, C_GX, C_GY, C_GU) = range(20, 26)
+NG = 26
 # per-grain i32 columns of GI
 J_FIXED, J_TFT, J_CELL, J_CGR = range(4)
 NGI = 4
@@ -67,14 +70,16 @@ NGI = 4
 P_KN, P_KT, P_MU, P_KNF, P_KTF, P_MUF, P_G, P_RET, P_EPS, P_TOL = range(10)
 P_SKIN, P_DT0, P_DTMAX, P_DTMIN, P_FINC, P_FDEC, P_ALPHA0, P_FALPHA, P_DMAX = range(10, 19)
 P_USE_T, P_USE_TF, P_ROLL, P_NDELAY, P_NNEG, P_MAXIT, P_CELL, P_FIXFLOOR = range(19, 27)
+P_CG_RESTART, P_CG_LSTOL, P_CG_LSMAX = range(27, 30)
 # ... and solver state (written by the kernels)
-S_DT, S_ALPHA, S_FMAX, S_TMAX, S_P, S_ENERGY = range(27, 33)
-N_CTL = 33
+S_DT, S_ALPHA, S_FMAX, S_TMAX, S_P, S_ENERGY, S_GG = range(30, 37)
+N_CTL = 37
 
 # ist: i64 counters and bookkeeping
 I_ITER, I_POS, I_NEG, I_SLIPS, I_MADE, I_BROKEN, I_DTMIN = range(7)
 I_BUF, I_NPAIR, I_NBUILT, I_PENDING, I_REBUILDS, I_NEED, I_FIXED_NEW = range(7, 14)
-N_IST = 14
+I_RESTART, I_CGIT, I_NEEDEVAL = range(14, 17)
+N_IST = 17
 
 # status codes
 ST_RUNNING, ST_CONVERGED, ST_MAXIT, ST_STALLED, ST_DTMIN = range(5)
@@ -82,11 +87,13 @@ ST_NEED_CELLS, ST_NEED_PAIRS, ST_LOST, ST_NAN = range(5, 9)
 
 
 @ti.func
-def floor_one(G: T, GI: T, ctl: T, i: T) -> ti.types.vector(3, ti.i32):
+def floor_one(G: T, GI: T, ctl: T, i: T, commit: ti.template()) -> ti.types.vector(3, ti.i32):
     """Gravity and the floor on grain i (free or fixed): overwrites its F and torque.
 
-    Consumes (dx, dth) of a free grain into its floor spring. Returns the counts
-    (slips, made, broken) of its floor contact.
+    Consumes (dx, dth) of a free grain into its floor spring and returns the counts
+    (slips, made, broken) of its floor contact. With ``commit`` False (a trial point of
+    a CG line search) nothing but F and torque is written: the spring is evaluated as
+    anchor + increment, and a spring beyond the Coulomb limit gives the capped force.
     """
     slip = 0
     made = 0
@@ -107,22 +114,28 @@ def floor_one(G: T, GI: T, ctl: T, i: T) -> ti.types.vector(3, ti.i32):
                     t = G[i, C_TF] + G[i, C_DX] + roll * r * G[i, C_DTH]
             else:
                 made = 1
-                GI[i, J_TFT] = 1
+                if ti.static(commit):
+                    GI[i, J_TFT] = 1
             ft = -ktf * t
             lim = ctl[P_MUF] * fn
             if ti.abs(ft) > lim + ctl[P_EPS]:
                 slip = 1
-                ret = ctl[P_RET]
-                ft = ret * lim if ft > 0.0 else -ret * lim
-                t = -ft / ktf
-            G[i, C_TF] = t
+                if ti.static(commit):
+                    ret = ctl[P_RET]
+                    ft = ret * lim if ft > 0.0 else -ret * lim
+                    t = -ft / ktf
+                else:
+                    ft = lim if ft > 0.0 else -lim
+            if ti.static(commit):
+                G[i, C_TF] = t
             fx += ft
             fy += fn
             tq += roll * r * ft
         elif GI[i, J_TFT] != 0:
-            GI[i, J_TFT] = 0
-            G[i, C_TF] = 0.0
             broken = 1
+            if ti.static(commit):
+                GI[i, J_TFT] = 0
+                G[i, C_TF] = 0.0
     G[i, C_FX] = fx
     G[i, C_FY] = fy
     G[i, C_TQ] = tq
@@ -134,15 +147,19 @@ def floor_pass(G: T, GI: T, ctl: T, ist: T, n: T):
     """Start a force evaluation: gravity and the floor on every grain (see floor_one)."""
     cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
     for i in range(n):
-        cnt += floor_one(G, GI, ctl, i)
+        cnt += floor_one(G, GI, ctl, i, True)
     ist[I_SLIPS] += cnt[0]
     ist[I_MADE] += cnt[1]
     ist[I_BROKEN] += cnt[2]
 
 
 @ti.func
-def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T):
+def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.template()):
     """Add the grain-grain contact forces (consuming dx, dth into the springs).
+
+    With ``commit`` False (a trial point of a CG line search) only forces are written:
+    springs, flags and counters stay, and a spring beyond the Coulomb limit gives the
+    capped force.
 
     Pairs are sorted by i, so grain i's share is summed in registers and written once
     per grain; grain j's share is scattered. Serial: the order is canonical.
@@ -209,15 +226,20 @@ def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T):
                     )
             else:
                 made += 1
-                PI[b, k, 2] = 1
+                if ti.static(commit):
+                    PI[b, k, 2] = 1
             fn = kn * (rs - dist)
             ft = kt * t
             lim = mu * fn
             if ti.abs(ft) > lim + eps:
                 slips += 1
-                ft = ret * lim if ft > 0.0 else -ret * lim
-                t = ft / kt
-            PT[b, k] = t
+                if ti.static(commit):
+                    ft = ret * lim if ft > 0.0 else -ret * lim
+                    t = ft / kt
+                else:
+                    ft = lim if ft > 0.0 else -lim
+            if ti.static(commit):
+                PT[b, k] = t
             fx = -fn * nx - ft * ny
             fy = -fn * ny + ft * nx
             ax += fx
@@ -227,16 +249,18 @@ def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T):
             G[j, C_FY] -= fy
             G[j, C_TQ] += rj * ft
         elif PI[b, k, 2] != 0:
-            PI[b, k, 2] = 0
-            PT[b, k] = 0.0
             broken += 1
+            if ti.static(commit):
+                PI[b, k, 2] = 0
+                PT[b, k] = 0.0
     if cur >= 0:
         G[cur, C_FX] += ax
         G[cur, C_FY] += ay
         G[cur, C_TQ] += at
-    ist[I_SLIPS] += slips
-    ist[I_MADE] += made
-    ist[I_BROKEN] += broken
+    if ti.static(commit):
+        ist[I_SLIPS] += slips
+        ist[I_MADE] += made
+        ist[I_BROKEN] += broken
 
 
 @ti.func
