@@ -33,43 +33,40 @@ def pade(mu: float, c1: float = 2.5, phi_max_deg: float = 24.0) -> float:
     return c1 * mu / (1 + c2 * mu)
 
 
-def grow_one(out: Path, n: int, mu: float, floor: str, solver: str, limit: float) -> dict:
+def grow_one(out: Path, limit: float, **params) -> dict:
+    """Grow one pile in a subprocess (apps/grow.py) under a wall-clock limit, then measure
+    it: grains kept, convergence, footprint, angle of repose, and a picture beside it."""
     cmd = [
         sys.executable,
         str(ROOT / "apps/grow.py"),
         "--quiet",
         "--no-render",
-        "--n",
-        str(n),
-        "--mu",
-        str(mu),
-        "--floor",
-        floor,
-        "--solver",
-        solver,
         "--out",
         str(out),
         "--checkpoint-every",
         "25",
     ]
+    for name, value in params.items():
+        cmd += ["--" + name.replace("_", "-"), str(value)]
     if out.exists():
         out.unlink()
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
-        proc.wait(timeout=limit)
-        status = "done" if proc.returncode == 0 else f"exit {proc.returncode}"
+        _, err = proc.communicate(timeout=limit)
+        status = "done" if proc.returncode == 0 else f"exit {proc.returncode}: {err[-200:]!r}"
     except subprocess.TimeoutExpired:
         proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=60)
+        proc.communicate(timeout=60)
         status = "time limit"
     seconds = time.perf_counter() - t0
-    row = {"mu": mu, "floor": floor, "solver": solver, "status": status, "seconds": seconds}
+    row = {**params, "status": status, "seconds": seconds}
     if not out.exists():
-        return {**row, "n": 0}
+        return {**row, "grains": 0}
     pile = tp.load(out)
-    row["n"] = pile.n
+    row["grains"] = pile.n
     row["unconverged"] = int((~pile.log["converged"]).sum())
+    row["iterations"] = int(pile.log["iterations"].sum())
     row["on_floor"] = int(len(pile.floor.i))
     row["width"] = float(pile.x[:, 0].max() - pile.x[:, 0].min())
     row["height"] = float((pile.x[:, 1] + pile.radius).max())
@@ -97,7 +94,7 @@ def main() -> None:
         for floor in args.floor:
             for mu in args.mu:
                 rec = args.out / f"floor_{floor}_{solver}_mu{mu:g}.h5"
-                row = grow_one(rec, args.n, mu, floor, solver, args.limit)
+                row = grow_one(rec, args.limit, n=args.n, mu=mu, floor=floor, solver=solver)
                 row["pade"] = pade(mu)
                 rows.append(row)
                 print(json.dumps(row), flush=True)
@@ -116,7 +113,7 @@ def main() -> None:
         )
         wh = f"{r['width'] / r['height']:.1f}" if r.get("height") else "—"
         lines.append(
-            f"| {r['floor']} | {r['solver']} | {r['mu']:g} | {r['n']} | {tan} | "
+            f"| {r['floor']} | {r['solver']} | {r['mu']:g} | {r['grains']} | {tan} | "
             f"{r['pade']:.3f} | {r.get('on_floor', '—')} | {wh} | "
             f"{r.get('unconverged', '—')} | {r['seconds']:.0f} | {r['status']} |"
         )
