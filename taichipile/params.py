@@ -105,10 +105,11 @@ class GrainModel:
     )
     k_n: float = field(
         default=0.1,
-        metadata=_num(0, lo_open=True, doc="normal spring stiffness K_N [m g-units / lambda]"),
+        metadata=_num(0, lo_open=True, doc="normal spring stiffness K_N [force / lambda]"),
     )
     k_t: float = field(
-        default=0.05, metadata=_num(0, doc="tangential spring stiffness K_T between grains")
+        default=0.05,
+        metadata=_num(0, doc="tangential spring stiffness K_T between grains [force / lambda]"),
     )
     mu: float = field(default=1.0, metadata=_num(0, doc="grain-grain friction coefficient"))
     mu_floor: float | None = field(
