@@ -1,0 +1,82 @@
+"""Key numbers of the continuum theory, and the paper's theory figures.
+
+    python apps/theory.py --phi 0.36 --beta 3 [--N 1000] [--plots DIR]
+
+Prints s_ij at the axis (inward integration and propagator), the naive exponential of the
+paper's eq. (M) for comparison, the singular points, Y^2 extremes and where Y^2 > 1, the centre
+series for the tanh closure and for the paper's fitted alpha, beta, gamma, alpha_c, alpha_sing,
+the length scales for N grains, the bottom model's dip, and the critical angle of the tanh
+closure. ``--plots DIR`` writes numsol.png, stab.png, szzxxfig.png, half.png, dip.png, fit.png
+and psifit2.png. A bad argument prints one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        sys.stderr.write(f"theory.py: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "does not exist"
+    if isinstance(v, float):
+        return f"{v:.10g}"
+    if isinstance(v, tuple | list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_fmt(x)}" for k, x in v.items()) + "}"
+    return str(v)
+
+
+def _print(d: dict[str, Any], indent: int = 0) -> None:
+    pad = "  " * indent
+    for k, v in d.items():
+        if isinstance(v, dict) and (len(v) > 4 or any(isinstance(x, dict) for x in v.values())):
+            print(f"{pad}{k}:")
+            _print(v, indent + 1)
+        else:
+            print(f"{pad}{k}: {_fmt(v)}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = _Parser(prog="theory.py", description=__doc__.split("\n")[0])
+    ap.add_argument("--phi", type=float, default=0.36, help="angle of repose [rad], (0, pi/4)")
+    ap.add_argument("--beta", type=float, default=3.0, help="beta of eq. (psifit), > 0")
+    ap.add_argument("--N", type=float, default=1000.0, help="number of grains, >= 1")
+    ap.add_argument("--plots", type=Path, default=None, help="write the PNG figures here")
+    args = ap.parse_args(argv)
+
+    from taichipile.theory.report import key_numbers
+
+    try:
+        numbers = key_numbers(args.phi, args.beta, args.N)
+    except ValueError as exc:
+        sys.stderr.write(f"theory.py: error: {exc}\n")
+        return 2
+    print(
+        f"# taichipile theory: phi = {args.phi:g} rad ({math.degrees(args.phi):.4g} deg), "
+        f"tanh closure beta = {args.beta:g}, N = {args.N:g}"
+    )
+    _print(numbers)
+    if args.plots is not None:
+        from taichipile.theory.plots import theory_figures
+
+        phis = sorted({0.1, 0.2, 0.3, round(args.phi, 6), 0.45})
+        for p in theory_figures(args.plots, phi_values=phis, beta=args.beta, N=args.N):
+            print(f"wrote {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,152 @@
+"""The key numbers of the theory for one angle of repose, closure and pile size, as a plain
+dict (what ``apps/theory.py`` prints and docs/theory.md quotes).
+
+This module owns no physics: it calls the others and collects their answers, including the
+ones that say a quantity does not exist.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from . import _validate as V
+from .bottom import axis_slope, bottom_closure, dip
+from .closures import QUARTIC_SM_MAX, SeriesPsi, TanhPsi
+from .lengths import (
+    N_for_S_m,
+    S_m,
+    delta_phi,
+    edge_length,
+    pade_C2,
+    phi_c,
+    surface_ratio,
+    z_max,
+)
+from .scaling import (
+    Y2_surface,
+    naive_exponential,
+    propagator,
+    solve_from_surface,
+    surface_slopes,
+)
+from .series import alpha_c, alpha_sing, resonant_alphas, series_coefficients
+
+#: the paper's fit of eq. (psiex) near the centre (caption of fig. psifit2)
+PAPER_FIT = {"alpha": 1.64052, "beta": 2.77268, "gamma": 3.872}
+#: the paper's Pade numbers: C1 ~ 2.5, phi_max ~ 24 degrees
+PAPER_PADE = {"C1": 2.5, "phi_max": math.radians(24.0)}
+
+
+def critical_phi(beta: float, lo: float = 0.02, hi: float = 0.6, tol: float = 1e-4) -> float | None:
+    """The angle below which the tanh closure's scaling solution has Y^2 > 1 somewhere in
+    [0, 1) (bisection); None if the answer is the same at both ends of [lo, hi]."""
+    beta = V.positive("beta", beta)
+
+    def unstable(phi: float) -> bool:
+        sol = solve_from_surface(phi, TanhPsi(phi, beta))
+        return bool(sol.unstable_intervals())
+
+    a, b = V.phi(lo, "lo"), V.phi(hi, "hi")
+    ua, ub = unstable(a), unstable(b)
+    if ua == ub:
+        return None
+    while b - a > tol:
+        m = 0.5 * (a + b)
+        if unstable(m) == ua:
+            a = m
+        else:
+            b = m
+    return 0.5 * (a + b)
+
+
+def _taylor_abg(psi: TanhPsi) -> tuple[float, float, float, float]:
+    c = psi.taylor(7)
+    return float(c[1]), float(-c[3]), float(c[5]), float(-c[7])
+
+
+def key_numbers(phi: float, beta: float = 3.0, N: float = 1000.0) -> dict[str, Any]:
+    """Everything ``apps/theory.py`` prints, for the tanh closure at (phi, beta) and N grains."""
+    phi, beta, N = V.phi(phi), V.positive("beta", beta), V.at_least("N", N, 1.0)
+    t = math.tan(phi)
+    psi = TanhPsi(phi, beta)
+    sol = solve_from_surface(phi, psi)
+    out: dict[str, Any] = {"phi": phi, "t": t, "beta": beta, "N": N}
+    out["closure"] = {
+        "Psi(1)": float(psi(1.0)),
+        "alpha=Psi'(0)": psi.slope0,
+        "alpha t": psi.slope0 * t,
+        "m2": sol.m2,
+    }
+    out["solution"] = {
+        "reaches_axis": sol.reaches_axis,
+        "message": sol.message,
+        "singular_points": [(p.S, p.kind, p.exponent) for p in sol.singular],
+        "axis": sol.axis,
+        "M": sol.M,
+    }
+    if sol.reaches_axis:
+        prop = propagator(phi, psi)
+        out["solution"]["s_zz(0) propagator"] = prop.s()[1]
+        out["solution"]["naive exp, s_zz(0.5)"] = naive_exponential(phi, psi, 0.5)["s_zz"]
+        out["solution"]["true s_zz(0.5)"] = sol.at(0.5)[2]
+        out["solution"]["naive exp, s_zz(0.02)"] = naive_exponential(phi, psi, 0.02)["s_zz"]
+    out["stability"] = {
+        "Y2 extremes": sol.Y2_extremes(),
+        "Y2 > 1 on": sol.unstable_intervals(),
+        "Y2(1)": Y2_surface(phi, float(psi(1.0))),
+    }
+    out["surface slopes"] = surface_slopes(phi, psi)
+    a, b, g, d = _taylor_abg(psi)
+    out["series (tanh closure)"] = {
+        "alpha, beta, gamma, delta": (a, b, g, d),
+        "coefficients": dict(series_coefficients(t, a, b, g, delta=d, M=sol.M or 1.0)),
+        "note": series_coefficients(t, a, b, g, delta=d).note,
+        "alpha_c(beta_eff)": alpha_c(b) if b > 0 else None,
+    }
+    pf = PAPER_FIT
+    sc = series_coefficients(t, pf["alpha"], pf["beta"], pf["gamma"], M=1.0)
+    spsi = SeriesPsi(pf["alpha"], pf["beta"], pf["gamma"])
+    out["series (paper fit, per unit M)"] = {
+        "coefficients": dict(sc),
+        "note": sc.note,
+        "denominators": sc.denominators,
+        "alpha_c": alpha_c(pf["beta"]),
+        "Psi(1) of the fit": float(spsi(1.0)),
+        "solution from the surface": solve_from_surface(phi, spsi).message,
+    }
+    out["alpha_sing"] = alpha_sing(t)
+    out["alpha_sing as printed (t = phi)"] = 1.0 / (3.0 * phi)
+    out["resonant alphas"] = resonant_alphas(t, 8)
+    out["lengths"] = {
+        "z_max": z_max(N, phi),
+        "L": edge_length(N, phi),
+        "R (alpha=1/2)": surface_ratio(N, phi),
+        "phi_c small-angle": phi_c(N, method="small-angle"),
+        "phi_c exact": phi_c(N),
+        "delta phi": delta_phi(N, phi),
+        "S_m": S_m(N, phi),
+        "N for S_m = 0.8": N_for_S_m(0.8, phi),
+        "Pade C2 (C1=2.5, phi_max=24 deg)": pade_C2(PAPER_PADE["C1"], PAPER_PADE["phi_max"]),
+    }
+    bottom: dict[str, Any] = {}
+    sm = S_m(N, phi)
+    for label, kw in (
+        ("quartic S_m=0.75", {"S_m": 0.75, "model": "quartic"}),
+        (f"power S_m={sm:.4f} (eq. finsm)", {"S_m": sm, "model": "power"}),
+    ):
+        if kw["model"] == "quartic" and kw["S_m"] >= QUARTIC_SM_MAX:
+            continue
+        cl = bottom_closure(phi, **kw)
+        bs = solve_from_surface(phi, cl)
+        dd = dip(bs)
+        bottom[label] = {
+            "closure": repr(cl),
+            "reaches_axis": bs.reaches_axis,
+            "p(0)": None if not bs.reaches_axis else float(bs.base_pressure(0.0)),
+            "dip": None if dd is None else dd.__dict__,
+            "p'(0+)": axis_slope(bs),
+        }
+    out["bottom"] = bottom
+    out["critical phi (tanh, this beta)"] = critical_phi(beta)
+    return out
