@@ -151,6 +151,14 @@ def test_det_A_zero_stops_the_solution_and_says_so():
     assert "det A = 0" in sol.message
     assert math.isnan(sol.at(0.5 * pts[0].S)[2]) and math.isnan(sol.at(0.0)[0])
     assert np.isfinite(sol.at(0.5 + 0.5 * pts[0].S)[2])
+    # the local exponent: B ~ B0/(S - S*), s ~ |S - S*|^mu with mu = -tr B0 (> 0 here: the
+    # solution from the surface stays finite at S*, its continuation below is not unique)
+    Ss, d = pts[0].S, 1e-7
+    B0 = d * th.B_matrix(phi, psi, Ss + d)
+    assert pts[0].exponent == pytest.approx(-np.trace(B0), rel=1e-4) and pts[0].exponent > 0
+    assert abs(np.linalg.det(B0)) < 1e-4 * np.max(np.abs(B0)) ** 2  # rank one
+    near = np.array(sol.at(Ss + 1e-4))
+    assert np.all(np.isfinite(near)) and np.max(np.abs(near)) < 1.0
     # no false alarms where the axis is reached
     assert th.singular_points(PHI, th.TanhPsi(PHI, 3.0)) == []
 

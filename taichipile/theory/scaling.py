@@ -220,13 +220,17 @@ def singular_points(phi: float, psi: Psi, n_grid: int = 4001) -> list[SingularPo
 
 
 def _det_zero_exponent(t: float, psi: Psi, S0: float) -> float | None:
-    """mu = -(2e - h)/(S det A'(S0)) of the singular local solution at a zero of det A."""
+    """mu of the singular local solution |S - S0|^mu at a zero of det A.
+
+    Near S0, B = adj(A) D / det A ~ B0/(S - S0) with B0 = adj(A) D / det A'(S0) of rank one;
+    s' = -B s gives |S - S0|^mu with mu = -tr B0 = (S D11 + 2 t cot 2Psi + S)/det A'(S0)
+    = (2e - h)/(S det A'(S0))."""
     hstep = 1e-6 * max(S0, 1e-3)
     q = _parts(t, psi, np.array([S0 - hstep, S0, S0 + hstep]))
     ddet = (q["detA"][2] - q["detA"][0]) / (2 * hstep)
     if ddet == 0 or not np.isfinite(ddet):
         return None
-    return float(-(2 * q["e"][1] - q["h"][1]) / (S0 * ddet))
+    return float((2 * q["e"][1] - q["h"][1]) / (S0 * ddet))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -530,7 +534,7 @@ def solve_from_surface(
 
     # integrate piece by piece between the closure's breakpoints (spline knots): the
     # right-hand side is smooth inside each piece
-    cuts = [math.log(b) for b in getattr(psi, "breakpoints", ()) if 0 < b < 1]
+    cuts = [math.log(b) for b in psi.breakpoints if 0 < b < 1]
     cuts = sorted((c for c in cuts if sigma_end < c < sigma0), reverse=True)
     pieces = []
     y_start, a = y0, sigma0
