@@ -30,10 +30,11 @@ from .scaling import (
     solve_from_surface,
     surface_slopes,
 )
-from .series import alpha_c, alpha_sing, resonant_alphas, series_coefficients
+from .series import CentreSeries, alpha_c, alpha_sing, resonant_alphas, series_coefficients
 
-#: the paper's fit of eq. (psiex) near the centre (caption of fig. psifit2)
+#: the paper's fit of eq. (psiex) near the centre (caption of fig. psifit2), used at phi = pi/9
 PAPER_FIT = {"alpha": 1.64052, "beta": 2.77268, "gamma": 3.872}
+PAPER_FIT_PHI = math.pi / 9
 #: the paper's Pade numbers: C1 ~ 2.5, phi_max ~ 24 degrees
 PAPER_PADE = {"C1": 2.5, "phi_max": math.radians(24.0)}
 
@@ -105,18 +106,22 @@ def key_numbers(phi: float, beta: float = 3.0, N: float = 1000.0) -> dict[str, A
         "alpha_c(beta_eff)": alpha_c(b) if b > 0 else None,
     }
     pf = PAPER_FIT
-    sc = series_coefficients(t, pf["alpha"], pf["beta"], pf["gamma"], M=1.0)
+    t9 = math.tan(PAPER_FIT_PHI)
+    sc = series_coefficients(t9, pf["alpha"], pf["beta"], pf["gamma"], M=1.0)
     spsi = SeriesPsi(pf["alpha"], pf["beta"], pf["gamma"])
-    out["series (paper fit, per unit M)"] = {
+    out["series (paper fit at phi = pi/9, per unit M)"] = {
         "coefficients": dict(sc),
         "note": sc.note,
         "denominators": sc.denominators,
         "alpha_c": alpha_c(pf["beta"]),
+        "alpha_sing": alpha_sing(t9),
+        "alpha_sing as printed (t = phi)": 1.0 / (3.0 * PAPER_FIT_PHI),
+        "resonant alphas": resonant_alphas(t9, 8),
+        "radius of convergence": CentreSeries(PAPER_FIT_PHI, spsi, M=1.0).radius,
         "Psi(1) of the fit": float(spsi(1.0)),
-        "solution from the surface": solve_from_surface(phi, spsi).message,
+        "solution from the surface": solve_from_surface(PAPER_FIT_PHI, spsi).message,
     }
     out["alpha_sing"] = alpha_sing(t)
-    out["alpha_sing as printed (t = phi)"] = 1.0 / (3.0 * phi)
     out["resonant alphas"] = resonant_alphas(t, 8)
     out["lengths"] = {
         "z_max": z_max(N, phi),
