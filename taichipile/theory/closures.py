@@ -379,7 +379,9 @@ class FittedPsi(Psi):
 
     ``weights`` multiply the residuals (use 1/sigma), as in :func:`numpy.polyfit`. Points with
     S < 0 are folded by oddness. Psi(0) = 0 exactly; Psi(1) is whatever the data say (compare
-    it with eq. psi1: ``Y2_surface`` of the solution tells what it implies).
+    it with eq. psi1: ``Y2_surface`` of the solution tells what it implies). For
+    ``method="poly"``, ``powers`` and ``cov`` are the fitted odd powers and the covariance of
+    their coefficients (scaled by the residual variance).
     """
 
     def __init__(
