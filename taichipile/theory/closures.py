@@ -71,7 +71,7 @@ class Psi(ABC):
         out = [float(self(S0)), float(self.d(S0))]
         h = 1e-3
         for k in range(2, n + 1):
-            out.append(_richardson_derivative(self.d, S0, k - 1, h))
+            out.append(float(_richardson_derivative(self.d, S0, k - 1, h)))
         return np.array(out)
 
     def check(self, S: np.ndarray | None = None) -> None:
@@ -95,13 +95,15 @@ class Psi(ABC):
         return {}
 
 
-def _richardson_derivative(f: Any, x0: float, order: int, h: float) -> float:
-    """The ``order``-th derivative of f at x0 (order 1 or 2), central differences + Richardson."""
+def _richardson_derivative(f: Any, x0: ArrayLike, order: int, h: float) -> np.ndarray:
+    """The ``order``-th derivative of f at x0 (order 1 or 2): central differences with one
+    Richardson step (error O(h^4)); vectorised over x0."""
+    x0 = np.asarray(x0, dtype=float)
 
-    def cd(hh: float) -> float:
+    def cd(hh: float) -> np.ndarray:
         if order == 1:
-            return (float(f(x0 + hh)) - float(f(x0 - hh))) / (2 * hh)
-        return (float(f(x0 + hh)) - 2 * float(f(x0)) + float(f(x0 - hh))) / hh**2
+            return (np.asarray(f(x0 + hh)) - np.asarray(f(x0 - hh))) / (2 * hh)
+        return (np.asarray(f(x0 + hh)) - 2 * np.asarray(f(x0)) + np.asarray(f(x0 - hh))) / hh**2
 
     return (4 * cd(h / 2) - cd(h)) / 3
 
@@ -525,10 +527,7 @@ class CustomPsi(Psi):
         S = np.asarray(S, dtype=float)
         if self._df is not None:
             return np.asarray(self._df(S), dtype=float)
-        h = 1e-5
-        return (
-            4 * (self(S + h / 2) - self(S - h / 2)) / h - (self(S + h) - self(S - h)) / (2 * h)
-        ) / 3
+        return _richardson_derivative(self, S, 1, 1e-4)
 
     def __repr__(self) -> str:
         return f"CustomPsi({self.name})"
