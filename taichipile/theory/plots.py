@@ -172,9 +172,7 @@ def theory_figures(
         ax.plot(psi_data[0], psi_data[1], "o", ms=3, color="r", label="data")
     ax.set_xlabel("S")
     ax.set_ylabel("Psi(S)")
-    ax.set_title(
-        "principal axis near the centre (alpha=1.64052, beta=2.77268, gamma=3.872)", fontsize=9
-    )
+    ax.set_title("the paper's centre fit: alpha, beta, gamma = 1.64052, 2.77268, 3.872", fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
