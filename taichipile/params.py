@@ -105,10 +105,11 @@ class GrainModel:
     )
     k_n: float = field(
         default=0.1,
-        metadata=_num(0, lo_open=True, doc="normal spring stiffness K_N [m g-units / lambda]"),
+        metadata=_num(0, lo_open=True, doc="normal spring stiffness K_N [force / lambda]"),
     )
     k_t: float = field(
-        default=0.05, metadata=_num(0, doc="tangential spring stiffness K_T between grains")
+        default=0.05,
+        metadata=_num(0, doc="tangential spring stiffness K_T between grains [force / lambda]"),
     )
     mu: float = field(default=1.0, metadata=_num(0, doc="grain-grain friction coefficient"))
     mu_floor: float | None = field(
@@ -299,6 +300,22 @@ class Relaxation:
             doc="Coulomb test tolerance as a fraction of the force tolerance: a contact slips "
             "when K_T|t| > mu K_N delta + slip_eps * tol * m_small * g",
         ),
+    )
+    cg_restart: int = field(
+        default=50,
+        metadata=_num(1, doc="CG: restart with steepest descent every this many iterations"),
+    )
+    cg_ls_tol: float = field(
+        default=0.1,
+        metadata=_num(
+            0,
+            1,
+            lo_open=True,
+            doc="CG line search: accept when |F(alpha).d| <= cg_ls_tol * F(0).d",
+        ),
+    )
+    cg_ls_max: int = field(
+        default=8, metadata=_num(1, 100, doc="CG line search: most trial force evaluations")
     )
     batch: int = field(
         default=4000,
