@@ -245,8 +245,9 @@ def test_unreachable_scheduler_errors_within_seconds(tmp_path):
 def test_live_view_renders():
     from rich.console import Console
 
-    sys.path.insert(0, str(ROOT / "apps"))
-    import ensemble as app  # apps/ensemble.py
+    spec = importlib.util.spec_from_file_location("ensemble_app", ROOT / "apps/ensemble.py")
+    app = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(app)
 
     view = app.View("campaign t")
     prog = ens.Progress(total=10, done=3, workers=2, where="LocalCluster")
