@@ -141,7 +141,7 @@ class GrainModel:
         },
     )
     floor: str = field(
-        default="fixed",
+        default="gripping",
         metadata={
             "choices": FLOOR_READINGS,
             "doc": "how the floor's tangential spring is loaded: 'rolling' (by the slip of the "

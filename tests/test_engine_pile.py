@@ -50,7 +50,7 @@ def test_three_grain_stack_carries_the_weights_above(ti_backend):
 
 @pytest.fixture(scope="module")
 def pile30(ti_backend):
-    m = GrainModel()  # floor='fixed' (the default)
+    m = GrainModel(floor="fixed")  # exercises fixed grains and their floor reactions
     eng = engine(m, capacity=8)  # grows 8 -> 16 -> 32 on the way
     reps = grow(eng, m, 30, seed=1)
     return m, eng, reps
@@ -63,7 +63,7 @@ def test_grown_pile_is_in_balance_from_its_arrays(pile30):
     assert eng._pcap > 32  # the pair table grew from its initial 4 * 8 too
     s = eng.state()
     assert s.fixed.sum() >= 1
-    f, tq = balance(s, m.g)
+    f, tq = balance(s, m.g, floor_torque=m.floor != "gripping")
     free = ~s.fixed
     w = s.mass * m.g
     tol = Relaxation().tol
@@ -90,7 +90,7 @@ def test_engine_forces_match_state_arrays(pile30):
     m, eng, _ = pile30
     s = eng.state()
     F, T = eng.forces()
-    f, tq = balance(s, m.g)
+    f, tq = balance(s, m.g, floor_torque=m.floor != "gripping")
     free = ~s.fixed
     np.testing.assert_allclose(F[free], f[free], atol=1e-15)
     np.testing.assert_allclose(T[free], tq[free], atol=1e-15)
@@ -243,7 +243,7 @@ def test_cg_grows_a_pile_in_balance(ti_backend):
     reps = grow(eng, m, 12, seed=4)
     assert all(r.converged for r in reps)
     s = eng.state()
-    f, tq = balance(s, m.g)
+    f, tq = balance(s, m.g, floor_torque=m.floor != "gripping")
     free = ~s.fixed
     w = s.mass * m.g
     assert np.all(np.linalg.norm(f[free], axis=1) / w[free] < 1.0001e-4)
