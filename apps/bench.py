@@ -208,71 +208,92 @@ def memory(args) -> None:
 
 
 def lammps(args) -> None:
-    """Both codes one after the other on this machine, at equal residual: LAMMPS stops at
-    |F| < 1e-7 absolute (= 1e-4 m_small g); taichipile at tol = 1e-4 / 1.96 per m_i g, so
-    that its absolute bound is below 1e-7 for every grain (and torque/r likewise)."""
+    """Both codes one after the other on this machine, at equal residual, each growing one
+    pile to max(n) and reporting the cumulative wall time at every n. LAMMPS stops at
+    |F| < 1e-7 absolute (= 1e-4 m_small g) and |T|/r < 1e-7; taichipile at tol = 1e-4 / 1.96
+    per m_i g (and m_i g r_i), so its absolute bound is below LAMMPS' for every grain. Both
+    use the LAMMPS model's floor (contact-point slip, 'rolling') and Coulomb cap."""
     venv = Path(args.lammps_venv)
     peer = ROOT.parent / "shared" / "peers" / "lammps" / "sandpile_lammps.py"
+    marks = sorted(args.n)
+    ours: dict[int, float] = {}
+    t0 = time.perf_counter()
+
+    def mark(ev) -> None:
+        if ev.n_done in marks:
+            ours[ev.n_done] = time.perf_counter() - t0
+
+    pile = tp.grow(
+        n=marks[-1],
+        mu=1.0,
+        seed=0,
+        tol=1e-4 / 1.96,
+        floor=args.floor or "rolling",
+        slip_rule="cap",
+        callback=mark,
+    )
+    fmax = float(np.max(np.hypot(*pile.net_forces()[~pile.fixed].T)))  # absolute
+    outdir = RESULTS / "lammps_runs"
+    outdir.mkdir(parents=True, exist_ok=True)
+    cmd = [
+        str(venv / "bin" / "python"),
+        str(peer),
+        "--mu",
+        "1.0",
+        "--checkpoints",
+        ",".join(map(str, marks)),
+        "--tag",
+        "bench",
+        "--outdir",
+        str(outdir),
+        "--dt",
+        "0.3",
+        "--gamma",
+        "0.002",
+        "--eta-n",
+        "0.3",
+        "--xt",
+        "1.0",
+        "--pair",
+        "classic",
+    ]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=args.limit)
+    theirs = {}
+    for line in proc.stdout.splitlines():
+        if line.startswith("{"):
+            rec = json.loads(line)
+            theirs[int(rec["N"])] = rec
     rows = []
-    for n in args.n:
-        t0 = time.perf_counter()
-        pile = tp.grow(
-            n=n, mu=1.0, seed=0, tol=1e-4 / 1.96, floor=args.floor or "rolling", slip_rule="cap"
-        )  # the LAMMPS model: contact-point floor, Coulomb cap
-        ours = time.perf_counter() - t0
-        fmax, _ = residuals(pile)
-        outdir = RESULTS / "lammps_runs"
-        outdir.mkdir(parents=True, exist_ok=True)
-        cmd = [
-            str(venv / "bin" / "python"),
-            str(peer),
-            "--mu",
-            "1.0",
-            "--checkpoints",
-            str(n),
-            "--tag",
-            f"n{n}",
-            "--outdir",
-            str(outdir),
-            "--dt",
-            "0.3",
-            "--gamma",
-            "0.002",
-            "--eta-n",
-            "0.3",
-            "--xt",
-            "1.0",
-            "--pair",
-            "classic",
-        ]
-        env = {**os.environ, "OMP_NUM_THREADS": "1"}
-        t0 = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=args.limit)
-        theirs = time.perf_counter() - t0
-        last = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
-        info = json.loads(last[-1]) if last else {"error": proc.stderr[-500:]}
+    for n in marks:
+        lam = theirs.get(n, {"error": proc.stderr[-300:]})
         rows.append(
             {
                 "n": n,
-                "taichipile_s": ours,
-                "lammps_s": theirs,
-                "ratio": theirs / ours,
-                "taichipile_max_force_abs": fmax * 1e-3,
-                "lammps": info,
-                "taichipile_tan_phi": _tan_phi(pile),
+                "taichipile_s": ours[n],
+                "lammps_s": lam.get("wall_s", math.nan),
+                "ratio": lam.get("wall_s", math.nan) / ours[n],
+                "lammps": lam,
+                "taichipile_final_max_force_abs": fmax * 1e-3,
             }
         )
         print(json.dumps(rows[-1]), flush=True)
     table = [
-        "| N | taichipile s | LAMMPS s | LAMMPS / taichipile | tan(phi) ours | tan(phi) LAMMPS |",
+        "| N | taichipile s | LAMMPS s | LAMMPS / taichipile | LAMMPS timesteps/grain | "
+        "LAMMPS final max F |",
         "|---|---|---|---|---|---|",
     ]
     for r in rows:
+        lam = r["lammps"]
         table.append(
             f"| {r['n']} | {r['taichipile_s']:.1f} | {r['lammps_s']:.1f} | "
-            f"{r['ratio']:.0f}x | {r['taichipile_tan_phi']:.3f} | "
-            f"{r['lammps'].get('tan_phi', float('nan'))} |"
+            f"{r['ratio']:.0f}x | {lam.get('steps_per_grain_mean', math.nan):.0f} | "
+            f"{lam.get('final_max_force', math.nan):.1e} |"
         )
+    table.append(
+        f"\ntaichipile final max |F| (absolute) at N={marks[-1]}: {fmax * 1e-3:.1e}; "
+        f"tan(phi) {_tan_phi(pile):.3f}"
+    )
     _save("lammps", rows, table)
 
 
