@@ -274,7 +274,7 @@ def lammps(args) -> None:
                 "lammps_s": lam.get("wall_s", math.nan),
                 "ratio": lam.get("wall_s", math.nan) / ours[n],
                 "lammps": lam,
-                "taichipile_final_max_force_abs": fmax * 1e-3,
+                "taichipile_final_max_force_abs": fmax,
             }
         )
         print(json.dumps(rows[-1]), flush=True)
@@ -291,7 +291,7 @@ def lammps(args) -> None:
             f"{lam.get('final_max_force', math.nan):.1e} |"
         )
     table.append(
-        f"\ntaichipile final max |F| (absolute) at N={marks[-1]}: {fmax * 1e-3:.1e}; "
+        f"\ntaichipile final max |F| (absolute) at N={marks[-1]}: {fmax:.1e}; "
         f"tan(phi) {_tan_phi(pile):.3f}"
     )
     _save("lammps", rows, table)
