@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from taichipile.params import Params, describe  # noqa: E402
 
-DEFAULT_N = 600
+DEFAULT_N = 1000
 SCENES = ("pile", "chains", "psi")
 
 
