@@ -80,9 +80,13 @@ def quick_repose(x: np.ndarray, r: np.ndarray) -> str:
 
 
 class LiveView:
-    """The rich live view: grains done, rate, ETA, last relaxation, contacts, repose."""
+    """The rich live view: a progress bar (grains done of N, rate, elapsed, ETA) and, under
+    it, the last relaxation (iterations, residuals, slips), contacts and the angle of
+    repose (refreshed every couple of seconds)."""
 
     def __init__(self, params: Params, console):
+        from rich.console import Group
+        from rich.live import Live
         from rich.progress import (
             BarColumn,
             MofNCompleteColumn,
@@ -91,6 +95,7 @@ class LiveView:
             TimeElapsedColumn,
             TimeRemainingColumn,
         )
+        from rich.text import Text
 
         self.progress = Progress(
             TextColumn("[bold]growing"),
@@ -100,29 +105,38 @@ class LiveView:
             TimeElapsedColumn(),
             TextColumn("ETA"),
             TimeRemainingColumn(),
-            TextColumn("{task.fields[info]}"),
             console=console,
-            refresh_per_second=4,
         )
-        self.task = self.progress.add_task("grow", total=params.growth.n, rate="", info="")
+        self.task = self.progress.add_task("grow", total=params.growth.n, rate="")
+        self.info = Text("waiting for the first grain ...")
+        self.live = Live(Group(self.progress, self.info), console=console, refresh_per_second=4)
         self.repose = "—"
         self.last_repose_time = 0.0
         self.unconverged = 0
+
+    def __enter__(self):
+        self.live.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.live.__exit__(*exc)
 
     def __call__(self, ev) -> None:
         rep = ev.report
         self.unconverged += 0 if rep.converged else 1
         now = time.perf_counter()
-        if now - self.last_repose_time > 2.0 and ev.n_done >= 20:
+        if (now - self.last_repose_time > 2.0 and ev.n_done >= 20) or ev.n_done == ev.n_total:
             self.repose = quick_repose(*ev.positions())
             self.last_repose_time = now
         rate = ev.n_done / max(ev.elapsed, 1e-9)
-        flag = "" if rep.converged else f" [red]NOT CONVERGED ({rep.stop_reason})[/]"
-        info = (
-            f"it {rep.iterations:>6d}  |F| {rep.max_force:.1e}  |τ| {rep.max_torque:.1e}  "
-            f"slips {rep.slips:>4d}  contacts {ev.contacts:>5d}  φ {self.repose}{flag}"
+        self.progress.update(self.task, completed=ev.n_done, rate=f"{rate:.1f} grains/s")
+        state = "converged" if rep.converged else f"NOT converged ({rep.stop_reason})"
+        self.info.plain = (
+            f"last relaxation: {rep.iterations} iterations, |F|/mg {rep.max_force:.1e}, "
+            f"|τ|/mgr {rep.max_torque:.1e}, {rep.slips} slips, {state}\n"
+            f"contacts {ev.contacts}   angle of repose {self.repose}   "
+            f"relaxations not converged so far: {self.unconverged}"
         )
-        self.progress.update(self.task, completed=ev.n_done, rate=f"{rate:.1f} grains/s", info=info)
 
 
 def render_images(recording: Path, console) -> list[Path]:
@@ -166,13 +180,19 @@ def main(argv: list[str] | None = None) -> int:
         raise Terminated()
 
     signal.signal(signal.SIGTERM, on_term)
+    from taichipile.engine import BackendError, init
+
+    try:
+        init(arch=args.arch)  # before the live view: Taichi prints its banner here
+    except BackendError as e:
+        parser.error(str(e))
     view = None if args.quiet else LiveView(params, console)
     t0 = time.perf_counter()
     try:
         if view is None:
             pile = tp.grow(params, recording=out, resume=args.resume, arch=args.arch)
         else:
-            with view.progress:
+            with view:
                 pile = tp.grow(
                     params, recording=out, resume=args.resume, arch=args.arch, callback=view
                 )
