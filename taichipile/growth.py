@@ -119,6 +119,7 @@ def grow(
     callback: Callable[[GrainEvent], None] | None = None,
     arch: str = "cpu",
     checkpoint_seconds: float = 30.0,
+    overwrite: bool = False,
     **kwargs: Any,
 ) -> Pile:
     """Grow one pile grain by grain.
@@ -138,12 +139,20 @@ def grow(
         Called with a :class:`GrainEvent` after each grain.
     arch
         Taichi backend: "cpu" (default), "cuda" or "vulkan".
+    overwrite
+        Allow a fresh run to replace an existing recording (refused otherwise, so that a
+        finished or interrupted pile is never lost by mistake).
     """
     from . import recording as rec
     from .engine import Engine, init
 
     params = params.replace(**kwargs) if params is not None else Params.from_kwargs(**kwargs)
     gp = params.growth
+    if recording is not None and not resume and not overwrite and Path(recording).exists():
+        raise ValueError(
+            f"recording={str(recording)!r} exists: pass resume=True to continue "
+            "it or overwrite=True to replace it"
+        )
     rng = np.random.default_rng(gp.seed)
     log = _Log()
     frames: list[np.ndarray] = []

@@ -76,9 +76,12 @@ def test_resume_equals_uninterrupted(tmp_path, small_pile):
     assert tp.load(path).complete
 
 
-def test_resume_refuses_other_parameters(tmp_path):
+def test_resume_refuses_other_parameters_and_fresh_runs_refuse_to_overwrite(tmp_path):
     path = tmp_path / "p.h5"
     tp.grow(n=3, seed=1, recording=path)
+    with pytest.raises(ValueError, match="exists"):
+        tp.grow(n=3, seed=1, recording=path)
+    assert tp.load(path).n == 3
     with pytest.raises(ValueError, match="parameters differ"):
         tp.grow(n=3, seed=2, recording=path, resume=True)
 

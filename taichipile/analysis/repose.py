@@ -30,6 +30,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ..pile import Pile
+from ..theory.lengths import PadeFit, fit_pade  # noqa: F401 (the Pade law belongs to the theory)
 from ._util import as_piles, group_by, sem, weighted_linear_fit
 
 FLOOR_TOL = 0.1
@@ -263,65 +264,6 @@ def tanphi_by(piles: Iterable[Pile], key: str = "mu") -> TanPhiTable:
         rows.append((k, e.tan, e.tan_err, e.n_piles))
     a = np.array(rows, dtype=float)
     return TanPhiTable(a[:, 0], a[:, 1], a[:, 2], a[:, 3].astype(int))
-
-
-@dataclass(frozen=True)
-class PadeFit:
-    """tan(phi) = C1 mu / (1 + C2 mu) (eq. pade); phi_max = arctan(C1 / C2)."""
-
-    C1: float
-    C1_err: float
-    C2: float
-    C2_err: float
-    phi_max: float
-    phi_max_err: float
-    chi2_dof: float
-
-    def __call__(self, mu):
-        mu = np.asarray(mu, dtype=float)
-        return self.C1 * mu / (1 + self.C2 * mu)
-
-
-def fit_pade(mu, tan, err=None) -> PadeFit:
-    """Fit the Pade law to measured (mu, tan phi [, err]) points (at least 3 values of mu).
-
-    A local least-squares fit; ``taichipile.theory`` owns the law itself.
-    """
-    from scipy.optimize import curve_fit
-
-    mu = np.asarray(mu, dtype=float)
-    tan = np.asarray(tan, dtype=float)
-    if len(mu) < 3:
-        raise ValueError(f"a Pade fit needs at least 3 values of mu, got {len(mu)}")
-    sigma = None
-    if err is not None and np.all(np.isfinite(err)) and np.all(np.asarray(err) > 0):
-        sigma = np.asarray(err, dtype=float)
-
-    def f(m, c1, c2):
-        return c1 * m / (1 + c2 * m)
-
-    c1_0 = float(np.max(tan / mu))
-    p, cov = curve_fit(
-        f, mu, tan, p0=(c1_0, c1_0 / max(tan.max(), 1e-9)), sigma=sigma, absolute_sigma=True
-    )
-    if sigma is None:
-        res = tan - f(mu, *p)
-        cov = cov * (res @ res / max(len(mu) - 2, 1))
-    c1, c2 = p
-    res = (tan - f(mu, *p)) / (sigma if sigma is not None else 1.0)
-    chi2 = float(res @ res / (len(mu) - 2)) if sigma is not None and len(mu) > 2 else np.nan
-    # phi_max = arctan(c1 / c2): propagate the covariance
-    q = c1 / c2
-    grad = np.array([1 / c2, -c1 / c2**2]) / (1 + q * q)
-    return PadeFit(
-        C1=float(c1),
-        C1_err=float(np.sqrt(cov[0, 0])),
-        C2=float(c2),
-        C2_err=float(np.sqrt(cov[1, 1])),
-        phi_max=float(np.arctan(q)),
-        phi_max_err=float(np.sqrt(grad @ cov @ grad)),
-        chi2_dof=chi2,
-    )
 
 
 @dataclass(frozen=True, eq=False)
