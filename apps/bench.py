@@ -60,7 +60,7 @@ def tolerance(args) -> None:
 
     rows = []
     for solver in args.solver:
-        for tol in args.tol:
+        for tol in args.tol if solver == "fire" else args.cg_tol:
             pile, wall, contacts = _grow_measured(n=args.n, mu=1.0, seed=0, tol=tol, solver=solver)
             fmax, balance = residuals(pile)
             bp = an.base_pressure(pile)
@@ -311,6 +311,13 @@ def main() -> None:
     ap.add_argument("what", choices=("tolerance", "scaling", "memory", "lammps"))
     ap.add_argument("--n", type=int, nargs="+")
     ap.add_argument("--tol", type=float, nargs="+", default=[1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7])
+    ap.add_argument(
+        "--cg-tol",
+        type=float,
+        nargs="+",
+        default=[1e-2, 1e-3, 1e-4, 1e-5],
+        help="tolerances for CG (slower: the tightest are left to --cg-tol)",
+    )
     ap.add_argument("--solver", nargs="+", default=["fire", "cg"])
     ap.add_argument("--floor", default=None)
     ap.add_argument("--limit", type=float, default=3600)
