@@ -76,7 +76,7 @@ def tolerance(args) -> None:
                     "balance": balance,
                     "tan_phi": math.tan(an.angle_of_repose(pile).value),
                     "bp_x": np.asarray(bp.x).tolist(),
-                    "bp": np.asarray(bp.pressure).tolist(),
+                    "bp": np.asarray(bp.p).tolist(),
                 }
             )
             print(
