@@ -19,18 +19,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's taichipile
 
+from taichipile.growth import insertion_height  # noqa: E402
 from taichipile.params import GrainModel, Relaxation  # noqa: E402
-
-
-def insert_height(x, y, rad, r_new, x_new, clearance):
-    ymin = r_new
-    if len(x):
-        dxs = x - x_new
-        reach = r_new + rad
-        m = np.abs(dxs) < reach
-        if m.any():
-            ymin = max(ymin, float(np.max(y[m] + np.sqrt(reach[m] ** 2 - dxs[m] ** 2))))
-    return ymin + clearance
 
 
 def grow(n, model, relax, seed=0, threads=None, verbose=False, engine=None):
@@ -52,7 +42,7 @@ def grow(n, model, relax, seed=0, threads=None, verbose=False, engine=None):
             x0, y0 = 0.0, r
         else:
             x0 = float(rng.uniform(-0.1, 0.1))
-            y0 = insert_height(xs, ys, rads, r, x0, 0.01)
+            y0 = insertion_height(x0, r, np.column_stack([xs, ys]), rads, 0.01)
         eng.add_grain(x0, y0, r, m)
         rep = eng.relax()
         reports.append(rep)
@@ -70,7 +60,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=500)
     ap.add_argument("--mu", type=float, default=1.0)
-    ap.add_argument("--floor", default="fixed")
+    ap.add_argument("--floor", default=GrainModel().floor)
     ap.add_argument("--tol", type=float, default=1e-4)
     ap.add_argument("--dt", type=float, default=None)
     ap.add_argument("--dt-max", type=float, default=None)
