@@ -1,0 +1,206 @@
+"""The paper's figures and a report against its numbers, from a campaign at one scale.
+
+    python apps/figures.py --scale quick                     # grow, aggregate, draw (minutes)
+    python apps/figures.py --scale laptop                    # about 1-2 hours on 2 cores
+    python apps/figures.py --scale paper --scheduler tcp://HOST:8786 --campaign /shared/c
+    python apps/figures.py --scale laptop --no-grow          # draw from what has finished
+    python apps/figures.py --scale quick --show-campaign     # print the campaign (TOML)
+
+Grows the scale's campaign with taichipile.ensemble into ``--campaign`` (default
+campaigns/<scale>; rerunning resumes it), aggregates it into DIR/summary.h5, then writes
+every figure file, named after the paper's figure labels, and report.md into ``--out``
+(default docs/figures/<scale>). Exit status: 0 everything drawn, 1 some piles failed or
+were skipped, or some figure could not be drawn (each says why, in the report too),
+2 bad arguments (one line), 130 interrupted (resume by rerunning). See docs/figures.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from taichipile.ensemble.campaign import CampaignError  # noqa: E402
+from taichipile.ensemble.index import CampaignDirError, Index  # noqa: E402
+from taichipile.figures import scales  # noqa: E402
+
+
+class OneLineParser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        self.exit(2, f"figures.py: error: {message}\n")
+
+
+class Terminated(BaseException):
+    pass
+
+
+def _on_term(signum, frame):
+    raise Terminated()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = OneLineParser(prog="figures.py", description=__doc__.split("\n")[0])
+    p.add_argument("--scale", choices=scales.scale_names(), default="quick")
+    p.add_argument("--campaign", type=Path, help="campaign directory (default campaigns/<scale>)")
+    p.add_argument("--out", type=Path, help="figures and report (default docs/figures/<scale>)")
+    p.add_argument("--no-grow", action="store_true", help="draw from the campaign as it is")
+    p.add_argument("--scheduler", help="address of a running dask scheduler (tcp://HOST:8786)")
+    p.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
+    p.add_argument("--connect-timeout", type=float, default=5.0, help="seconds (--scheduler)")
+    p.add_argument("--dpi", type=float, default=110.0, help="PNG resolution (default 110)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--show-campaign", action="store_true", help="print the campaign and exit")
+    return p
+
+
+def _toml(d: dict) -> str:
+    """The campaign dict as TOML (what Campaign.from_toml reads)."""
+    lines = []
+    for k in ("name", "description", "seeds"):
+        if k in d:
+            lines.append(f"{k} = {json.dumps(d[k])}")
+    if d.get("base"):
+        lines += ["", "[base]"] + [f"{k} = {json.dumps(v)}" for k, v in d["base"].items()]
+    for g in d.get("grid", []):
+        lines += ["", "[[grid]]"] + [f"{k} = {json.dumps(v)}" for k, v in g.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _progress_printer(quiet: bool):
+    """An on_update callback: a rich progress line (or nothing when quiet)."""
+    if quiet:
+        return None, None
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    bar = Progress(
+        TextColumn("growing"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[info]}"),
+        console=Console(stderr=True),
+        refresh_per_second=1,
+    )
+    task = bar.add_task("grow", total=1, info="")
+
+    def update(p) -> None:
+        rate = p.piles_per_hour
+        eta = p.eta
+        info = (
+            f"running {len(p.running)} · failed {len(p.failed)}"
+            + (f" · {rate:.0f} piles/h" if rate else "")
+            + (f" · ETA {eta / 60:.1f} min" if eta else "")
+        )
+        bar.update(task, total=max(p.total, 1), completed=p.done, info=info)
+
+    return bar, update
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        parser.error(f"--workers={args.workers}: expected an integer >= 1")
+    if args.scheduler is not None and args.workers is not None:
+        parser.error("--workers applies to the local cluster only, not with --scheduler")
+    if args.dpi <= 0:
+        parser.error(f"--dpi={args.dpi:g}: expected > 0")
+    if args.show_campaign:
+        print(_toml(scales.campaign_dict(args.scale)), end="")
+        return 0
+    root = args.campaign or Path("campaigns") / args.scale
+    out = args.out or Path("docs/figures") / args.scale
+    if args.no_grow and not Index.exists(root):
+        parser.error(f"--no-grow: {root} is not a campaign directory (no index.json)")
+    try:
+        scales.campaign(args.scale)
+    except CampaignError as e:  # the scales are fixed; a broken one is a bug
+        parser.error(str(e))
+
+    from taichipile import figures as tf
+    from taichipile.ensemble import aggregate
+
+    signal.signal(signal.SIGTERM, _on_term)
+    timings: dict[str, float] = {}
+    status = 0
+    if not args.no_grow:
+        from taichipile.ensemble.run import SchedulerUnreachable
+
+        bar, update = _progress_printer(args.quiet)
+        t0 = time.perf_counter()
+        try:
+            if bar is not None:
+                with bar:
+                    res = tf.grow(
+                        args.scale,
+                        root,
+                        scheduler=args.scheduler,
+                        workers=args.workers,
+                        on_update=update,
+                        connect_timeout=args.connect_timeout,
+                    )
+            else:
+                res = tf.grow(
+                    args.scale,
+                    root,
+                    scheduler=args.scheduler,
+                    workers=args.workers,
+                    connect_timeout=args.connect_timeout,
+                )
+        except (SchedulerUnreachable, CampaignError, CampaignDirError) as e:
+            parser.error(str(e))
+        except (KeyboardInterrupt, Terminated):
+            print(
+                f"interrupted: finished piles and checkpoints are kept in {root}; rerun the "
+                "same command to resume",
+                file=sys.stderr,
+            )
+            return 130
+        timings["grow"] = time.perf_counter() - t0
+        p = res.progress
+        print(
+            f"campaign {root}: {p.done}/{p.total} piles done ({p.done_before} before this run), "
+            f"{len(res.failed)} failed, {timings['grow']:.0f} s"
+        )
+        for name, err in sorted(res.failed.items()):
+            print(f"FAILED {name}: {err}", file=sys.stderr)
+        if res.failed:
+            status = 1
+    t0 = time.perf_counter()
+    rep = aggregate(root)
+    timings["aggregate"] = time.perf_counter() - t0
+    print(
+        f"{rep.summary}: {len(rep.added)} piles added, {rep.already} already in, "
+        f"{len(rep.pending)} not finished, {len(rep.skipped)} skipped, "
+        f"{timings['aggregate']:.0f} s"
+    )
+    for name, why in sorted(rep.skipped.items()):
+        print(f"SKIPPED {name}: {why}", file=sys.stderr)
+    if rep.skipped:
+        status = 1
+    if not rep.summary.exists():
+        print(f"figures.py: no finished pile in {root}: nothing to draw", file=sys.stderr)
+        return 1
+    try:
+        res = tf.make_figures(root, out, scale=args.scale, dpi=args.dpi, timings=timings)
+    except (tf.Unavailable, FileNotFoundError) as e:
+        print(f"figures.py: {e}", file=sys.stderr)
+        return 1
+    print(
+        f"{out}: {sum(v == 'ok' for v in res.figures.values())}/{len(res.figures)} figures, "
+        f"report {res.report} ({res.seconds:.0f} s)"
+    )
+    for name, why in res.failed.items():
+        print(f"NOT DRAWN {name}: {why}", file=sys.stderr)
+    if res.failed:
+        status = 1
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

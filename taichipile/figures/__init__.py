@@ -1,0 +1,145 @@
+"""The paper's figures and a report against its numbers, from an ensemble campaign.
+
+>>> from taichipile import figures as tf
+>>> camp = tf.campaign("quick")                                # doctest: +SKIP
+>>> tf.grow("quick", "campaigns/quick")                        # doctest: +SKIP
+>>> res = tf.make_figures("campaigns/quick", "docs/figures/quick", scale="quick")  # doctest: +SKIP
+>>> res.report, res.figures["tanphi"]                          # doctest: +SKIP
+
+Modules: :mod:`.scales` (the campaign of each scale), :mod:`.extract` (numbers and
+curves from a summary), :mod:`.plots` (one PNG per figure label of the paper),
+:mod:`.report` (report.md). ``apps/figures.py`` is the command line. Importing this
+package imports neither Taichi, dask nor matplotlib. See docs/figures.md.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .extract import Data, Unavailable, load
+from .scales import SCALES, campaign, campaign_dict, scale_names
+
+__all__ = [
+    "SCALES",
+    "Data",
+    "FigureResult",
+    "Unavailable",
+    "campaign",
+    "campaign_dict",
+    "figure_names",
+    "grow",
+    "load",
+    "make_figures",
+    "scale_names",
+]
+
+
+def figure_names() -> tuple[str, ...]:
+    """Every PNG the figures step writes (without .png), in the paper's order."""
+    from .plots import FIGURE_NAMES
+
+    return FIGURE_NAMES
+
+
+@dataclass
+class FigureResult:
+    out: Path
+    report: Path
+    figures: dict[str, str] = field(default_factory=dict)  # name -> 'ok' or the reason
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return all(v == "ok" for v in self.figures.values())
+
+    @property
+    def failed(self) -> dict[str, str]:
+        return {k: v for k, v in self.figures.items() if v != "ok"}
+
+
+def grow(
+    scale: str,
+    root: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    on_update: Callable[[Any], None] | None = None,
+    grow_fn: Callable[..., Any] | None = None,
+    connect_timeout: float = 5.0,
+):
+    """Run (or resume) the campaign of ``scale`` in ``root``; returns the RunResult."""
+    from ..ensemble import run_campaign
+
+    return run_campaign(
+        campaign(scale),
+        root,
+        scheduler=scheduler,
+        workers=workers,
+        grow=grow_fn,
+        on_update=on_update,
+        connect_timeout=connect_timeout,
+    )
+
+
+def make_figures(
+    root: str | Path,
+    out: str | Path,
+    *,
+    scale: str = "quick",
+    dpi: float = 110,
+    summary: str | Path | None = None,
+    timings: dict[str, float] | None = None,
+    only: tuple[str, ...] | None = None,
+) -> FigureResult:
+    """Draw every figure of the paper from ``root``'s summary into ``out`` and write
+    ``out/report.md``. A figure that the campaign cannot give is a PNG saying why (and
+    listed in ``FigureResult.failed`` and in the report); the others are drawn anyway."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    from . import plots
+    from .report import write_report
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    data = load(root, summary)
+    status: dict[str, str] = {}
+    names = only or plots.FIGURE_NAMES
+
+    def failed(name: str, e: BaseException) -> None:
+        why = f"{type(e).__name__}: {e}" if not isinstance(e, Unavailable) else str(e)
+        if not isinstance(e, Unavailable | ValueError):
+            tb = traceback.extract_tb(e.__traceback__)
+            if tb:
+                why += f" [at {Path(tb[-1].filename).name}:{tb[-1].lineno}]"
+        status[name] = why
+        plots.placeholder(out / f"{name}.png", name, why, data.label, dpi)
+
+    theory_wanted = [n for n in names if n in plots.THEORY_FILES]
+    if theory_wanted:
+        try:
+            plots.theory_files(data, out, dpi)
+            for n in theory_wanted:
+                status[n] = "ok"
+        except Exception as e:  # noqa: BLE001 - reported, never hidden
+            for n in theory_wanted:
+                failed(n, e)
+    for name in names:
+        if name in plots.THEORY_FILES:
+            continue
+        try:
+            plots.FIGURES[name](data, out / f"{name}.png", dpi)
+            status[name] = "ok"
+        except Exception as e:  # noqa: BLE001 - reported, never hidden
+            failed(name, e)
+    ordered = {n: status[n] for n in names}
+    tim = dict(timings or {})
+    tim["figures"] = time.perf_counter() - t0
+    report = write_report(data, out, ordered, scale, tim)
+    return FigureResult(out, report, ordered, time.perf_counter() - t0)

@@ -1,0 +1,620 @@
+"""Numbers and curves for the figures and the report, read from a campaign summary.
+
+Everything here comes from ``DIR/summary.h5`` (:class:`taichipile.ensemble.Summary`) and,
+for the single-pile pictures, from the recordings it lists. Nothing is assumed about the
+campaign's grids: the points are sorted into families by their parameters.
+
+* **standard** points: the floor friction left at its default (mu_f = 2 mu) and every
+  parameter other than mu and N at the campaign's most common values; keyed (mu, N).
+* **mu_f study**: points that set ``mu_floor`` explicitly, with the other parameters of the
+  standard family, grouped by (mu, N) together with the standard point of the same (mu, N)
+  (whose mu_f is 2 mu).
+* anything else (another floor stiffness, another solver, ...) is listed as *other* and
+  not drawn.
+
+Choices made where the figures need one size or one mu:
+
+* the **mu sweep** (Pade fit) is at the N that has the most values of mu (the larger N on a
+  tie);
+* the **main N** (base pressure against mu) is the largest N with at least three values of
+  mu (else the mu sweep's N);
+* the **field** of a mu (Psi maps and lines, s_ij, the Psi fits, S_m) and its roughness come
+  from the standard point of that mu with the largest N (the most piles on a tie).
+
+Measurements that cannot be made (too few points, a fit that fails) raise
+:class:`Unavailable` with the reason; the figures and the report print it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import analysis as an
+from .. import theory as th
+from ..analysis._util import weighted_linear_fit
+from ..ensemble.aggregate import PointSummary, Summary
+
+#: growth states with fewer grains are left out of the roughness fits (too few surface
+#: points for a meaningful width)
+ROUGHNESS_MIN_N = 50
+#: a dip is "seen" when it is deeper than this many error bars (an.critical_size's default)
+DIP_THRESHOLD = 2.0
+#: the rows along the floor whose Psi maximum is read for S_m (0 = next to the floor)
+S_M_ROWS = (0, 1, 2)
+
+
+class Unavailable(ValueError):
+    """A measurement this summary cannot give (the message says why)."""
+
+
+# --------------------------------------------------------------------------- points
+@dataclass(frozen=True, eq=False)
+class Point:
+    """One parameter point of the summary and the keys the figures sort it by."""
+
+    summary: PointSummary
+    mu: float
+    n: int
+    mu_f: float  # effective floor friction
+    explicit_mu_f: bool  # mu_floor given (not the default 2 mu)
+    rest: str  # the other parameters (JSON), to tell families apart
+
+    @property
+    def n_piles(self) -> int:
+        return self.summary.n_piles
+
+    @property
+    def name(self) -> str:
+        return self.summary.name
+
+    def label(self) -> str:
+        f = f", \u03bc_f = {self.mu_f:g}" if self.explicit_mu_f else ""
+        return f"\u03bc = {self.mu:g}, N = {self.n}{f}"
+
+
+def _point(ps: PointSummary) -> Point:
+    flat = ps.params.flat()
+    rest = {k: v for k, v in flat.items() if k not in ("mu", "n", "mu_floor", "seed")}
+    rest.pop("checkpoint_every", None)
+    return Point(
+        summary=ps,
+        mu=float(flat["mu"]),
+        n=int(flat["n"]),
+        mu_f=float(ps.params.model.mu_f),
+        explicit_mu_f=flat["mu_floor"] is not None,
+        rest=json.dumps(rest, sort_keys=True),
+    )
+
+
+@dataclass(eq=False)
+class Data:
+    """A campaign summary sorted into the families the figures use."""
+
+    root: Path
+    summary: Summary
+    label: str
+    standard: dict[tuple[float, int], Point]
+    muf: dict[tuple[float, int], dict[float, Point]]
+    other: list[Point] = field(default_factory=list)
+
+    # ------------------------------------------------------------ choices
+    def mus(self) -> list[float]:
+        return sorted({mu for mu, _ in self.standard})
+
+    def sizes(self, mu: float) -> list[int]:
+        return sorted(n for m, n in self.standard if m == mu)
+
+    def largest(self, mu: float) -> Point:
+        pts = [p for (m, _), p in self.standard.items() if m == mu]
+        if not pts:
+            raise Unavailable(f"no standard point at mu = {mu:g}")
+        return max(pts, key=lambda p: (p.n, p.n_piles))
+
+    def nearest_mu(self, target: float) -> float:
+        """The standard mu nearest to ``target`` on a log scale."""
+        mus = self.mus()
+        if not mus:
+            raise Unavailable("the summary has no standard points")
+        return min(mus, key=lambda m: abs(math.log(m / target)) if m > 0 else math.inf)
+
+    def three_mus(self, targets=(0.01, 0.1, 1.0)) -> list[float]:
+        """The standard mu nearest to each target, without repeats, in order."""
+        out: list[float] = []
+        for t in targets:
+            m = self.nearest_mu(t)
+            if m not in out:
+                out.append(m)
+        return out
+
+    def mus_at(self, n: int) -> list[float]:
+        return sorted(m for m, k in self.standard if k == n)
+
+    def sweep_n(self) -> int:
+        """The N of the mu sweep: the most values of mu, the larger N on a tie."""
+        ns = Counter(n for _, n in self.standard)
+        if not ns:
+            raise Unavailable("the summary has no standard points")
+        return max(ns, key=lambda n: (ns[n], n))
+
+    def main_n(self) -> int:
+        """The N of the base pressure against mu: the largest with >= 3 values of mu."""
+        ns = Counter(n for _, n in self.standard)
+        good = [n for n, c in ns.items() if c >= 3]
+        return max(good) if good else self.sweep_n()
+
+    def n_piles(self) -> int:
+        return sum(p.n_piles for p in self.all_points())
+
+    def all_points(self) -> list[Point]:
+        pts = list(self.standard.values()) + list(self.other)
+        for group in self.muf.values():
+            pts += [p for p in group.values() if p.explicit_mu_f]
+        return pts
+
+
+def load(root: str | Path, summary: str | Path | None = None, label: str | None = None) -> Data:
+    """Read ``root/summary.h5`` (or ``summary``) and sort its points into families."""
+    root = Path(root)
+    path = Path(summary) if summary is not None else root / "summary.h5"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no summary (run the aggregation first)")
+    s = Summary(path)
+    pts = [_point(ps) for ps in s.points if ps.n_piles > 0]
+    if not pts:
+        raise Unavailable(f"{path}: the summary holds no piles")
+    rest = Counter(p.rest for p in pts).most_common(1)[0][0]
+    standard: dict[tuple[float, int], Point] = {}
+    muf: dict[tuple[float, int], dict[float, Point]] = {}
+    other: list[Point] = []
+    for p in pts:
+        if p.rest != rest:
+            other.append(p)
+        elif p.explicit_mu_f:
+            muf.setdefault((p.mu, p.n), {})[p.mu_f] = p
+        else:
+            standard[(p.mu, p.n)] = p
+    for key, group in muf.items():
+        if key in standard:
+            std = standard[key]
+            group.setdefault(std.mu_f, std)
+    name = label or str(s.campaign.get("name") or root.name)
+    return Data(root, s, name, standard, muf, other)
+
+
+# --------------------------------------------------------------------------- values
+@dataclass(frozen=True)
+class Value:
+    """A measured number with its standard error and where it comes from."""
+
+    value: float
+    err: float
+    where: str
+    piles: int = 0
+
+
+def _finite_pos(a) -> bool:
+    a = np.asarray(a, dtype=float)
+    return bool(len(a) and np.all(np.isfinite(a)) and np.all(a > 0))
+
+
+# --------------------------------------------------------------------------- angle of repose
+@dataclass(frozen=True, eq=False)
+class TanTable:
+    """tan(phi) and phi per point: arrays over the points, sorted by ``key``."""
+
+    key: np.ndarray
+    mu: np.ndarray
+    n: np.ndarray
+    tan: np.ndarray
+    tan_err: np.ndarray
+    phi: np.ndarray
+    phi_err: np.ndarray
+    count: np.ndarray
+
+
+def _tan_table(points: list[Point], by: str) -> TanTable:
+    rows = []
+    for p in points:
+        s = p.summary
+        rows.append(
+            (
+                p.mu if by == "mu" else p.n,
+                p.mu,
+                p.n,
+                float(s.mean("tan_phi")),
+                float(s.sem("tan_phi")),
+                float(s.mean("phi")),
+                float(s.sem("phi")),
+                p.n_piles,
+            )
+        )
+    rows.sort()
+    a = np.array(rows, dtype=float).reshape(-1, 8)
+    return TanTable(*(a[:, k] for k in range(7)), a[:, 7].astype(int))
+
+
+def tan_vs_mu(data: Data, n: int) -> TanTable:
+    return _tan_table([p for (m, k), p in data.standard.items() if k == n], "mu")
+
+
+def tan_vs_n(data: Data, mu: float) -> TanTable:
+    return _tan_table([p for (m, k), p in data.standard.items() if m == mu], "n")
+
+
+@dataclass(frozen=True, eq=False)
+class PadeResult:
+    fit: th.PadeFit
+    n: int
+    table: TanTable
+    weighted: bool
+
+
+def pade(data: Data) -> PadeResult:
+    """Eq. (pade) fitted to tan(phi) against mu at the mu sweep's N (th.fit_pade)."""
+    n = data.sweep_n()
+    t = tan_vs_mu(data, n)
+    if len(t.mu) < 3:
+        raise Unavailable(f"a Pade fit needs >= 3 values of mu at one N; N = {n} has {len(t.mu)}")
+    w = _finite_pos(t.tan_err)
+    try:
+        fit = th.fit_pade(t.mu, t.tan, t.tan_err if w else None)
+    except (RuntimeError, ValueError) as e:
+        raise Unavailable(f"the Pade fit failed: {e}") from None
+    if not (np.isfinite(fit.C1) and np.isfinite(fit.C2) and fit.C2 > 0):
+        raise Unavailable(f"the Pade fit gave no saturation (C1 = {fit.C1:.3g}, C2 = {fit.C2:.3g})")
+    return PadeResult(fit, n, t, w)
+
+
+@dataclass(frozen=True, eq=False)
+class SizeExponents:
+    """tan(phi) ~ A_mu N^-x: ``per_mu`` {mu: (x, err, sizes)} for mu with >= 3 sizes, and
+    the joint fit with one x for every mu with >= 2 sizes (its own amplitude per mu)."""
+
+    per_mu: dict[float, tuple[float, float, int]]
+    x: float
+    err: float
+    chi2_dof: float
+    mus: tuple[float, ...]
+    amplitude: dict[float, float]
+    weighted: bool
+
+
+def size_exponents(data: Data) -> SizeExponents:
+    per_mu: dict[float, tuple[float, float, int]] = {}
+    tables = {mu: tan_vs_n(data, mu) for mu in data.mus()}
+    tables = {mu: t for mu, t in tables.items() if len(t.n) >= 2}
+    if not tables:
+        raise Unavailable("no mu has tan(phi) at two sizes N or more")
+    for mu, t in tables.items():
+        if len(t.n) >= 3:
+            w = _finite_pos(t.tan_err)
+            x, e, _ = an.fit_size_exponent(t.n, t.tan, t.tan_err if w else None)
+            per_mu[mu] = (x, e, len(t.n))
+    mus = tuple(sorted(tables))
+    rows, y, err = [], [], []
+    for k, mu in enumerate(mus):
+        t = tables[mu]
+        for n, tan, te in zip(t.n, t.tan, t.tan_err):
+            r = np.zeros(len(mus) + 1)
+            r[k] = 1.0
+            r[-1] = -math.log(n)
+            rows.append(r)
+            y.append(math.log(tan))
+            err.append(te / tan)
+    basis = np.array(rows)
+    if len(y) < len(mus) + 2:
+        raise Unavailable(
+            f"a joint size exponent needs more sizes than mu values + 1 ({len(y)} points, "
+            f"{len(mus)} mu)"
+        )
+    w = _finite_pos(err)
+    c, cov, chi2 = weighted_linear_fit(basis, np.array(y), np.array(err) if w else None)
+    return SizeExponents(
+        per_mu=per_mu,
+        x=float(c[-1]),
+        err=float(math.sqrt(cov[-1, -1])),
+        chi2_dof=float(chi2),
+        mus=mus,
+        amplitude={mu: float(math.exp(c[k])) for k, mu in enumerate(mus)},
+        weighted=w,
+    )
+
+
+def phi_at(data: Data, mu: float) -> Value:
+    p = data.largest(mu)
+    s = p.summary
+    return Value(float(s.mean("phi")), float(s.sem("phi")), p.label(), p.n_piles)
+
+
+# --------------------------------------------------------------------------- roughness
+@dataclass(frozen=True, eq=False)
+class RoughnessFit:
+    """W(L) of one point over its growth states and W = A L^alpha fitted on log-log axes.
+
+    ``err`` is the fit's error, scaled up by sqrt(chi2/dof) when that exceeds 1. The states
+    of one pile are correlated (each grows from the last), so even that understates the
+    error; compare alphas of different mu with that in mind."""
+
+    point: Point
+    n: np.ndarray
+    L: np.ndarray
+    W: np.ndarray
+    W_err: np.ndarray
+    alpha: float
+    err: float
+    amplitude: float
+    chi2_dof: float
+    min_n: int
+
+
+def roughness_fit(point: Point, min_n: int = ROUGHNESS_MIN_N) -> RoughnessFit:
+    r = point.summary.roughness()
+    ok = np.isfinite(r["W"]) & np.isfinite(r["L"]) & (r["W"] > 0) & (r["n"] >= min_n)
+    if ok.sum() < 3:
+        raise Unavailable(
+            f"{point.label()}: {int(ok.sum())} growth states with N >= {min_n}, need 3 for alpha"
+        )
+    n, L, W, We = r["n"][ok], r["L"][ok], r["W"][ok], r["W_err"][ok]
+    lerr = We / W if _finite_pos(We) and np.all(r["count"][ok] >= 2) else None
+    basis = np.column_stack([np.ones(len(L)), np.log(L)])
+    c, cov, chi2 = weighted_linear_fit(basis, np.log(W), lerr)
+    err = float(math.sqrt(cov[1, 1]))
+    if np.isfinite(chi2) and chi2 > 1:
+        err *= math.sqrt(chi2)
+    return RoughnessFit(
+        point, n, L, W, We, float(c[1]), err, float(math.exp(c[0])), float(chi2), min_n
+    )
+
+
+def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:
+    out = {}
+    for mu in data.mus():
+        try:
+            out[mu] = roughness_fit(data.largest(mu))
+        except Unavailable:
+            continue
+    if not out:
+        raise Unavailable("no mu has enough growth states for a roughness exponent")
+    return out
+
+
+# --------------------------------------------------------------------------- base pressure
+def dip(point: Point) -> an.Dip:
+    """The dip of the folded ensemble profile, exactly as ``an.BasePressure.dip``: depth =
+    peak over 0 < x <= x_max/2 minus the centre, error bars in quadrature."""
+    bp = point.summary.base_pressure(folded=True)
+    xf, pf, ef = bp["x"], bp["p"], bp["err"]
+    x_max = float(point.summary.mean("x_max"))
+    inner = (xf > 0) & (xf <= 0.5 * x_max)
+    if not inner.any():
+        return an.Dip(np.nan, np.nan, np.nan, float(pf[0]), np.nan, np.nan)
+    k = int(np.nonzero(inner)[0][np.argmax(pf[inner])])
+    depth = float(pf[k] - pf[0])
+    err = float(np.hypot(ef[k], ef[0]))
+    return an.Dip(
+        depth=depth,
+        err=err,
+        significance=depth / err if err > 0 else np.nan,
+        centre=float(pf[0]),
+        peak=float(pf[k]),
+        x_peak=float(xf[k]),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class CriticalSize:
+    """N_c at one mu from the standard points: the smallest N from which on every larger N
+    shows a dip deeper than ``threshold`` error bars; N_c lies in (n_below, n_c]. NaN n_c:
+    no such N up to the largest size (N_c > max(n)); NaN n_below with a finite n_c: the
+    dip is seen already at the smallest size (N_c <= min(n))."""
+
+    mu: float
+    n: np.ndarray
+    significance: np.ndarray
+    depth: np.ndarray
+    err: np.ndarray
+    n_c: float
+    n_below: float
+    threshold: float
+
+
+def critical_sizes(data: Data, threshold: float = DIP_THRESHOLD) -> dict[float, CriticalSize]:
+    out = {}
+    for mu in data.mus():
+        ns = data.sizes(mu)
+        dips = [dip(data.standard[(mu, n)]) for n in ns]
+        sig = np.array([d.significance for d in dips], dtype=float)
+        seen = np.isfinite(sig) & (sig > threshold)
+        n_c = n_below = np.nan
+        for k in range(len(seen)):
+            if seen[k:].all():
+                n_c = float(ns[k])
+                n_below = float(ns[k - 1]) if k > 0 else np.nan
+                break
+        else:
+            n_below = float(ns[-1])
+        out[mu] = CriticalSize(
+            mu,
+            np.array(ns, dtype=float),
+            sig,
+            np.array([d.depth for d in dips]),
+            np.array([d.err for d in dips]),
+            n_c,
+            n_below,
+            threshold,
+        )
+    return out
+
+
+def muf_group(data: Data) -> tuple[float, int, dict[float, Point]]:
+    """The mu_f study with the most values of mu_f (the larger N on a tie)."""
+    if not data.muf:
+        raise Unavailable("the summary has no points with an explicit floor friction mu_floor")
+    (mu, n), group = max(data.muf.items(), key=lambda kv: (len(kv[1]), kv[0][1]))
+    return mu, n, dict(sorted(group.items()))
+
+
+# --------------------------------------------------------------------------- stress fields
+def _mirror(a: np.ndarray, odd: bool) -> np.ndarray:
+    """(ny, nx+1) columns x >= 0 -> (ny, 2nx+1) columns -x..x, mirror image (odd or even)."""
+    left = a[:, :0:-1]
+    return np.concatenate([-left if odd else left, a], axis=1)
+
+
+def stress_field(point: Point, folded: bool = False) -> an.StressField:
+    """The point's mean stress as an ``an.StressField`` (the summary's delta-method errors
+    in place of the jackknife; no per-pile samples, so ``.folded()`` is not available:
+    ask for ``folded=True``, which mirrors the summary's folded half onto x < 0)."""
+    st = point.summary.stress(folded=folded)
+    x = np.asarray(st["x"], dtype=float)
+    y = np.asarray(st["y"], dtype=float)
+    side = float(np.median(np.diff(y))) if len(y) > 1 else an.SIDE
+    keys = ("sxx", "sxz", "szz", "asym", "coverage") + tuple(
+        f"{k}_err" for k in ("sxx", "sxz", "szz", "P", "R", "psi", "Y")
+    )
+    arr = {k: np.asarray(st[k], dtype=float) for k in keys}
+    if folded:
+        odd = {"sxz", "asym"}
+        arr = {k: _mirror(v, k in odd) for k, v in arr.items()}
+        x = np.concatenate([-x[:0:-1], x])
+    P, R, psi, Y = an.invariants(arr["sxx"], arr["sxz"], arr["szz"], st["phi"])
+    nx = (len(x) - 1) // 2
+    return an.StressField(
+        grid=an.Grid(side, nx, len(y)),
+        x=x,
+        y=y,
+        z=float(st["apex_height"]) - y,
+        apex_height=float(st["apex_height"]),
+        phi=float(st["phi"]),
+        tan_phi=float(st["tan_phi"]),
+        density=float(st["density"]),
+        g=float(st["g"]),
+        n_piles=int(st["n_piles"]),
+        sxx=arr["sxx"],
+        sxz=arr["sxz"],
+        szz=arr["szz"],
+        asym=arr["asym"],
+        P=P,
+        R=R,
+        psi=psi,
+        Y=Y,
+        sxx_err=arr["sxx_err"],
+        sxz_err=arr["sxz_err"],
+        szz_err=arr["szz_err"],
+        P_err=arr["P_err"],
+        R_err=arr["R_err"],
+        psi_err=arr["psi_err"],
+        Y_err=arr["Y_err"],
+        coverage=arr["coverage"],
+        samples=np.zeros((0, len(y), len(x), 4)),
+        folded_=folded,
+    )
+
+
+MAX_CURVES = 6
+
+
+def curve_heights(field: an.StressField, max_curves: int = MAX_CURVES) -> np.ndarray | None:
+    """Up to ``max_curves`` rows evenly spread over z >= 2 plaquettes (None: all of them)."""
+    z = field.z[field.z >= 2 * field.grid.side]
+    if len(z) <= max_curves:
+        return None
+    pick = np.unique(np.round(np.linspace(0, len(z) - 1, max_curves)).astype(int))
+    return z[pick]
+
+
+@dataclass(frozen=True, eq=False)
+class PsiAnalysis:
+    """What the Psi(S, z) of one point gives (each entry None with ``why`` when unavailable)."""
+
+    point: Point
+    phi: float
+    tanh: an.TanhFit | None
+    series: an.SeriesFit | None
+    s_m: dict[int, an.PsiMaximum]
+    collapse: an.Collapse | None
+    surface: Value | None  # mean folded Psi over 0.8 < S <= 1 (rows z >= 2 plaquettes)
+    points: tuple[np.ndarray, np.ndarray, np.ndarray]  # folded (S, Psi, err), S > 0
+    why: dict[str, str]
+
+
+def psi_analysis(point: Point, s_max_series: float = 0.6) -> PsiAnalysis:
+    folded = stress_field(point, folded=True)
+    why: dict[str, str] = {}
+    tanh = series = coll = surface = None
+    curves = an.psi_curves(folded)
+    S, v, e = curves.points(s_min=1e-12, s_max=1.0)
+    try:
+        tanh = an.fit_psi_tanh((S, v, e), phi=folded.phi)
+    except (ValueError, RuntimeError) as ex:
+        why["tanh"] = str(ex)
+    try:
+        series = an.fit_psi_series((S, v, e), s_max=s_max_series)
+    except (ValueError, np.linalg.LinAlgError) as ex:
+        why["series"] = str(ex)
+    s_m = {}
+    for row in S_M_ROWS:
+        try:
+            s_m[row] = an.psi_maximum(folded, row=row)
+        except ValueError as ex:
+            why[f"S_m row {row}"] = str(ex)
+    try:
+        coll = an.collapse(an.psi_curves(stress_field(point)))
+    except ValueError as ex:
+        why["collapse"] = str(ex)
+    near = (S > 0.8) & (S <= 1.0)
+    if near.sum() >= 2:
+        ev = e[near]
+        if _finite_pos(ev):
+            w = 1 / ev**2
+            surface = Value(
+                float(np.sum(w * v[near]) / w.sum()),
+                float(1 / math.sqrt(w.sum())),
+                point.label(),
+                point.n_piles,
+            )
+        else:
+            surface = Value(float(v[near].mean()), float(np.nan), point.label(), point.n_piles)
+    else:
+        why["surface"] = f"{int(near.sum())} plaquettes with 0.8 < S <= 1"
+    return PsiAnalysis(point, folded.phi, tanh, series, s_m, coll, surface, (S, v, e), why)
+
+
+def area_per_grain(point: Point) -> float:
+    """The pile's triangle area per grain [lambda^2]: M / (density N) with M = N <m>."""
+    s = point.summary
+    m = point.summary.params.model
+    mass_per_grain = 0.5 * (m.mass_small + m.mass_large)
+    return float(mass_per_grain / s.mean("density"))
+
+
+def describe_points(data: Data) -> list[dict[str, Any]]:
+    """One row per point: its family, parameters, piles, tan(phi), dip."""
+    rows = []
+    for fam, pts in (
+        ("standard", list(data.standard.values())),
+        ("mu_f", [p for g in data.muf.values() for p in g.values() if p.explicit_mu_f]),
+        ("other", data.other),
+    ):
+        for p in sorted(pts, key=lambda p: (p.mu, p.n, p.mu_f)):
+            s = p.summary
+            rows.append(
+                {
+                    "family": fam,
+                    "point": p.name,
+                    "mu": p.mu,
+                    "n": p.n,
+                    "mu_f": p.mu_f,
+                    "piles": p.n_piles,
+                    "tan_phi": float(s.mean("tan_phi")),
+                    "tan_phi_err": float(s.sem("tan_phi")),
+                }
+            )
+    return rows

@@ -1,0 +1,736 @@
+"""The markdown report: every measured number of the campaign next to the paper's.
+
+:func:`comparisons` computes the rows (plain data, tested on synthetic summaries);
+:func:`write_report` renders them with the discussion, the points table and the figures.
+Every number comes from the summary; the paper's are quoted from its text with the
+precision it gives them (``2.5`` is read as 2.5 +- 0.05), and a row is *consistent* when
+the two differ by less than twice the combined uncertainty.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import theory as th
+from . import extract as ex
+from .extract import Data
+
+FAILURES = (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError)
+
+#: the labels of the comparison rows the report always has (one row or more each; a row
+#: whose number the campaign cannot give says why)
+ROW_LABELS = (
+    "C1 of the Pade law",
+    "phi_max of the Pade law",
+    "N exponent of tan phi",
+    "phi at mu = 1",
+    "roughness exponent alpha",
+    "S_m",
+    "base-pressure dip",
+    "N_c",
+    "floor friction mu_f",
+    "alpha of Psi near the centre",
+    "beta of Psi near the centre",
+    "gamma of Psi near the centre",
+)
+
+
+def _precision(text: str) -> float:
+    """Half a unit of the last digit of a quoted number ('2.5' -> 0.05, '24' -> 0.5)."""
+    t = text.strip().lstrip("~\u2248")
+    if "." in t:
+        return 0.5 * 10 ** -(len(t.split(".")[1]))
+    return 0.5
+
+
+def fmt(v: float, e: float | None = None, unit: str = "") -> str:
+    """``v +- e`` with e to 2 significant digits (v to the same decimal)."""
+    if v is None or not np.isfinite(v):
+        return "n/a"
+    if e is None or not np.isfinite(e) or e <= 0:
+        return f"{v:.4g}{unit}"
+    d = max(0, 1 - int(math.floor(math.log10(e))))
+    d = min(d, 8)
+    return f"{v:.{d}f} \u00b1 {e:.{d}f}{unit}"
+
+
+@dataclass
+class Row:
+    """One comparison: ``label`` (one of ROW_LABELS, possibly with a qualifier), the paper's
+    text, the measured text, where it comes from, and the verdict."""
+
+    label: str
+    paper: str
+    measured: str
+    source: str
+    verdict: str
+    value: float = float("nan")
+    err: float = float("nan")
+    paper_value: float | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def _verdict(v: float, e: float, paper: float | None, paper_text: str | None) -> str:
+    if paper is None or not np.isfinite(v):
+        return "-"
+    prec = _precision(paper_text) if paper_text else 0.0
+    tot = math.hypot(e if np.isfinite(e) else 0.0, prec)
+    if tot <= 0:
+        return "no error bar"
+    k = abs(v - paper) / tot
+    if not np.isfinite(e):
+        return f"{'close' if k <= 2 else 'differs'} (no error bar; {k:.1f}x the paper's precision)"
+    return f"consistent ({k:.1f}\u03c3)" if k <= 2 else f"**differs** ({k:.1f}\u03c3)"
+
+
+def _unavailable(label: str, paper: str, why: str) -> Row:
+    return Row(label, paper, "not measured", why, "-")
+
+
+@dataclass
+class Comparison:
+    rows: list[Row]
+    discussion: list[str]
+    facts: dict
+
+
+def comparisons(data: Data) -> Comparison:
+    """All the rows and the discussion for one campaign (see ROW_LABELS)."""
+    rows: list[Row] = []
+    disc: list[str] = []
+    facts: dict = {}
+    floor = None
+    if data.standard:
+        floor = next(iter(data.standard.values())).summary.params.model.floor
+
+    # ---------------------------------------------------------------- Pade law
+    try:
+        pr = ex.pade(data)
+        f = pr.fit
+        src = (
+            f"N = {pr.n}, mu = {', '.join(f'{m:g}' for m in pr.table.mu)} "
+            f"({int(pr.table.count.min())}-{int(pr.table.count.max())} piles each); "
+            f"chi2/dof = {f.chi2_dof:.2g}"
+            if pr.weighted
+            else f"N = {pr.n}, unweighted (a point with one pile)"
+        )
+        rows.append(
+            Row(
+                "C1 of the Pade law",
+                "2.5",
+                fmt(f.C1, f.C1_err),
+                src,
+                _verdict(f.C1, f.C1_err, 2.5, "2.5"),
+                f.C1,
+                f.C1_err,
+                2.5,
+            )
+        )
+        pm, pe = math.degrees(f.phi_max), math.degrees(f.phi_max_err)
+        rows.append(
+            Row(
+                "phi_max of the Pade law",
+                "24\u00b0",
+                fmt(pm, pe, "\u00b0"),
+                src,
+                _verdict(pm, pe, 24.0, "24"),
+                pm,
+                pe,
+                24.0,
+            )
+        )
+        facts["pade"] = pr
+    except FAILURES as e:
+        rows.append(_unavailable("C1 of the Pade law", "2.5", str(e)))
+        rows.append(_unavailable("phi_max of the Pade law", "24\u00b0", str(e)))
+
+    # ---------------------------------------------------------------- N exponent
+    se = None
+    try:
+        se = ex.size_exponents(data)
+        rows.append(
+            Row(
+                "N exponent of tan phi (joint, one x for all mu)",
+                "\u2248 0.12",
+                fmt(se.x, se.err),
+                f"tan phi ~ A_mu N^-x over mu = {', '.join(f'{m:g}' for m in se.mus)}, "
+                f"N = {', '.join(str(n) for n in sorted({n for _, n in data.standard}))}; "
+                f"chi2/dof = {se.chi2_dof:.2g}",
+                _verdict(se.x, se.err, 0.12, "0.12"),
+                se.x,
+                se.err,
+                0.12,
+            )
+        )
+        for mu, (x, e, k) in sorted(se.per_mu.items()):
+            rows.append(
+                Row(
+                    f"N exponent of tan phi at mu = {mu:g}",
+                    "\u2248 0.12",
+                    fmt(x, e),
+                    f"{k} sizes",
+                    _verdict(x, e, 0.12, "0.12"),
+                    x,
+                    e,
+                    0.12,
+                )
+            )
+        facts["size"] = se
+    except FAILURES as e:
+        rows.append(_unavailable("N exponent of tan phi", "\u2248 0.12", str(e)))
+
+    # ---------------------------------------------------------------- phi at mu = 1
+    try:
+        mu1 = data.nearest_mu(1.0)
+        v = ex.phi_at(data, mu1)
+        lab = "phi at mu = 1" + ("" if mu1 == 1.0 else f" (nearest: mu = {mu1:g})")
+        rows.append(
+            Row(
+                lab,
+                "\u2248 0.36 rad",
+                fmt(v.value, v.err, " rad"),
+                f"{v.where}, {v.piles} piles",
+                _verdict(v.value, v.err, 0.36, "0.36"),
+                v.value,
+                v.err,
+                0.36,
+            )
+        )
+        facts["phi1"] = (mu1, v)
+    except FAILURES as e:
+        rows.append(_unavailable("phi at mu = 1", "\u2248 0.36 rad", str(e)))
+
+    # ---------------------------------------------------------------- roughness
+    try:
+        fits = ex.roughness_by_mu(data)
+        for mu, rf in sorted(fits.items()):
+            paper, ptxt = (
+                (0.39, "0.39") if mu >= 0.5 else ((0.5, "0.5") if mu <= 0.05 else (None, None))
+            )
+            rows.append(
+                Row(
+                    f"roughness exponent alpha at mu = {mu:g}",
+                    "\u2248 0.5 (small mu) ... 0.39 (mu = 1)"
+                    if paper is None
+                    else f"\u2248 {ptxt}",
+                    fmt(rf.alpha, rf.err),
+                    f"W(L) over {len(rf.n)} growth states N = {int(rf.n.min())}..{int(rf.n.max())} "
+                    f"(L = {rf.L.min():.0f}..{rf.L.max():.0f}), {rf.point.n_piles} piles; "
+                    f"chi2/dof = {rf.chi2_dof:.2g}",
+                    _verdict(rf.alpha, rf.err, paper, ptxt),
+                    rf.alpha,
+                    rf.err,
+                    paper,
+                )
+            )
+        facts["roughness"] = fits
+    except FAILURES as e:
+        rows.append(_unavailable("roughness exponent alpha", "0.5 ... 0.39", str(e)))
+
+    # ---------------------------------------------------------------- Psi at mu ~ 1
+    pa = None
+    try:
+        mu1 = data.nearest_mu(1.0)
+        pt1 = data.largest(mu1)
+        pa = ex.psi_analysis(pt1)
+        facts["psi"] = pa
+    except FAILURES as e:
+        facts["psi_why"] = str(e)
+
+    # S_m
+    if pa is not None and pa.s_m:
+        pt1 = pa.point
+        m0 = pa.s_m.get(0) or next(iter(pa.s_m.values()))
+        row0 = 0 if 0 in pa.s_m else next(iter(pa.s_m))
+        sm_th = th.S_m(pt1.n, pa.phi)
+        rows.append(
+            Row(
+                f"S_m (maximum of Psi(S) along plaquette row {row0} at the floor, mu = {pt1.mu:g})",
+                "\u2248 0.8 (N ~ 1000)",
+                fmt(m0.S_m, m0.err),
+                f"{pt1.label()}, {pt1.n_piles} piles; row z = {m0.z:.3g}; "
+                + "; ".join(
+                    f"row {r}: {fmt(m.S_m, m.err)}" for r, m in sorted(pa.s_m.items()) if r != row0
+                ),
+                _verdict(m0.S_m, m0.err, 0.8, "0.8"),
+                m0.S_m,
+                m0.err,
+                0.8,
+            )
+        )
+        rows.append(
+            Row(
+                f"S_m of eq. (finsm) at N = {pt1.n}, phi = {pa.phi:.3f} (theory)",
+                "1 - (2N/sin 2phi)^(-1/4)",
+                f"{sm_th:.3f}",
+                "taichipile.theory.S_m (area lambda^2 per grain, alpha = 1/2)",
+                _verdict(m0.S_m, m0.err, sm_th, None).replace("consistent", "measured consistent")
+                if np.isfinite(m0.S_m)
+                else "-",
+                sm_th,
+            )
+        )
+        try:
+            rf = ex.roughness_fit(pt1)
+            k = int(np.argmax(rf.n))
+            sm_wl = 1 - rf.W[k] / rf.L[k]
+            rows.append(
+                Row(
+                    "S_m = 1 - W/L from the measured roughness (eq. finsm's estimate)",
+                    "1 - W/L",
+                    f"{sm_wl:.3f}",
+                    f"W = {rf.W[k]:.3g}, L = {rf.L[k]:.3g} at N = {int(rf.n[k])}",
+                    "-",
+                    sm_wl,
+                )
+            )
+        except FAILURES:
+            pass
+    else:
+        why = (pa.why.get("S_m row 0") if pa is not None else facts.get("psi_why")) or "no field"
+        rows.append(_unavailable("S_m", "\u2248 0.8", why))
+
+    # ---------------------------------------------------------------- base-pressure dip
+    dips = {}
+    try:
+        cs = ex.critical_sizes(data)
+        facts["critical"] = cs
+        for mu in sorted(cs):
+            for n in data.sizes(mu):
+                d = ex.dip(data.standard[(mu, n)])
+                dips[(mu, n)] = d
+        n_main = data.main_n()
+        mu1 = data.nearest_mu(1.0)
+        chosen = [(m, n_main) for m in data.mus_at(n_main)]
+        chosen += [(mu1, n) for n in data.sizes(mu1) if n != n_main]
+        for mu, n in chosen:
+            d = dips[(mu, n)]
+            seen = d.seen(ex.DIP_THRESHOLD)
+            meas = (
+                f"{fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
+                if np.isfinite(d.err)
+                else fmt(d.depth)
+            )
+            rows.append(
+                Row(
+                    f"base-pressure dip at mu = {mu:g}, N = {n}",
+                    _paper_dip(mu, n),
+                    meas,
+                    f"peak - centre of the folded profile [M g/(2 x_max)], peak at x = "
+                    f"{d.x_peak:.3g}; {data.standard[(mu, n)].n_piles} piles",
+                    ("dip seen" if seen else "no significant dip"),
+                    d.depth,
+                    d.err,
+                )
+            )
+        for mu, c in sorted(cs.items()):
+            if np.isfinite(c.n_c) and np.isfinite(c.n_below):
+                meas = f"{c.n_below:g} < N_c \u2264 {c.n_c:g}"
+            elif np.isfinite(c.n_c):
+                meas = f"N_c \u2264 {c.n_c:g} (dip at every size)"
+            else:
+                meas = f"N_c > {c.n[-1]:g} (no dip up to the largest N)"
+            sig = ", ".join(f"N={n:g}: {s:.1f}\u03c3" for n, s in zip(c.n, c.significance))
+            rows.append(
+                Row(f"N_c at mu = {mu:g}", _paper_nc(mu), meas, f"dip significance {sig}", "-")
+            )
+    except FAILURES as e:
+        rows.append(_unavailable("base-pressure dip", "grows with mu and N", str(e)))
+        rows.append(_unavailable("N_c", "fig. Nc", str(e)))
+
+    # ---------------------------------------------------------------- mu_f
+    try:
+        mu, n, group = ex.muf_group(data)
+        depths = {}
+        for mf, p in group.items():
+            d = ex.dip(p)
+            depths[mf] = d
+            meas = (
+                f"{fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
+                if np.isfinite(d.err)
+                else fmt(d.depth)
+            )
+            rows.append(
+                Row(
+                    f"floor friction mu_f = {mf:g}: dip at mu = {mu:g}, N = {n}",
+                    "dip height increases with mu_f (mu_f = 1, 2, 4)",
+                    meas,
+                    f"{p.n_piles} piles"
+                    + ("" if p.explicit_mu_f else " (the default mu_f = 2 mu)"),
+                    "dip seen" if d.seen(ex.DIP_THRESHOLD) else "no significant dip",
+                    d.depth,
+                    d.err,
+                )
+            )
+        facts["muf"] = (mu, n, depths)
+    except FAILURES as e:
+        rows.append(_unavailable("floor friction mu_f", "dip grows with mu_f", str(e)))
+
+    # ---------------------------------------------------------------- Psi fits
+    paper_fit = (("alpha", 1.64052, "1.64"), ("beta", 2.77268, "2.77"), ("gamma", 3.872, "3.87"))
+    if pa is not None and pa.series is not None:
+        s = pa.series
+        src = (
+            f"{pa.point.label()}, {pa.point.n_piles} piles: eq. (psiex) on the folded Psi, "
+            f"rows z >= 4.8, 0 < S <= {s.s_max:g}, {s.n_points} plaquettes, "
+            f"chi2/dof = {s.chi2_dof:.2g}"
+        )
+        for name, pv, ptxt in paper_fit:
+            v, e = getattr(s, name), getattr(s, name + "_err")
+            rows.append(
+                Row(
+                    f"{name} of Psi near the centre",
+                    ptxt,
+                    fmt(v, e),
+                    src,
+                    _verdict(v, e, pv, ptxt),
+                    v,
+                    e,
+                    pv,
+                )
+            )
+    else:
+        why = (pa.why.get("series") if pa is not None else facts.get("psi_why")) or "no field"
+        for name, _, ptxt in paper_fit:
+            rows.append(_unavailable(f"{name} of Psi near the centre", ptxt, why))
+    if pa is not None and pa.tanh is not None:
+        t = pa.tanh
+        rows.append(
+            Row(
+                "beta of eq. (psifit), tanh closure",
+                "3",
+                fmt(t.beta, t.err),
+                f"phi = {t.phi:.3f} fixed, {t.n_points} plaquettes, chi2/dof = {t.chi2_dof:.2g}",
+                _verdict(t.beta, t.err, 3.0, "3"),
+                t.beta,
+                t.err,
+                3.0,
+            )
+        )
+    if pa is not None and pa.surface is not None:
+        sv = pa.surface
+        a = (math.pi - 2 * pa.phi) / 4
+        rows.append(
+            Row(
+                "Psi near the surface (0.8 < S <= 1) against (pi - 2 phi)/4",
+                "above (pi - 2phi)/4 = 0.61 (mu = 1, phi = 0.36)",
+                fmt(sv.value, sv.err, " rad"),
+                f"(pi - 2 phi)/4 = {a:.3f} at the measured phi = {pa.phi:.3f}",
+                "above" if sv.value > a else "below",
+                sv.value,
+                sv.err,
+            )
+        )
+    # collapse per mu
+    for mu in data.three_mus() if data.standard else []:
+        try:
+            pam = pa if pa is not None and pa.point.mu == mu else ex.psi_analysis(data.largest(mu))
+        except FAILURES:
+            continue
+        if pam.collapse is not None:
+            c = pam.collapse
+            rows.append(
+                Row(
+                    f"collapse of Psi(S, z) at mu = {mu:g} (rms spread across heights)",
+                    "close to scaling at mu = 1, broken at mu = 0.01",
+                    f"{c.rms:.3f} rad",
+                    f"{c.n_curves} rows, N = {pam.point.n}; "
+                    f"chi2/dof about the mean curve = {c.chi2_dof:.2g}",
+                    "-",
+                    c.rms,
+                )
+            )
+
+    disc += _discussion(data, rows, facts, floor)
+    return Comparison(rows, disc, facts)
+
+
+def _paper_dip(mu: float, n: int) -> str:
+    if mu >= 0.5:
+        return "dip (at mu = 1 even for N = 500)"
+    return "no dip below N_c(mu), dip above"
+
+
+def _paper_nc(mu: float) -> str:
+    if mu >= 0.5:
+        return "< 500 (dip seen at N = 500)"
+    return "fig. Nc (grows as mu decreases)"
+
+
+def _d_sizes(data: Data, facts: dict, floor) -> list[str]:
+    ns = sorted({n for _, n in data.standard})
+    counts = sorted({p.n_piles for p in data.standard.values()})
+    if not counts:
+        return ["The campaign has no standard points."]
+    return [
+        f"Sizes: the campaign's piles have N = {', '.join(map(str, ns))}; the paper's are up to "
+        f"N = 4000 (3000 for tan phi against mu). Seeds: {counts[0]}-{counts[-1]} piles per "
+        "point here, 555-1123 in the paper; error bars shrink like 1/sqrt(piles)."
+    ]
+
+
+def _d_pade(data: Data, facts: dict, floor) -> list[str]:
+    pr = facts.get("pade")
+    if pr is None:
+        return []
+    f = pr.fit
+    line = (
+        f"Pade law at N = {pr.n}: C1 = {fmt(f.C1, f.C1_err)}, phi_max = "
+        f"{fmt(math.degrees(f.phi_max), math.degrees(f.phi_max_err), ' deg')} (paper 2.5, 24 deg)."
+    )
+    t = pr.table
+    c2p = th.pade_C2(2.5, math.radians(24))
+    k = int(np.argmin(t.mu))
+    law = 2.5 * t.mu[k] / (1 + c2p * t.mu[k])
+    ratio = t.tan[k] / law
+    line += (
+        f" At the smallest mu = {t.mu[k]:g} the piles stand at tan phi = "
+        f"{fmt(t.tan[k], t.tan_err[k])}, {ratio:.1f} times the paper's law ({law:.3g})"
+    )
+    if floor is not None and ratio > 1.5:
+        line += (
+            f"; these piles were grown with floor = {floor!r}"
+            + (" (a grain touching the floor is held there)" if floor == "fixed" else "")
+            + ". At small mu the floor, not the grain friction, holds the flanks up, which "
+            "is where the paper's unstated floor model matters most (README, 'The floor, "
+            "where the paper is ambiguous'); the size dependence (next item) is far too weak "
+            "to explain a factor like this"
+        )
+    return [line + "."]
+
+
+def _d_size(data: Data, facts: dict, floor) -> list[str]:
+    se, pr = facts.get("size"), facts.get("pade")
+    if se is None or pr is None:
+        return []
+    target = 3000
+    k = int(np.argmax(pr.table.mu))
+    tan = pr.table.tan[k]
+    ext = tan * (target / pr.n) ** (-se.x)
+    return [
+        f"Size: with the measured exponent x = {fmt(se.x, se.err)}, tan phi at mu = "
+        f"{pr.table.mu[k]:g} extrapolated from N = {pr.n} to the paper's N = {target} is "
+        f"{ext:.3f} (phi = {math.atan(ext):.3f} rad); measured here {tan:.3f}."
+    ]
+
+
+def _d_phi1(data: Data, facts: dict, floor) -> list[str]:
+    p1, se = facts.get("phi1"), facts.get("size")
+    if p1 is None:
+        return []
+    mu1, v = p1
+    if abs(v.value - 0.36) <= 2 * math.hypot(v.err if np.isfinite(v.err) else 0, 0.005):
+        return []
+    n = data.largest(mu1).n
+    why = (
+        f"phi at mu = {mu1:g} is {fmt(v.value, v.err)} rad against the paper's 0.36 (N = {n} here)."
+    )
+    if se is not None and se.x > 0:
+        ext = math.atan(math.tan(v.value) * (4000 / n) ** (-se.x))
+        far = abs(ext - 0.36) > 0.01
+        why += (
+            f" The size trend alone (x = {se.x:.3f}) would bring it to {ext:.3f} rad at "
+            "N = 4000"
+            + (": the size does not explain the difference." if far else ", close to the paper's.")
+        )
+    return [why]
+
+
+def _d_roughness(data: Data, facts: dict, floor) -> list[str]:
+    rf = facts.get("roughness")
+    if not rf:
+        return []
+    lo, hi = min(rf), max(rf)
+    return [
+        f"Roughness: alpha = {fmt(rf[lo].alpha, rf[lo].err)} at mu = {lo:g} and "
+        f"{fmt(rf[hi].alpha, rf[hi].err)} at mu = {hi:g} (paper: about 0.5 -> 0.39). The fit "
+        f"spans L = {rf[hi].L.min():.0f}..{rf[hi].L.max():.0f} lambda at mu = {hi:g} (one "
+        "decade of L needs 100 times the grains); each pile's growth states are correlated, "
+        "so the quoted errors are lower bounds."
+    ]
+
+
+def _d_s_m(data: Data, facts: dict, floor) -> list[str]:
+    pa = facts.get("psi")
+    if pa is None or not pa.s_m:
+        return []
+    sm = {r: m.S_m for r, m in pa.s_m.items()}
+    th_sm = th.S_m(pa.point.n, pa.phi)
+    return [
+        "S_m: the maximum of Psi(S) along the floor rows is at "
+        + ", ".join(f"S = {v:.3f} (row {r})" for r, v in sorted(sm.items()))
+        + f"; eq. (finsm) gives {th_sm:.3f} at N = {pa.point.n}, phi = {pa.phi:.3f} (paper: "
+        "about 0.8 for N ~ 1000). The bottom row holds the floor contacts and the grains "
+        "fixed on the floor, so its reading depends on the floor model; the rows above show "
+        "how fast the maximum moves away from it. The S resolution is one plaquette "
+        f"(2.4 lambda) over a half-base of {pa.point.summary.mean('x_max'):.0f} lambda."
+    ]
+
+
+def _d_series(data: Data, facts: dict, floor) -> list[str]:
+    pa = facts.get("psi")
+    if pa is None or pa.series is None:
+        return []
+    s = pa.series
+    cov = s.cov
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r_ab = cov[0, 1] / math.sqrt(cov[0, 0] * cov[1, 1])
+        r_bg = cov[1, 2] / math.sqrt(cov[1, 1] * cov[2, 2])
+    line = (
+        f"Centre fit of Psi: alpha, beta, gamma = {s.alpha:.2f}, {s.beta:.2f}, {s.gamma:.2f} "
+        f"(paper 1.64, 2.77, 3.87). The three coefficients are strongly correlated "
+        f"(r(alpha, beta) = {r_ab:.2f}, r(beta, gamma) = {r_bg:.2f}), so single coefficients "
+        "move a lot for a small change of the data or of the S range; the paper does not say "
+        "which rows or S range it fitted."
+    )
+    if s.beta > 0:
+        ac = th.alpha_c(s.beta)
+        line += f" alpha_c = (3 beta/4)^(1/3) = {ac:.3f} for the fitted beta: " + (
+            "the fitted alpha is below it."
+            if s.alpha < ac
+            else "the fitted alpha is above it (for such a closure the centre series gives a "
+            "peak, not a dip; docs/theory.md)."
+        )
+    return [line]
+
+
+def _d_dips(data: Data, facts: dict, floor) -> list[str]:
+    cs = facts.get("critical")
+    if not cs:
+        return []
+    parts = [
+        f"mu = {mu:g}: " + ", ".join(f"N={n:g} {s:.1f}\u03c3" for n, s in zip(c.n, c.significance))
+        for mu, c in sorted(cs.items())
+    ]
+    return [
+        "Dip significance (depth / error) per size: "
+        + "; ".join(parts)
+        + ". A dip of a few percent of M g/(2 x_max) needs many piles to stand out of the "
+        "noise of the floor forces; with few piles per point a missing dip can be a missing "
+        "resolution rather than a missing dip."
+    ]
+
+
+def _d_muf(data: Data, facts: dict, floor) -> list[str]:
+    mf = facts.get("muf")
+    if mf is None:
+        return []
+    mu, n, depths = mf
+    ks = sorted(depths)
+    trend = [depths[k].depth for k in ks]
+    inc = all(b > a for a, b in zip(trend, trend[1:]))
+    d0, d1 = depths[ks[0]], depths[ks[-1]]
+    err = math.hypot(d0.err, d1.err)
+    return [
+        f"Floor friction at mu = {mu:g}, N = {n}: dip depth "
+        + ", ".join(f"{fmt(depths[k].depth, depths[k].err)} (mu_f = {k:g})" for k in ks)
+        + f"; mu_f = {ks[-1]:g} minus mu_f = {ks[0]:g}: {fmt(d1.depth - d0.depth, err)}. "
+        + (
+            "It increases with mu_f, as in the paper."
+            if inc
+            else "It does not increase monotonically with mu_f here (the paper's does)."
+        )
+    ]
+
+
+DISCUSSION = (_d_sizes, _d_pade, _d_size, _d_phi1, _d_roughness, _d_s_m, _d_series, _d_dips, _d_muf)
+
+
+def _discussion(data: Data, rows: list[Row], facts: dict, floor) -> list[str]:
+    out = []
+    for item in DISCUSSION:
+        try:
+            out += item(data, facts, floor)
+        except FAILURES as e:
+            out.append(f"({item.__name__[3:]}: no discussion, {type(e).__name__}: {e})")
+    return out
+
+
+# --------------------------------------------------------------------------- writing
+def _cell(text: str) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def render_markdown(
+    data: Data,
+    comp: Comparison,
+    figures: dict[str, str],
+    scale: str,
+    timings: dict[str, float] | None = None,
+) -> str:
+    s = data.summary
+    lines = [
+        f"# taichipile against the paper: campaign `{data.label}` (scale `{scale}`)",
+        "",
+        f"Generated {time.strftime('%Y-%m-%d %H:%M', time.localtime())} by "
+        f"`python apps/figures.py --scale {scale}` from `{data.root}/summary.h5` "
+        f"(updated {time.strftime('%Y-%m-%d %H:%M', time.localtime(s.updated))}): "
+        f"{data.n_piles()} piles in {len(data.all_points())} parameter points"
+        + (f", {len(s.skipped)} recordings skipped (unreadable)" if s.skipped else "")
+        + ". Every measured number below comes from that summary; the paper's are quoted from "
+        "its text. Errors are one standard error over piles (fits: one standard deviation of "
+        "the fitted parameter). A row is *consistent* when the two differ by less than twice "
+        "the combined uncertainty, the paper's read as half a unit of its last quoted digit.",
+        "",
+    ]
+    if timings:
+        lines += [
+            "Wall time: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) + ".",
+            "",
+        ]
+    lines += [
+        "## Measured against the paper",
+        "",
+        "| quantity | paper | measured | from | verdict |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for r in comp.rows:
+        lines.append(
+            f"| {_cell(r.label)} | {_cell(r.paper)} | {_cell(r.measured)} | {_cell(r.source)} | "
+            f"{_cell(r.verdict)} |"
+        )
+    lines += ["", "## Where the numbers differ, and what the data say about why", ""]
+    lines += [f"- {d}" for d in comp.discussion]
+    lines += ["", "## Figures", ""]
+    for name, status in figures.items():
+        if status == "ok":
+            lines += [f"### {name}", "", f"![{name}]({name}.png)", ""]
+        else:
+            lines += [f"### {name}", "", f"Not drawn: {status}", ""]
+    lines += [
+        "## Parameter points",
+        "",
+        "| family | mu | N | mu_f | piles | tan phi | point |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in ex.describe_points(data):
+        lines.append(
+            f"| {r['family']} | {r['mu']:g} | {r['n']} | {r['mu_f']:g} | {r['piles']} | "
+            f"{fmt(r['tan_phi'], r['tan_phi_err'])} | `{r['point']}` |"
+        )
+    if s.skipped:
+        lines += ["", "Skipped recordings:", ""]
+        lines += [f"- `{k}`: {_cell(v)}" for k, v in sorted(s.skipped.items())]
+    lines.append("")
+    return "\n".join(lines)
+
+
+def write_report(
+    data: Data,
+    out: Path,
+    figures: dict[str, str],
+    scale: str,
+    timings: dict[str, float] | None = None,
+) -> Path:
+    comp = comparisons(data)
+    text = render_markdown(data, comp, figures, scale, timings)
+    path = Path(out) / "report.md"
+    tmp = path.with_name(".report.md.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+    return path

@@ -1,0 +1,103 @@
+"""The campaigns behind the paper's figures, one per scale.
+
+Each scale is a campaign dict for :meth:`taichipile.ensemble.Campaign.from_dict`: a union
+of grids (see docs/ensemble.md). Piles are shared wherever two grids reach the same
+parameters with the same seed (the N sweep at N = 500 reuses the mu sweep's piles, the
+mu_f study reuses the plain mu = 1 point for mu_f = 2 mu = 2).
+
+* ``quick``: a smoke run that finishes in a few minutes on two cores (CI runs it): N up
+  to 200, 3 seeds per point, 5 values of mu.
+* ``laptop``: under 2 hours on two cores: N up to 1000, 12 to 20 seeds per point.
+* ``paper``: the paper's sizes and counts (718, 1123 and 555 piles at mu = 0.01, 0.1, 1 and
+  N = 4000, the mu sweep at N = 3000, the N sweep, mu_f = 1, 2, 4, N = 600 at mu = 0.35);
+  meant for a cluster (``--scheduler``).
+
+The figures do not depend on these exact grids: :mod:`.extract` finds the mu sweep, the N
+sweeps, the mu_f study and the single piles in whatever summary it is given.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+from ..ensemble.campaign import Campaign
+
+SCALES: dict[str, dict[str, Any]] = {
+    "quick": {
+        "name": "figures-quick",
+        "description": "smoke run of every figure: N <= 200, 3 seeds per point",
+        "seeds": 3,
+        "base": {"snapshot_every": 10},
+        "grid": [
+            # tan(phi) against mu (Pade), base pressure against mu, Psi maps and lines
+            {"mu": [0.01, 0.03, 0.1, 0.35, 1.0], "n": [200]},
+            # N sweeps: tan(phi) N^x collapse, base pressure against N, N_c(mu)
+            {"mu": [0.01, 0.1, 1.0], "n": [50, 100]},
+            # floor friction mu_f = 1, 4 (mu_f = 2 is the plain mu = 1 point)
+            {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [200]},
+        ],
+    },
+    "laptop": {
+        "name": "figures-laptop",
+        "description": "laptop run: N <= 1000, 12-20 seeds per point (about 1-2 h on 2 cores)",
+        "seeds": 16,
+        "base": {"snapshot_every": 25},
+        "grid": [
+            {"mu": [0.01, 0.03, 0.1, 0.2, 0.35, 0.6, 1.0], "n": [500]},
+            {"mu": [0.01, 0.1, 1.0], "n": [1000], "seeds": 20},
+            {"mu": [0.01, 0.1, 1.0], "n": [125, 250, 500]},
+            {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [1000], "seeds": 12},
+            {"mu": [0.35], "n": [600], "seeds": 2},
+        ],
+    },
+    "paper": {
+        "name": "figures-paper",
+        "description": "the paper's sizes and counts; for a cluster (--scheduler)",
+        "seeds": 100,
+        "base": {"snapshot_every": 100},
+        "grid": [
+            # fig. tanphi (upper panel): N = 3000
+            {"mu": [0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0], "n": [3000]},
+            # the three ensembles of the text, N = 4000 (figs. basep, psidir, psilines, simsol)
+            {"mu": [0.01], "n": [4000], "seeds": 718},
+            {"mu": [0.1], "n": [4000], "seeds": 1123},
+            {"mu": [1.0], "n": [4000], "seeds": 555},
+            # N sweeps (figs. tanphi lower panel, basep lower panel, Nc)
+            {"mu": [0.01, 0.05, 0.1, 0.2, 0.35, 0.5, 1.0], "n": [250, 500, 1000, 2000, 3000]},
+            # fig. muf: mu_f = 1, 4 (mu_f = 2 is the mu = 1, N = 4000 ensemble above)
+            {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [4000], "seeds": 200},
+            # fig. forcechains: N = 600, mu = 0.35
+            {"mu": [0.35], "n": [600], "seeds": 4},
+        ],
+    },
+}
+
+
+def scale_names() -> tuple[str, ...]:
+    return tuple(SCALES)
+
+
+def campaign_dict(scale: str) -> dict[str, Any]:
+    """The campaign of a scale as the dict Campaign.from_dict takes (a copy)."""
+    if scale not in SCALES:
+        raise ValueError(f"unknown scale {scale!r}; scales: {', '.join(SCALES)}")
+    return copy.deepcopy(SCALES[scale])
+
+
+def campaign(scale: str) -> Campaign:
+    """The validated campaign of a scale."""
+    return Campaign.from_dict(campaign_dict(scale), source=f"scale {scale!r}")
+
+
+def describe(scale: str) -> list[tuple[str, int, int]]:
+    """(grid text, points, piles) per grid, and the campaign's distinct piles, for docs."""
+    camp = campaign(scale)
+    rows = []
+    for g in camp.grids:
+        text = ", ".join(f"{k} = {v}" for k, v in g.axes.items())
+        npts = 1
+        for v in g.axes.values():
+            npts *= len(v)
+        rows.append((f"{text}; {len(g.seeds)} seeds", npts, npts * len(g.seeds)))
+    return rows
