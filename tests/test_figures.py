@@ -259,7 +259,8 @@ def test_quick_scale_end_to_end(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     text = check_output(out)
     assert "Not drawn" not in text
-    assert "scale `quick`" in text and "39 piles" in text
+    n = len(tf.campaign("quick").tasks())
+    assert "scale `quick`" in text and f"{n} piles" in text
     print(f"quick scale: {wall:.0f} s wall\n{r.stdout}")
     # drawing again from the finished campaign regrows nothing
     r = subprocess.run(
@@ -281,4 +282,4 @@ def test_quick_scale_end_to_end(tmp_path):
         cwd=ROOT,
     )
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "0 piles added, 39 already in" in r.stdout
+    assert f"0 piles added, {n} already in" in r.stdout

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,6 +66,7 @@ class Point:
     mu_f: float  # effective floor friction
     explicit_mu_f: bool  # mu_floor given (not the default 2 mu)
     rest: str  # the other parameters (JSON), to tell families apart
+    cache: dict = field(default_factory=dict, repr=False)  # fields and fits, computed once
 
     @property
     def n_piles(self) -> int:
@@ -103,6 +105,7 @@ class Data:
     standard: dict[tuple[float, int], Point]
     muf: dict[tuple[float, int], dict[float, Point]]
     other: list[Point] = field(default_factory=list)
+    cache: dict = field(default_factory=dict, repr=False)
 
     # ------------------------------------------------------------ choices
     def mus(self) -> list[float]:
@@ -250,6 +253,9 @@ def tan_vs_n(data: Data, mu: float) -> TanTable:
 
 @dataclass(frozen=True, eq=False)
 class PadeResult:
+    """The Pade fit at the mu sweep's N; its errors are scaled by sqrt(chi2/dof) when that
+    exceeds 1 (points scattered beyond their error bars: the law describes them poorly)."""
+
     fit: th.PadeFit
     n: int
     table: TanTable
@@ -267,6 +273,17 @@ def pade(data: Data) -> PadeResult:
         fit = th.fit_pade(t.mu, t.tan, t.tan_err if w else None)
     except (RuntimeError, ValueError) as e:
         raise Unavailable(f"the Pade fit failed: {e}") from None
+    b = birge(fit.chi2_dof)
+    if b > 1:
+        import dataclasses
+
+        fit = dataclasses.replace(
+            fit,
+            C1_err=fit.C1_err * b,
+            C2_err=fit.C2_err * b,
+            phi_max_err=fit.phi_max_err * b,
+            cov=fit.cov * b * b,
+        )
     if not (np.isfinite(fit.C1) and np.isfinite(fit.C2) and fit.C2 > 0):
         raise Unavailable(f"the Pade fit gave no saturation (C1 = {fit.C1:.3g}, C2 = {fit.C2:.3g})")
     return PadeResult(fit, n, t, w)
@@ -275,7 +292,8 @@ def pade(data: Data) -> PadeResult:
 @dataclass(frozen=True, eq=False)
 class SizeExponents:
     """tan(phi) ~ A_mu N^-x: ``per_mu`` {mu: (x, err, sizes)} for mu with >= 3 sizes, and
-    the joint fit with one x for every mu with >= 2 sizes (its own amplitude per mu)."""
+    the joint fit with one x for every mu with >= 2 sizes (its own amplitude per mu; its
+    error scaled by sqrt(chi2/dof) when that exceeds 1)."""
 
     per_mu: dict[float, tuple[float, float, int]]
     x: float
@@ -319,7 +337,7 @@ def size_exponents(data: Data) -> SizeExponents:
     return SizeExponents(
         per_mu=per_mu,
         x=float(c[-1]),
-        err=float(math.sqrt(cov[-1, -1])),
+        err=float(math.sqrt(cov[-1, -1])) * birge(chi2),
         chi2_dof=float(chi2),
         mus=mus,
         amplitude={mu: float(math.exp(c[k])) for k, mu in enumerate(mus)},
@@ -453,6 +471,116 @@ def critical_sizes(data: Data, threshold: float = DIP_THRESHOLD) -> dict[float, 
     return out
 
 
+#: recordings read per point for the floor-cell diagnostic (the summary keeps no counts)
+FLOOR_CELL_PILES = 12
+
+
+def recording_paths(data: Data, point: Point) -> list[Path]:
+    """The recordings of a point's piles, lowest seed first."""
+    from ..ensemble.index import Index
+
+    names = point.summary.per_pile("name")
+    seeds = point.summary.per_pile("seed")
+    if "index" not in data.cache:
+        try:
+            data.cache["index"] = Index.load(data.root)
+        except Exception:  # noqa: BLE001 - fall back to the standard layout
+            data.cache["index"] = None
+    idx = data.cache["index"]
+    out = []
+    for k in np.argsort(seeds, kind="stable"):
+        name = str(names[k])
+        rel = idx.tasks[name].recording if idx is not None and name in idx.tasks else None
+        out.append(data.root / (rel or f"piles/{name}.h5"))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class FloorCells:
+    """How the floor grains fill the base-pressure cells, from up to FLOOR_CELL_PILES
+    recordings of a point (a diagnostic beside the summary, which keeps no counts).
+
+    ``x`` cell centres (k >= 0, folded), ``counts`` the mean number of floor grains of the
+    pile proper per cell (mean of the two mirror cells), ``per_grain`` and ``per_grain_err``
+    the mean floor force per floor grain in the cell, divided by the pile's mean floor
+    force per floor grain (1 everywhere for a uniform floor), mean and standard error over
+    the piles; ``dip``: the dip of that profile with the rule of ``an.BasePressure.dip``;
+    ``centre_small``: the fraction of the centre cell's floor grains that are small ones."""
+
+    point: Point
+    piles: int
+    x: np.ndarray
+    counts: np.ndarray
+    per_grain: np.ndarray
+    per_grain_err: np.ndarray
+    dip: an.Dip
+    centre_small: float
+
+
+def floor_cells(data: Data, point: Point, max_piles: int = FLOOR_CELL_PILES) -> FloorCells:
+    import taichipile as tp
+
+    from ..analysis._util import pile_cluster
+
+    key = ("floor_cells", max_piles)
+    if key in point.cache:
+        return point.cache[key]
+    paths = [p for p in recording_paths(data, point) if p.exists()][:max_piles]
+    if not paths:
+        raise Unavailable(f"no recording of {point.label()} is readable")
+    cell = 4.0
+    rows_c, xmax, centre = [], [], []
+    K = None
+    for path in paths:
+        pile = tp.load(path)
+        keep = pile_cluster(pile)
+        fl = pile.floor
+        on = keep[fl.i] if len(fl) else np.zeros(0, bool)
+        x = pile.x[fl.i[on], 0]
+        f = np.hypot(*fl.force[on].T)
+        k = np.floor(x / cell + 0.5).astype(np.int64)
+        xm = float(np.max(np.abs(pile.x[keep, 0]) + pile.radius[keep]))
+        m = pile.params.model
+        small = pile.radius[fl.i[on]] < 0.5 * (m.radius_small + m.radius_large)
+        centre.append(small[k == 0])
+        K = max(K or 0, int(np.ceil(xm / cell)) + 1)
+        rows_c.append((k, f))
+        xmax.append(xm)
+    counts = np.zeros((len(paths), K + 1))
+    per = np.full((len(paths), K + 1), np.nan)
+    for r, (k, f) in enumerate(rows_c):
+        a = np.abs(k)
+        c = np.bincount(a, minlength=K + 1)[: K + 1].astype(float)
+        sf = np.bincount(a, weights=f, minlength=K + 1)[: K + 1]
+        counts[r] = np.where(np.arange(K + 1) == 0, c, c / 2)
+        mean_f = f.sum() / max(len(f), 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            per[r] = np.where(c > 0, sf / c / mean_f, np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pg = np.nanmean(per, axis=0)
+        n_ok = np.sum(np.isfinite(per), axis=0)
+        pe = np.where(
+            n_ok >= 2, np.nanstd(per, axis=0, ddof=1) / np.sqrt(np.maximum(n_ok, 1)), np.nan
+        )
+    xf = cell * np.arange(K + 1, dtype=float)
+    inner = (xf > 0) & (xf <= 0.5 * float(np.mean(xmax))) & np.isfinite(pg)
+    if inner.any() and np.isfinite(pg[0]):
+        j = int(np.nonzero(inner)[0][np.argmax(pg[inner])])
+        depth = float(pg[j] - pg[0])
+        err = float(np.hypot(pe[j], pe[0]))
+        d = an.Dip(
+            depth, err, depth / err if err > 0 else np.nan, float(pg[0]), float(pg[j]), float(xf[j])
+        )
+    else:
+        d = an.Dip(np.nan, np.nan, np.nan, float(pg[0]), np.nan, np.nan)
+    cs = np.concatenate(centre) if centre else np.zeros(0)
+    frac = float(cs.mean()) if len(cs) else np.nan
+    out = FloorCells(point, len(paths), xf, counts.mean(axis=0), pg, pe, d, frac)
+    point.cache[key] = out
+    return out
+
+
 def muf_group(data: Data) -> tuple[float, int, dict[float, Point]]:
     """The mu_f study with the most values of mu_f (the larger N on a tie)."""
     if not data.muf:
@@ -472,6 +600,13 @@ def stress_field(point: Point, folded: bool = False) -> an.StressField:
     """The point's mean stress as an ``an.StressField`` (the summary's delta-method errors
     in place of the jackknife; no per-pile samples, so ``.folded()`` is not available:
     ask for ``folded=True``, which mirrors the summary's folded half onto x < 0)."""
+    key = ("stress_field", folded)
+    if key not in point.cache:
+        point.cache[key] = _stress_field(point, folded)
+    return point.cache[key]
+
+
+def _stress_field(point: Point, folded: bool) -> an.StressField:
     st = point.summary.stress(folded=folded)
     x = np.asarray(st["x"], dtype=float)
     y = np.asarray(st["y"], dtype=float)
@@ -521,11 +656,11 @@ def stress_field(point: Point, folded: bool = False) -> an.StressField:
 MAX_CURVES = 6
 
 
-def curve_heights(field: an.StressField, max_curves: int = MAX_CURVES) -> np.ndarray | None:
-    """Up to ``max_curves`` rows evenly spread over z >= 2 plaquettes (None: all of them)."""
-    z = field.z[field.z >= 2 * field.grid.side]
+def curve_heights(field: an.StressField, max_curves: int = MAX_CURVES) -> np.ndarray:
+    """Up to ``max_curves`` rows evenly spread over z >= 2 plaquettes, deepest first."""
+    z = np.sort(field.z[field.z >= 2 * field.grid.side])[::-1]  # deepest first
     if len(z) <= max_curves:
-        return None
+        return z
     pick = np.unique(np.round(np.linspace(0, len(z) - 1, max_curves)).astype(int))
     return z[pick]
 
@@ -546,17 +681,45 @@ class PsiAnalysis:
 
 
 def psi_analysis(point: Point, s_max_series: float = 0.6) -> PsiAnalysis:
+    """Fits and readings of the point's Psi(S, z) (computed once per point)."""
+    key = ("psi_analysis", s_max_series)
+    if key not in point.cache:
+        point.cache[key] = _psi_analysis(point, s_max_series)
+    return point.cache[key]
+
+
+def birge(chi2_dof: float) -> float:
+    """The factor sqrt(chi2/dof) by which a weighted fit's errors are scaled when the
+    points scatter more than their error bars say (1 otherwise, or without chi2)."""
+    return math.sqrt(chi2_dof) if np.isfinite(chi2_dof) and chi2_dof > 1 else 1.0
+
+
+def _psi_analysis(point: Point, s_max_series: float) -> PsiAnalysis:
+    import dataclasses
+
     folded = stress_field(point, folded=True)
     why: dict[str, str] = {}
     tanh = series = coll = surface = None
     curves = an.psi_curves(folded)
     S, v, e = curves.points(s_min=1e-12, s_max=1.0)
+    good = np.isfinite(e) & (e > 0)
+    if good.sum() >= 4:  # fit the plaquettes with an error bar (weighted)
+        S, v, e = S[good], v[good], e[good]
     try:
         tanh = an.fit_psi_tanh((S, v, e), phi=folded.phi)
+        tanh = dataclasses.replace(tanh, err=tanh.err * birge(tanh.chi2_dof))
     except (ValueError, RuntimeError) as ex:
         why["tanh"] = str(ex)
     try:
         series = an.fit_psi_series((S, v, e), s_max=s_max_series)
+        b = birge(series.chi2_dof)
+        series = dataclasses.replace(
+            series,
+            alpha_err=series.alpha_err * b,
+            beta_err=series.beta_err * b,
+            gamma_err=series.gamma_err * b,
+            cov=series.cov * b * b,
+        )
     except (ValueError, np.linalg.LinAlgError) as ex:
         why["series"] = str(ex)
     s_m = {}
@@ -571,17 +734,15 @@ def psi_analysis(point: Point, s_max_series: float = 0.6) -> PsiAnalysis:
         why["collapse"] = str(ex)
     near = (S > 0.8) & (S <= 1.0)
     if near.sum() >= 2:
-        ev = e[near]
-        if _finite_pos(ev):
-            w = 1 / ev**2
-            surface = Value(
-                float(np.sum(w * v[near]) / w.sum()),
-                float(1 / math.sqrt(w.sum())),
-                point.label(),
-                point.n_piles,
-            )
+        vn, en = v[near], e[near]
+        if _finite_pos(en):
+            w = 1 / en**2
+            mean = float(np.sum(w * vn) / w.sum())
+            chi2 = float(np.sum(w * (vn - mean) ** 2) / (len(vn) - 1))
+            err = float(1 / math.sqrt(w.sum())) * birge(chi2)
         else:
-            surface = Value(float(v[near].mean()), float(np.nan), point.label(), point.n_piles)
+            mean, err = float(vn.mean()), float(vn.std(ddof=1) / math.sqrt(len(vn)))
+        surface = Value(mean, err, point.label(), point.n_piles)
     else:
         why["surface"] = f"{int(near.sum())} plaquettes with 0.8 < S <= 1"
     return PsiAnalysis(point, folded.phi, tanh, series, s_m, coll, surface, (S, v, e), why)

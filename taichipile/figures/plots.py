@@ -460,6 +460,7 @@ def fig_psilines(data: Data, path: Path, dpi: float) -> Path:
         for s in (a, -a):
             ax.axhline(s, color="0.4", ls=":", lw=0.8)
         ax.text(1.28, a, "(\u03c0-2\u03c6)/4", fontsize=6, va="bottom", ha="right")
+        ax.set_ylim(-np.pi / 2 - 0.25, np.pi / 2 + 0.25)
         ax.legend(fontsize=6, ncol=2, loc="lower right")
         _title(
             ax,

@@ -88,6 +88,15 @@ def _verdict(v: float, e: float, paper: float | None, paper_text: str | None) ->
     return f"consistent ({k:.1f}\u03c3)" if k <= 2 else f"**differs** ({k:.1f}\u03c3)"
 
 
+POOR_FIT = 3.0  # chi2/dof above which a fitted law is flagged as describing its points poorly
+
+
+def _fit_note(verdict: str, chi2_dof: float) -> str:
+    if np.isfinite(chi2_dof) and chi2_dof > POOR_FIT:
+        return f"{verdict}; poor fit (chi2/dof = {chi2_dof:.2g}, errors scaled by its root)"
+    return verdict
+
+
 def _unavailable(label: str, paper: str, why: str) -> Row:
     return Row(label, paper, "not measured", why, "-")
 
@@ -125,7 +134,7 @@ def comparisons(data: Data) -> Comparison:
                 "2.5",
                 fmt(f.C1, f.C1_err),
                 src,
-                _verdict(f.C1, f.C1_err, 2.5, "2.5"),
+                _fit_note(_verdict(f.C1, f.C1_err, 2.5, "2.5"), f.chi2_dof),
                 f.C1,
                 f.C1_err,
                 2.5,
@@ -138,7 +147,7 @@ def comparisons(data: Data) -> Comparison:
                 "24\u00b0",
                 fmt(pm, pe, "\u00b0"),
                 src,
-                _verdict(pm, pe, 24.0, "24"),
+                _fit_note(_verdict(pm, pe, 24.0, "24"), f.chi2_dof),
                 pm,
                 pe,
                 24.0,
@@ -161,7 +170,7 @@ def comparisons(data: Data) -> Comparison:
                 f"tan phi ~ A_mu N^-x over mu = {', '.join(f'{m:g}' for m in se.mus)}, "
                 f"N = {', '.join(str(n) for n in sorted({n for _, n in data.standard}))}; "
                 f"chi2/dof = {se.chi2_dof:.2g}",
-                _verdict(se.x, se.err, 0.12, "0.12"),
+                _fit_note(_verdict(se.x, se.err, 0.12, "0.12"), se.chi2_dof),
                 se.x,
                 se.err,
                 0.12,
@@ -222,7 +231,7 @@ def comparisons(data: Data) -> Comparison:
                     f"W(L) over {len(rf.n)} growth states N = {int(rf.n.min())}..{int(rf.n.max())} "
                     f"(L = {rf.L.min():.0f}..{rf.L.max():.0f}), {rf.point.n_piles} piles; "
                     f"chi2/dof = {rf.chi2_dof:.2g}",
-                    _verdict(rf.alpha, rf.err, paper, ptxt),
+                    _fit_note(_verdict(rf.alpha, rf.err, paper, ptxt), rf.chi2_dof),
                     rf.alpha,
                     rf.err,
                     paper,
@@ -328,6 +337,7 @@ def comparisons(data: Data) -> Comparison:
                     d.err,
                 )
             )
+            _floor_row(rows, facts, data, data.standard[(mu, n)], f"mu = {mu:g}, N = {n}")
         for mu, c in sorted(cs.items()):
             if np.isfinite(c.n_c) and np.isfinite(c.n_below):
                 meas = f"{c.n_below:g} < N_c \u2264 {c.n_c:g}"
@@ -367,6 +377,7 @@ def comparisons(data: Data) -> Comparison:
                     d.err,
                 )
             )
+            _floor_row(rows, facts, data, p, f"mu = {mu:g}, N = {n}, mu_f = {mf:g}")
         facts["muf"] = (mu, n, depths)
     except FAILURES as e:
         rows.append(_unavailable("floor friction mu_f", "dip grows with mu_f", str(e)))
@@ -388,7 +399,7 @@ def comparisons(data: Data) -> Comparison:
                     ptxt,
                     fmt(v, e),
                     src,
-                    _verdict(v, e, pv, ptxt),
+                    _fit_note(_verdict(v, e, pv, ptxt), s.chi2_dof),
                     v,
                     e,
                     pv,
@@ -406,7 +417,7 @@ def comparisons(data: Data) -> Comparison:
                 "3",
                 fmt(t.beta, t.err),
                 f"phi = {t.phi:.3f} fixed, {t.n_points} plaquettes, chi2/dof = {t.chi2_dof:.2g}",
-                _verdict(t.beta, t.err, 3.0, "3"),
+                _fit_note(_verdict(t.beta, t.err, 3.0, "3"), t.chi2_dof),
                 t.beta,
                 t.err,
                 3.0,
@@ -420,8 +431,9 @@ def comparisons(data: Data) -> Comparison:
                 "Psi near the surface (0.8 < S <= 1) against (pi - 2 phi)/4",
                 "above (pi - 2phi)/4 = 0.61 (mu = 1, phi = 0.36)",
                 fmt(sv.value, sv.err, " rad"),
-                f"(pi - 2 phi)/4 = {a:.3f} at the measured phi = {pa.phi:.3f}",
-                "above" if sv.value > a else "below",
+                f"(pi - 2 phi)/4 = {a:.3f} at the measured phi = {pa.phi:.3f}; weighted mean "
+                "of the folded Psi of rows z >= 4.8",
+                _side(sv.value, sv.err, a),
                 sv.value,
                 sv.err,
             )
@@ -450,6 +462,42 @@ def comparisons(data: Data) -> Comparison:
     return Comparison(rows, disc, facts)
 
 
+def _floor_row(rows: list[Row], facts: dict, data: Data, point: ex.Point, where: str) -> None:
+    """The per-floor-grain dip of a point (a diagnostic from its first recordings)."""
+    try:
+        fc = ex.floor_cells(data, point)
+    except FAILURES as e:
+        rows.append(_unavailable(f"base-pressure dip per floor grain at {where}", "-", str(e)))
+        return
+    facts.setdefault("floor_cells", {})[point.name] = fc
+    d = fc.dip
+    meas = (
+        f"{fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
+        if np.isfinite(d.err)
+        else fmt(d.depth)
+    )
+    rows.append(
+        Row(
+            f"base-pressure dip per floor grain at {where} (diagnostic)",
+            "'the force on each grain ... averaged in symmetric cells'",
+            meas,
+            f"mean floor force per floor grain in each cell / the pile's mean, first "
+            f"{fc.piles} recordings; floor grains per cell x = 0, 4, 8: "
+            + ", ".join(f"{c:.2f}" for c in fc.counts[:3]),
+            "dip seen" if d.seen(ex.DIP_THRESHOLD) else "no significant dip",
+            d.depth,
+            d.err,
+        )
+    )
+
+
+def _side(v: float, e: float, ref: float) -> str:
+    """'above' / 'below' ref by more than 2 errors, else 'at'."""
+    if np.isfinite(e) and abs(v - ref) <= 2 * e:
+        return f"at it ({abs(v - ref) / e:.1f}\u03c3)" if e > 0 else "at it"
+    return "above" if v > ref else "below"
+
+
 def _paper_dip(mu: float, n: int) -> str:
     if mu >= 0.5:
         return "dip (at mu = 1 even for N = 500)"
@@ -469,8 +517,10 @@ def _d_sizes(data: Data, facts: dict, floor) -> list[str]:
         return ["The campaign has no standard points."]
     return [
         f"Sizes: the campaign's piles have N = {', '.join(map(str, ns))}; the paper's are up to "
-        f"N = 4000 (3000 for tan phi against mu). Seeds: {counts[0]}-{counts[-1]} piles per "
-        "point here, 555-1123 in the paper; error bars shrink like 1/sqrt(piles)."
+        f"N = 4000 (3000 for tan phi against mu). Seeds: "
+        + (f"{counts[0]}" if counts[0] == counts[-1] else f"{counts[0]}-{counts[-1]}")
+        + " piles per point here, 555-1123 in the paper; error bars shrink like "
+        "1/sqrt(piles), and with a handful of piles the error bars themselves are uncertain."
     ]
 
 
@@ -530,13 +580,18 @@ def _d_phi1(data: Data, facts: dict, floor) -> list[str]:
     why = (
         f"phi at mu = {mu1:g} is {fmt(v.value, v.err)} rad against the paper's 0.36 (N = {n} here)."
     )
-    if se is not None and se.x > 0:
+    if se is not None and se.x > 0 and math.tan(v.value) > math.tan(0.36):
         ext = math.atan(math.tan(v.value) * (4000 / n) ** (-se.x))
-        far = abs(ext - 0.36) > 0.01
+        n_star = n * (math.tan(v.value) / math.tan(0.36)) ** (1 / se.x)
         why += (
-            f" The size trend alone (x = {se.x:.3f}) would bring it to {ext:.3f} rad at "
-            "N = 4000"
-            + (": the size does not explain the difference." if far else ", close to the paper's.")
+            f" Extrapolated with the measured size exponent x = {fmt(se.x, se.err)}, the angle "
+            f"falls to {ext:.3f} rad at N = 4000 and reaches 0.36 at N = {n_star:.3g}: "
+            + (
+                "the size trend alone would close the gap within the paper's sizes"
+                if n_star <= 4000
+                else "the size trend alone would not close the gap at the paper's sizes"
+            )
+            + f", if the exponent measured over N = {min(data.sizes(mu1))}..{n} held that far."
         )
     return [why]
 
@@ -616,6 +671,35 @@ def _d_dips(data: Data, facts: dict, floor) -> list[str]:
     ]
 
 
+def _d_floor_cells(data: Data, facts: dict, floor) -> list[str]:
+    fcs = facts.get("floor_cells")
+    if not fcs:
+        return []
+    c0 = np.array([fc.counts[0] for fc in fcs.values()])
+    c1 = np.array([fc.counts[1] for fc in fcs.values() if len(fc.counts) > 1])
+    small = np.array([fc.centre_small for fc in fcs.values()])
+    line = (
+        f"Cells and the floor row: over the {len(fcs)} points read (up to "
+        f"{ex.FLOOR_CELL_PILES} recordings each), the centre cell [-2, 2) holds "
+        f"{c0.min():.2f}-{c0.max():.2f} floor grains and each of its neighbours "
+        f"{c1.min():.2f}-{c1.max():.2f}; the centre grains are small ones in "
+        f"{100 * np.nanmean(small):.0f}% of the piles (the first grain is deposited at x = 0). "
+    )
+    if len(c1) and np.mean(c0) < 0.8 * np.mean(c1):
+        line += (
+            "With the pressure of a cell taken as the sum of its floor forces over 4 lambda "
+            "(taichipile.analysis), a centre cell with fewer grains reads low whatever the "
+            "pile does: at these sizes the dips of the table are largely this layering of "
+            "the floor row, common to every seed, mu and N, not the pile-scale dip of the "
+            "paper (whose peak sits at a fraction of x_max). The paper's wording, 'the force "
+            "acting on each grain fixed on the bottom and averaged in symmetric cells', "
+            "reads as a mean per grain; the per-floor-grain rows remove the count. What dip "
+            "they still show is carried by the one centre grain, the same small grain in "
+            "most piles, so at these sizes it cannot be told apart from a grain-size effect."
+        )
+    return [line]
+
+
 def _d_muf(data: Data, facts: dict, floor) -> list[str]:
     mf = facts.get("muf")
     if mf is None:
@@ -638,7 +722,18 @@ def _d_muf(data: Data, facts: dict, floor) -> list[str]:
     ]
 
 
-DISCUSSION = (_d_sizes, _d_pade, _d_size, _d_phi1, _d_roughness, _d_s_m, _d_series, _d_dips, _d_muf)
+DISCUSSION = (
+    _d_sizes,
+    _d_pade,
+    _d_size,
+    _d_phi1,
+    _d_roughness,
+    _d_s_m,
+    _d_series,
+    _d_dips,
+    _d_floor_cells,
+    _d_muf,
+)
 
 
 def _discussion(data: Data, rows: list[Row], facts: dict, floor) -> list[str]:

@@ -6,7 +6,7 @@ parameters with the same seed (the N sweep at N = 500 reuses the mu sweep's pile
 mu_f study reuses the plain mu = 1 point for mu_f = 2 mu = 2).
 
 * ``quick``: a smoke run that finishes in a few minutes on two cores (CI runs it): N up
-  to 200, 3 seeds per point, 5 values of mu.
+  to 240, 4 seeds per point, 5 values of mu (52 piles).
 * ``laptop``: under 2 hours on two cores: N up to 1000, 12 to 20 seeds per point.
 * ``paper``: the paper's sizes and counts (718, 1123 and 555 piles at mu = 0.01, 0.1, 1 and
   N = 4000, the mu sweep at N = 3000, the N sweep, mu_f = 1, 2, 4, N = 600 at mu = 0.35);
@@ -26,16 +26,16 @@ from ..ensemble.campaign import Campaign
 SCALES: dict[str, dict[str, Any]] = {
     "quick": {
         "name": "figures-quick",
-        "description": "smoke run of every figure: N <= 200, 3 seeds per point",
-        "seeds": 3,
+        "description": "smoke run of every figure: N <= 240, 4 seeds per point",
+        "seeds": 4,
         "base": {"snapshot_every": 10},
         "grid": [
             # tan(phi) against mu (Pade), base pressure against mu, Psi maps and lines
-            {"mu": [0.01, 0.03, 0.1, 0.35, 1.0], "n": [200]},
+            {"mu": [0.01, 0.03, 0.1, 0.35, 1.0], "n": [240]},
             # N sweeps: tan(phi) N^x collapse, base pressure against N, N_c(mu)
-            {"mu": [0.01, 0.1, 1.0], "n": [50, 100]},
+            {"mu": [0.01, 0.1, 1.0], "n": [60, 120]},
             # floor friction mu_f = 1, 4 (mu_f = 2 is the plain mu = 1 point)
-            {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [200]},
+            {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [240]},
         ],
     },
     "laptop": {
