@@ -662,13 +662,20 @@ def _d_dips(data: Data, facts: dict, floor) -> list[str]:
         f"mu = {mu:g}: " + ", ".join(f"N={n:g} {s:.1f}\u03c3" for n, s in zip(c.n, c.significance))
         for mu, c in sorted(cs.items())
     ]
-    return [
-        "Dip significance (depth / error) per size: "
-        + "; ".join(parts)
-        + ". A dip of a few percent of M g/(2 x_max) needs many piles to stand out of the "
-        "noise of the floor forces; with few piles per point a missing dip can be a missing "
-        "resolution rather than a missing dip."
-    ]
+    sig = np.concatenate([c.significance for c in cs.values()])
+    seen = np.isfinite(sig) & (sig > ex.DIP_THRESHOLD)
+    if seen.all():
+        tail = (
+            ". Every point shows a 'dip', at every mu, where the paper sees none at small mu "
+            "and small N: see the next item for what the cells hold."
+        )
+    else:
+        tail = (
+            ". A dip of a few percent of M g/(2 x_max) needs many piles to stand out of the "
+            "noise of the floor forces; with few piles per point a missing dip can be a "
+            "missing resolution rather than a missing dip."
+        )
+    return ["Dip significance (depth / error) per size: " + "; ".join(parts) + tail]
 
 
 def _d_floor_cells(data: Data, facts: dict, floor) -> list[str]:
