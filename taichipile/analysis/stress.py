@@ -491,7 +491,7 @@ def _rows(field: StressField, heights: Sequence[float] | None, min_z: float) -> 
     if heights is None:
         return np.nonzero(field.z >= min_z)[0][::-1]
     z = np.asarray(heights, dtype=float)
-    return np.array([int(np.argmin(np.abs(field.z - h))) for h in z])
+    return np.array([int(np.argmin(np.abs(field.z - h))) for h in z], dtype=np.int64)
 
 
 def _curves(name, field, value, err, heights, min_coverage, min_z):
