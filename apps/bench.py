@@ -179,31 +179,61 @@ def scaling(args) -> None:
 
 
 def memory(args) -> None:
-    """Peak RSS of a full growth in a child process (ru_maxrss of the children)."""
+    """Peak resident memory at N grains, in a child process (ru_maxrss of the children).
+
+    A full growth to N = 4000 takes about 20 minutes here, while the memory of a pile
+    depends on its arrays, not on how long it relaxed: the child builds an N-grain heap
+    on a triangular lattice (rows of alternating small and large grains, the pile's
+    contact density), relaxes it under gravity for up to ``--iters`` iterations, takes
+    the state and writes its recording, as the growth does after every grain."""
     rows = []
     for n in args.n:
         code = (
-            f"import sys, time; sys.path.insert(0, {str(ROOT)!r}); import taichipile as tp; "
-            f"t=time.perf_counter(); p=tp.grow(n={n}, mu=1.0, seed=0); "
-            "print(p.n, time.perf_counter()-t)"
+            f"import sys, time, tempfile; sys.path.insert(0, {str(ROOT)!r})\n"
+            "import numpy as np, taichipile as tp\n"
+            "from taichipile.engine import Engine\n"
+            "from taichipile.growth import pile_from_state\n"
+            f"n, iters = {n}, {args.iters}\n"
+            "p = tp.Params.from_kwargs(n=n, max_iter=iters)\n"
+            "eng = Engine(p.model, p.relax, capacity=n)\n"
+            "k, row = 0, 0\n"
+            "while k < n:\n"
+            "    width = int(np.sqrt(n)) * 2 - row\n"
+            "    for c in range(max(width, 1)):\n"
+            "        if k == n: break\n"
+            "        big = k % 2 == 1\n"
+            "        eng.add_grain(2.45 * (c - width / 2 + 0.5 * (row % 2)), 1.2 + 2.1 * row,"
+            " 1.4 if big else 1.0, 1.96 if big else 1.0)\n"
+            "        k += 1\n"
+            "    row += 1\n"
+            "t = time.perf_counter(); rep = eng.relax(); st = eng.state()\n"
+            "pile = pile_from_state(p, st, {}, [st.x])\n"
+            "pile.log = {f: np.zeros(n) for f in tp.pile.LOG_FIELDS}\n"
+            "pile.log['stop_reason'] = np.array(['x'] * n)\n"
+            "pile.save(tempfile.mkdtemp() + '/m.h5')\n"
+            "print(n, len(st.contacts.i), rep.iterations, time.perf_counter() - t)\n"
         )
         before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
         out = subprocess.run(
             [sys.executable, "-c", code], capture_output=True, text=True, timeout=args.limit
         )
+        if out.returncode != 0:
+            raise RuntimeError(out.stderr[-2000:])
         peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        grains, secs = out.stdout.split()[-2:]
+        grains, contacts, iters, secs = out.stdout.split()[-4:]
         rows.append(
             {
                 "n": n,
                 "peak_rss_mb": max(peak, before) / 1024,
                 "grains": int(grains),
-                "wall_s": float(secs),
+                "contacts": int(contacts),
+                "iterations": int(iters),
+                "relax_s": float(secs),
             }
         )
         print(json.dumps(rows[-1]), flush=True)
-    table = ["| N | peak RSS MB | wall s |", "|---|---|---|"]
-    table += [f"| {r['n']} | {r['peak_rss_mb']:.0f} | {r['wall_s']:.0f} |" for r in rows]
+    table = ["| N | contacts | peak RSS MB |", "|---|---|---|"]
+    table += [f"| {r['n']} | {r['contacts']} | {r['peak_rss_mb']:.0f} |" for r in rows]
     _save("memory", rows, table)
 
 
@@ -321,12 +351,13 @@ def main() -> None:
     ap.add_argument("--solver", nargs="+", default=["fire", "cg"])
     ap.add_argument("--floor", default=None)
     ap.add_argument("--limit", type=float, default=3600)
+    ap.add_argument("--iters", type=int, default=20000, help="memory: relaxation iterations")
     ap.add_argument("--lammps-venv", default=str(ROOT.parent / "lammps-venv"))
     args = ap.parse_args()
     defaults = {
         "tolerance": [500],
         "scaling": [250, 500, 1000, 2000],
-        "memory": [4000],
+        "memory": [500, 4000, 16000],
         "lammps": [200, 800],
     }
     args.n = args.n or defaults[args.what]
