@@ -605,7 +605,7 @@ def theory_inputs(data: Data) -> dict:
         pa = ex.psi_analysis(pt)
         m = pa.s_m.get(0)
         if m is not None and 0.3 < m.S_m < th.QUARTIC_SM_MAX - 0.01:
-            sm, note = float(m.S_m), f"S_m = {m.S_m:.3f} measured at \u03bc = {mu1:g}"
+            sm, note = round(float(m.S_m), 3), f"S_m = {m.S_m:.3f} measured at \u03bc = {mu1:g}"
         elif m is not None:
             note += (
                 f"; measured S_m = {m.S_m:.3f} is outside the quartic's admissible "
