@@ -33,7 +33,7 @@ SCALES: dict[str, dict[str, Any]] = {
             # tan(phi) against mu (Pade), base pressure against mu, Psi maps and lines
             {"mu": [0.01, 0.03, 0.1, 0.35, 1.0], "n": [240]},
             # N sweeps: tan(phi) N^x collapse, base pressure against N, N_c(mu)
-            {"mu": [0.01, 0.1, 1.0], "n": [60, 120]},
+            {"mu": [0.01, 0.1, 1.0], "n": [120, 180]},
             # floor friction mu_f = 1, 4 (mu_f = 2 is the plain mu = 1 point)
             {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [240]},
         ],
