@@ -38,8 +38,8 @@ What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y
   snapshot; NaN for states too small for a triangle fit.
 
 The grids are sized from the parameters alone (N, the radii and a slope estimate from
-the paper's Pade law, with a wide margin); a pile reaching past them raises
-:class:`MeasureError` rather than losing part of its base or stress.
+the paper's Pade law, at least 0.3 for the height, with a wide margin); a pile reaching
+past them raises :class:`MeasureError` rather than losing part of its base or stress.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
 
-MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-1"
+MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-2"
 BASE_CELL = 4.0  # an.base_pressure's default cell
 PLAQUETTE = an.SIDE  # 2.4
 SCALARS = (
@@ -75,6 +75,12 @@ class MeasureError(ValueError):
     """A pile that these measurements cannot be made on (too small, off the grids)."""
 
 
+#: the height bound uses at least this slope: the floor holds small-mu piles far steeper
+#: than the Pade law (tan phi = 0.22 at mu = 0.01, N = 1000 with floor = 'fixed', against
+#: 0.024), and with the law's slope half of those piles were taller than the grid
+HEIGHT_SLOPE_MIN = 0.3
+
+
 def _tan_estimate(mu: float) -> float:
     """Rough slope from the paper's Pade law (C1 = 2.5, phi_max = 24 deg), for grid sizes."""
     c1, tmax = 2.5, math.tan(math.radians(24.0))
@@ -88,7 +94,7 @@ def grid_extent(params: Params) -> tuple[float, float]:
     area = n * math.pi * r2 / 0.8
     t = _tan_estimate(m.mu)
     half = 1.6 * math.sqrt(area / t) + 8.0 * m.radius_large
-    height = 1.6 * math.sqrt(area * t) + 8.0 * m.radius_large
+    height = 1.6 * math.sqrt(area * max(t, HEIGHT_SLOPE_MIN)) + 8.0 * m.radius_large
     return half, height
 
 
