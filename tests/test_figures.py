@@ -84,6 +84,19 @@ def test_scales_are_valid_campaigns_with_the_stated_sizes():
         tf.campaign("huge")
 
 
+def test_grids_hold_small_mu_piles_as_steep_as_the_floor_makes_them():
+    """The laptop run's mu = 0.01 piles stand at tan phi = 0.15-0.27 (the floor holds
+    them), not at the Pade law's 0.024: the stress grid must be tall enough for them."""
+    from taichipile.ensemble.measures import grid_extent
+    from taichipile.params import Params
+
+    for n in (250, 1000, 4000):
+        half, height = grid_extent(Params.from_kwargs(mu=0.01, n=n))
+        area = n * 4.2  # lambda^2 per grain of these packings, generously
+        assert height >= 1.2 * math.sqrt(area * 0.3), n
+        assert half >= 1.2 * math.sqrt(area / 0.024), n
+
+
 def test_show_campaign_prints_toml_that_reads_back(tmp_path):
     out = subprocess.run(
         [sys.executable, str(APP), "--scale", "laptop", "--show-campaign"],

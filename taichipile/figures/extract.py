@@ -19,7 +19,8 @@ Choices made where the figures need one size or one mu:
 * the **main N** (base pressure against mu) is the largest N with at least three values of
   mu (else the mu sweep's N);
 * the **field** of a mu (Psi maps and lines, s_ij, the Psi fits, S_m) and its roughness come
-  from the standard point of that mu with the largest N (the most piles on a tie).
+  from the standard point of that mu with the largest N among those with at least
+  min(4, its best count) piles (the most piles on a tie).
 
 Measurements that cannot be made (too few points, a fit that fails) raise
 :class:`Unavailable` with the reason; the figures and the report print it.
@@ -115,10 +116,14 @@ class Data:
         return sorted(n for m, n in self.standard if m == mu)
 
     def largest(self, mu: float) -> Point:
+        """The standard point of ``mu`` with the largest N among those with at least
+        min(4, the most piles of any of its points) piles (a 2-pile side point does not
+        stand for the mu), the most piles on a tie."""
         pts = [p for (m, _), p in self.standard.items() if m == mu]
         if not pts:
             raise Unavailable(f"no standard point at mu = {mu:g}")
-        return max(pts, key=lambda p: (p.n, p.n_piles))
+        enough = min(4, max(p.n_piles for p in pts))
+        return max((p for p in pts if p.n_piles >= enough), key=lambda p: (p.n, p.n_piles))
 
     def nearest_mu(self, target: float) -> float:
         """The standard mu nearest to ``target`` on a log scale."""
@@ -475,18 +480,40 @@ def critical_sizes(data: Data, threshold: float = DIP_THRESHOLD) -> dict[float, 
 FLOOR_CELL_PILES = 12
 
 
-def recording_paths(data: Data, point: Point) -> list[Path]:
-    """The recordings of a point's piles, lowest seed first."""
+def _index(data: Data):
     from ..ensemble.index import Index
 
-    names = point.summary.per_pile("name")
-    seeds = point.summary.per_pile("seed")
     if "index" not in data.cache:
         try:
             data.cache["index"] = Index.load(data.root)
-        except Exception:  # noqa: BLE001 - fall back to the standard layout
+        except Exception:  # noqa: BLE001 - no index: the standard layout, no timings
             data.cache["index"] = None
-    idx = data.cache["index"]
+    return data.cache["index"]
+
+
+def growth_time(data: Data) -> dict[str, float] | None:
+    """From the campaign index: piles done, their summed growth seconds (all attempts)
+    and the span from the first start to the last finish [s]; None without an index."""
+    idx = _index(data)
+    if idx is None:
+        return None
+    done = [t for t in idx.tasks.values() if t.status == "done"]
+    if not done:
+        return None
+    starts = [t.started for t in done if t.started]
+    ends = [t.finished for t in done if t.finished]
+    return {
+        "piles": float(len(done)),
+        "pile_seconds": float(sum(t.seconds_total or 0.0 for t in done)),
+        "span": float(max(ends) - min(starts)) if starts and ends else float("nan"),
+    }
+
+
+def recording_paths(data: Data, point: Point) -> list[Path]:
+    """The recordings of a point's piles, lowest seed first."""
+    names = point.summary.per_pile("name")
+    seeds = point.summary.per_pile("seed")
+    idx = _index(data)
     out = []
     for k in np.argsort(seeds, kind="stable"):
         name = str(names[k])

@@ -780,9 +780,17 @@ def render_markdown(
         "the combined uncertainty, the paper's read as half a unit of its last quoted digit.",
         "",
     ]
+    gt = ex.growth_time(data)
+    if gt is not None:
+        lines += [
+            f"Growth (from the campaign index): {gt['piles']:.0f} piles, "
+            f"{gt['pile_seconds'] / 3600:.2f} pile-hours, {gt['span'] / 60:.0f} min from the "
+            "first start to the last finish.",
+            "",
+        ]
     if timings:
         lines += [
-            "Wall time: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) + ".",
+            "This run: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) + ".",
             "",
         ]
     lines += [
