@@ -139,14 +139,34 @@ def _draw_grains(ax, p) -> None:
     ax.set_ylabel("y / \u03bb")
 
 
+def _aspect(height: float, width: float) -> float:
+    """Height/width of an aspect-locked panel, within [0.12, 0.7]."""
+    return float(np.clip(height / max(width, 1e-9), 0.12, 0.7))
+
+
+def _stack(width: float, aspects: list[float], extra: float = 0.75) -> tuple[Figure, list]:
+    """A figure of aspect-locked panels stacked vertically, each as tall as its aspect
+    needs (plus ``extra`` inches for its title and axis labels)."""
+    inner = 0.82 * width
+    heights = [inner * a + extra for a in aspects]
+    fig = _fig(width, sum(heights) + 0.5)
+    axes = fig.subplots(len(aspects), 1, gridspec_kw={"height_ratios": heights})
+    return fig, list(np.atleast_1d(axes))
+
+
+def _pile_aspect(p) -> float:
+    w = float((p.x[:, 0] + p.radius).max() - (p.x[:, 0] - p.radius).min())
+    return _aspect(float((p.x[:, 1] + p.radius).max()) + 1, w)
+
+
 def fig_sandpiles(data: Data, path: Path, dpi: float) -> Path:
     mus = data.three_mus()
-    fig = _fig(8, 2.6 * len(mus) + 0.4)
-    axes = fig.subplots(len(mus), 1)
-    axes = np.atleast_1d(axes)
-    for ax, mu in zip(axes, mus):
+    loaded = []
+    for mu in mus:
         pt = data.largest(mu)
-        pile, seed = _pile_of(data, pt)
+        loaded.append((mu, pt, *_pile_of(data, pt)))
+    fig, axes = _stack(9, [_pile_aspect(p) for _, _, p, _ in loaded])
+    for ax, (mu, pt, pile, seed) in zip(axes, loaded):
         _draw_grains(ax, pile)
         s = pt.summary
         _title(
@@ -245,7 +265,7 @@ def fig_forcechains(data: Data, path: Path, dpi: float) -> Path:
     n = min(data.sizes(mu), key=lambda k: (abs(math.log(k / 600)), -k))
     pt = data.standard[(mu, n)]
     pile, seed = _pile_of(data, pt)
-    fig = _fig(9, 4.6)
+    fig = _fig(9, 0.82 * 9 * _pile_aspect(pile) + 1.6)
     draw_chains(fig, [pile])
     _suptitle(
         fig,
@@ -404,11 +424,12 @@ def fig_psidir(data: Data, path: Path, dpi: float) -> Path:
         m = data.nearest_mu(t)
         if m not in mus:
             mus.append(m)
-    fig = _fig(8, 3.4 * len(mus) + 0.4)
-    axes = np.atleast_1d(fig.subplots(len(mus), 1))
-    for ax, mu in zip(axes, mus):
-        pt = data.largest(mu)
-        sf = ex.stress_field(pt)
+    fields = [(mu, data.largest(mu)) for mu in mus]
+    fields = [(mu, pt, ex.stress_field(pt)) for mu, pt in fields]
+    fig, axes = _stack(
+        10, [_aspect(sf.apex_height, 2 * sf.apex_height / sf.tan_phi) for _, _, sf in fields]
+    )
+    for ax, (mu, pt, sf) in zip(axes, fields):
         _psi_map(fig, ax, sf)
         _title(
             ax,
