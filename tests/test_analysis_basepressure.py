@@ -5,6 +5,7 @@ import pytest
 
 from taichipile import analysis as an
 from taichipile.analysis import synthetic as syn
+from taichipile.analysis._util import pile_cluster
 from taichipile.analysis.basepressure import BasePressure
 
 MG = 0.001
@@ -14,11 +15,14 @@ MG = 0.001
 def test_normalised_pressure_integrates_to_its_definition(which, request):
     piles = request.getfixturevalue(which)
     piles = piles if isinstance(piles, list) else [piles]
-    for comp in ("normal", "magnitude"):
-        bp = an.base_pressure(piles, component=comp)
-        # sum_k p_k cell / (2 x_max) = sum F / (M g): exactly 1 for the normal component
-        integral = bp.per_pile.sum(axis=1) * bp.cell / (2 * bp.x_max)
+    for comp, method in [(c, m) for c in ("normal", "magnitude") for m in an.BP_METHODS]:
+        bp = an.base_pressure(piles, component=comp, method=method)
+        # sum_k p_k L_k / (2 x_max) = sum F / (M g): exactly 1 for the normal component
+        # (L_k = the cell width for cell_sum, the footprints' length for footprint)
+        integral = (bp.per_pile * bp.length).sum(axis=1) / (2 * bp.x_max)
         np.testing.assert_allclose(integral, bp.total, rtol=1e-12)
+        held = [np.unique(p.floor.i[pile_cluster(p)[p.floor.i]]) for p in piles]
+        assert bp.counts.sum() == sum(len(h) for h in held)
         for p, tot in zip(piles, bp.total):
             f = p.floor.force
             want = f[:, 1].sum() if comp == "normal" else np.hypot(*f.T).sum()
@@ -28,14 +32,59 @@ def test_normalised_pressure_integrates_to_its_definition(which, request):
 
 
 def test_stack3_by_hand(stack):
-    bp = an.base_pressure(stack, component="normal")
+    bp = an.base_pressure(stack, component="normal", method="cell_sum")
     assert bp.x.tolist() == [0.0]  # both floor grains (x = -1.2, 1.2) in the centre cell
     assert bp.x_max[0] == pytest.approx(2.21)  # 1.2 + 1.01
     norm = 3 * MG / (2 * 2.21)
     assert bp.norm[0] == pytest.approx(norm)
     assert bp.p[0] == pytest.approx(2 * 1.5 * MG / 4 / norm)
-    mag = an.base_pressure(stack)
+    mag = an.base_pressure(stack, method="cell_sum")
     assert mag.p[0] == pytest.approx(2 * MG * np.hypot(1 / 6, 1.5) / 4 / norm)
+    # footprints: [-2.21, 0) and [0, 2.21): the two grains hold 4.42 of floor
+    fp = an.base_pressure(stack, component="normal")
+    assert fp.length[0].tolist() == pytest.approx([4.42])
+    assert fp.p[0] == pytest.approx(2 * 1.5 * MG / 4.42 / norm) == pytest.approx(1.0)
+
+
+def test_footprints_tile_the_row():
+    from taichipile.analysis.basepressure import footprints
+
+    x = np.array([2.2, -2.4, 0.0, 5.0])
+    r = np.array([1.0, 1.4, 1.0, 1.4])
+    w = footprints(x, r)
+    # sorted -2.4, 0, 2.2, 5.0: edges -3.8, -1.2, 1.1, 3.6, 6.4
+    assert w.tolist() == pytest.approx([2.5, 2.6, 2.3, 2.8])
+    assert w.sum() == pytest.approx((5.0 + 1.4) - (-2.4 - 1.4))
+
+
+def _row_pile(spacing, n_floor, load, seed=0):
+    """A floor row x = spacing * j, j = -n..n (the first grain on the axis, like a grown
+    pile), each floor grain carrying `load` (+ 1% noise), one column stacked on top."""
+    rng = np.random.default_rng(seed)
+    js = np.arange(-n_floor, n_floor + 1)
+    fx = spacing * js.astype(float)
+    f = load * (1 + 0.01 * rng.normal(size=len(fx)))
+    n = len(fx) + 3
+    x = np.vstack([np.column_stack([fx, np.ones_like(fx)]), [[0, 3.0], [0, 5.0], [0, 7.0]]])
+    pairs = [(q, q + 1) for q in range(n - 1)]
+    contacts = syn._contacts(x, np.ones(n), pairs, np.zeros((n - 1, 2)))
+    floor = syn._floor(x, np.ones(n), np.arange(len(fx)), np.column_stack([0 * f, f]))
+    return syn.make_pile(x, 1.0, 1.0, contacts, floor, n=n)
+
+
+def test_uniform_floor_has_no_dip_with_footprints_but_a_cell_sum_one():
+    # floor grains 2.2 apart from x = 0: the centre cell [-2, 2) holds 1 grain, the
+    # next [2, 6) holds 2 (2.2 and 4.4): the cell sum reads a dip that is not there
+    pile = _row_pile(2.2, 40, 1.0)
+    fp = an.base_pressure(pile, component="normal")
+    cs = an.base_pressure(pile, component="normal", method="cell_sum")
+    inner = np.abs(fp.x) <= 60
+    flat = fp.p[inner]
+    np.testing.assert_allclose(flat, flat.mean(), rtol=0.04)
+    c = len(cs.x) // 2
+    assert cs.counts[0, c] == 1 and cs.counts[0, c + 1] == 2
+    assert cs.p[c] < 0.6 * cs.p[c + 1]
+    assert fp.dip().depth < 0.05 * flat.mean() < cs.dip().depth
 
 
 def test_rolled_off_grain_is_not_the_pile(stack):
@@ -45,6 +94,11 @@ def test_rolled_off_grain_is_not_the_pile(stack):
     bp = an.base_pressure(p, component="normal")
     assert bp.excluded[0] == 1 and bp.x_max[0] == pytest.approx(2.21)
     assert bp.total[0] == pytest.approx(1.0) and bp.x.tolist() == [0.0]
+
+
+def test_bad_method_names_the_parameter(stack):
+    with pytest.raises(ValueError, match="method='voronoi'.*footprint"):
+        an.base_pressure(stack, method="voronoi")
 
 
 def test_ensemble_mean_and_error_bars(ensemble):

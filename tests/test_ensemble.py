@@ -398,6 +398,16 @@ def test_summary_fields_equal_the_analysis_over_all_piles(tmp_path):
     bf = pt.base_pressure(folded=True)
     np.testing.assert_allclose(bf["p"][: len(xf)], pf, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(bf["err"][: len(xf)], ef, rtol=1e-10, atol=1e-15)
+    xs, ps, es = an.base_pressure(piles, method="cell_sum").folded()
+    bs = pt.base_pressure(folded=True, method="cell_sum")
+    np.testing.assert_allclose(bs["p"][: len(xs)], ps, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(bs["err"][: len(xs)], es, rtol=1e-10, atol=1e-15)
+    counts = an.base_pressure(piles).counts
+    c = counts.shape[1] // 2
+    folded_counts = 0.5 * (counts[:, c:] + counts[:, c::-1]).mean(axis=0)
+    np.testing.assert_allclose(pt.mean("floor_counts_folded")[: len(xs)], folded_counts)
+    with pytest.raises(ValueError, match="method='sum'"):
+        pt.base_pressure(method="sum")
     # roughness: W(n), its error and L(n) on the states the analysis fits
     rg = an.roughness(piles)
     mr = pt.roughness()

@@ -13,6 +13,7 @@ uncertainty makes sense. Definitions are in each module's docstring and in
 >>> rg = an.roughness(piles)              # .L, .W, .alpha, .err     # doctest: +SKIP
 """
 
+from .basepressure import METHODS as BP_METHODS
 from .basepressure import BasePressure, CriticalSize, Dip, base_pressure, critical_size
 from .chains import ChainThreshold, chain_threshold, spans
 from .repose import (
@@ -77,6 +78,7 @@ __all__ = [
     "PadeFit",
     "SizeExponent",
     "base_pressure",
+    "BP_METHODS",
     "critical_size",
     "BasePressure",
     "Dip",

@@ -14,13 +14,24 @@ Definitions
   cell k covers ``[cell (k - 1/2), cell (k + 1/2))`` and the layout is mirror
   symmetric about the axis. Cells run over every k that holds a floor grain of any pile
   of the ensemble (all piles share one layout; a cell outside a pile has pressure 0).
-* **Pressure** in a cell: the sum of the floor-grain forces in it divided by the cell
-  width (a force per unit length, as the 2D stress).
+* **Pressure** in a cell, ``method='footprint'`` (default): the floor forces of its
+  grains over the length of floor they hold, ``sum_i F_i / sum_i w_i``. A floor grain's
+  footprint ``w_i`` runs from the midpoint with its left floor neighbour to the midpoint
+  with its right one (the outermost grains end at their outer edge), so the footprints
+  tile the floor row and ``sum_k p_k L_k = sum F`` with ``L_k = sum_{i in k} w_i``.
+  This is the paper's "force acting on each grain ... averaged in symmetric cells" made
+  a pressure, and it does not depend on how many grains a cell happens to hold.
+  ``method='cell_sum'``: the sum of the cell's floor forces over the cell width. The
+  first grain sits at x = 0 and its floor neighbours near x = +-2.2, on the centre
+  cell's edges, so in grown piles the centre cell [-2, 2) holds one floor grain and its
+  neighbours two: the cell sum reads a dip under the apex in every pile whatever the
+  pile does (see docs/analysis.md). Kept for comparison.
 * **Normalisation**: ``M g / (2 x_max)`` with M the mass of the pile proper and
   ``x_max = max_i (|x_i| + r_i)`` over its grains: the largest horizontal reach of the
   pile from the axis (outer edge of the outermost grain).
-  Hence ``sum_k p_k * cell / (2 x_max) = sum F / (M g)``, which is exactly 1 for the
-  normal component at static equilibrium (the floor carries the weight).
+  Hence, for ``cell_sum``, ``sum_k p_k * cell / (2 x_max) = sum F / (M g)``, which is
+  exactly 1 for the normal component at static equilibrium (the floor carries the
+  weight); for ``footprint``, ``sum_k p_k L_k / (2 x_max)`` is that same number.
 * **Ensemble**: the mean of the per-pile normalised profiles, error bar = standard
   error over piles.
 * **Folded profile** (for the dip): each pile's profile mirror-averaged,
@@ -44,6 +55,7 @@ from ._util import as_piles, group_by, pile_cluster, sem
 
 CELL = 4.0
 COMPONENTS = ("magnitude", "normal")
+METHODS = ("footprint", "cell_sum")
 
 
 @dataclass(frozen=True)
@@ -71,7 +83,9 @@ class BasePressure:
     ``x`` (C,) cell centres [lambda]; ``p`` (C,) mean normalised pressure; ``err`` (C,)
     its standard error (NaN for one pile); ``per_pile`` (n, C); ``x_max`` (n,) [lambda];
     ``norm`` (n,) M g / (2 x_max) [force / lambda]; ``total`` (n,) sum of the floor
-    forces / (M g); ``excluded`` (n,) grains outside the pile proper.
+    forces / (M g); ``excluded`` (n,) grains outside the pile proper; ``length`` (n, C)
+    the floor length each cell's footprints cover [lambda] (the cell width for
+    ``cell_sum``); ``counts`` (n, C) floor grains per cell.
     """
 
     x: np.ndarray
@@ -84,6 +98,9 @@ class BasePressure:
     excluded: np.ndarray
     component: str
     cell: float
+    method: str = "footprint"
+    length: np.ndarray | None = None
+    counts: np.ndarray | None = None
 
     @property
     def n_piles(self) -> int:
@@ -121,49 +138,89 @@ class BasePressure:
         )
 
 
-def _one(pile: Pile, component: str, cell: float):
+def footprints(x: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Each floor grain's share of the floor row: from the midpoint with its left floor
+    neighbour to the midpoint with its right one; the outermost grains end at their
+    outer edge. ``x`` (n,) floor-grain centres, any order; the footprints sum to the
+    row's span."""
+    x = np.asarray(x, float)
+    order = np.argsort(x, kind="stable")
+    xs, rs = x[order], np.asarray(radius, float)[order]
+    mid = 0.5 * (xs[1:] + xs[:-1])
+    edges = np.concatenate([[xs[0] - rs[0]], mid, [xs[-1] + rs[-1]]]) if len(xs) else []
+    w = np.empty_like(x)
+    w[order] = np.diff(edges)
+    return w
+
+
+def _one(pile: Pile, component: str, cell: float, method: str):
     g = pile.params.model.g
     keep = pile_cluster(pile)
     fl = pile.floor
     on = keep[fl.i] if len(fl) else np.zeros(0, bool)
-    idx = fl.i[on]
     f = fl.force[on]
-    force = np.hypot(f[:, 0], f[:, 1]) if component == "magnitude" else f[:, 1]
+    # one entry per floor grain (a grain's floor contacts add up)
+    idx, inv = np.unique(fl.i[on], return_inverse=True)
+    mag = np.hypot(f[:, 0], f[:, 1]) if component == "magnitude" else f[:, 1]
+    force = np.bincount(inv.ravel(), weights=mag, minlength=len(idx))
     mass = float(pile.mass[keep].sum())
     x_max = float(np.max(np.abs(pile.x[keep, 0]) + pile.radius[keep]))
     k = np.floor(pile.x[idx, 0] / cell + 0.5).astype(np.int64)
+    if method == "footprint":
+        width = footprints(pile.x[idx, 0], pile.radius[idx])
+    else:
+        width = np.zeros(len(idx))
     norm = mass * g / (2 * x_max)
-    return k, force, norm, x_max, float(force.sum() / (mass * g)), int((~keep).sum())
+    total = float(force.sum() / (mass * g))
+    return k, force, width, norm, x_max, total, int((~keep).sum())
 
 
 def base_pressure(
-    piles: Pile | Iterable[Pile], component: str = "magnitude", cell: float = CELL
+    piles: Pile | Iterable[Pile],
+    component: str = "magnitude",
+    cell: float = CELL,
+    method: str = "footprint",
 ) -> BasePressure:
     """Normalised base pressure of one pile or the ensemble mean of several."""
     if component not in COMPONENTS:
         raise ValueError(f"component={component!r}: allowed values are {COMPONENTS}")
+    if method not in METHODS:
+        raise ValueError(f"method={method!r}: allowed values are {METHODS}")
     if not cell > 0:
         raise ValueError(f"cell={cell!r}: must be > 0")
     plist = as_piles(piles)
-    parts = [_one(p, component, cell) for p in plist]
+    parts = [_one(p, component, cell, method) for p in plist]
     if all(len(k) == 0 for k, *_ in parts):
         raise ValueError("no grain of the pile touches the floor: no base pressure")
     kmax = max(int(np.abs(k).max()) for k, *_ in parts if len(k))
     ncell = 2 * kmax + 1
     prof = np.zeros((len(plist), ncell))
-    for row, (k, force, norm, *_rest) in zip(prof, parts):
-        np.add.at(row, k + kmax, force / cell / norm)
+    length = np.zeros((len(plist), ncell))
+    counts = np.zeros((len(plist), ncell))
+    for r, (k, force, width, norm, *_rest) in enumerate(parts):
+        counts[r] = np.bincount(k + kmax, minlength=ncell)
+        summed = np.bincount(k + kmax, weights=force, minlength=ncell)
+        if method == "footprint":
+            length[r] = np.bincount(k + kmax, weights=width, minlength=ncell)
+            held = length[r] > 0
+            prof[r, held] = summed[held] / length[r, held] / norm
+        else:
+            length[r] = cell
+            prof[r] = summed / cell / norm
     return BasePressure(
         x=cell * np.arange(-kmax, kmax + 1, dtype=float),
         p=prof.mean(axis=0),
         err=sem(prof),
         per_pile=prof,
-        x_max=np.array([q[3] for q in parts]),
-        norm=np.array([q[2] for q in parts]),
-        total=np.array([q[4] for q in parts]),
-        excluded=np.array([q[5] for q in parts]),
+        x_max=np.array([q[4] for q in parts]),
+        norm=np.array([q[3] for q in parts]),
+        total=np.array([q[5] for q in parts]),
+        excluded=np.array([q[6] for q in parts]),
         component=component,
         cell=float(cell),
+        method=method,
+        length=length,
+        counts=counts,
     )
 
 
@@ -184,7 +241,10 @@ class CriticalSize:
 
 
 def critical_size(
-    piles: Iterable[Pile], threshold: float = 2.0, component: str = "magnitude"
+    piles: Iterable[Pile],
+    threshold: float = 2.0,
+    component: str = "magnitude",
+    method: str = "footprint",
 ) -> tuple[CriticalSize, ...]:
     """N_c(mu), the size below which no dip is seen, from an ensemble at several mu and N.
 
@@ -195,7 +255,7 @@ def critical_size(
         sizes, sig = [], []
         for n, sub in group_by(group, lambda p: int(p.n)).items():
             sizes.append(n)
-            sig.append(base_pressure(sub, component=component).dip().significance)
+            sig.append(base_pressure(sub, component=component, method=method).dip().significance)
         sizes_a, sig_a = np.array(sizes, float), np.array(sig, float)
         seen = np.isfinite(sig_a) & (sig_a > threshold)
         n_c, n_below = np.nan, np.nan

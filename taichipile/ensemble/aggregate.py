@@ -302,10 +302,19 @@ class PointSummary:
         return self._read(f"grid/{name}")
 
     # ------------------------------------------------------------- for the figures
-    def base_pressure(self, folded: bool = False) -> dict[str, np.ndarray]:
+    def base_pressure(
+        self, folded: bool = False, method: str = "footprint"
+    ) -> dict[str, np.ndarray]:
         """x (cell centres), p (mean normalised pressure), err (standard error), count;
-        ``folded``: the mirror-averaged profile on x >= 0 (the dip's input)."""
+        ``folded``: the mirror-averaged profile on x >= 0 (the dip's input);
+        ``method='cell_sum'``: the cell-sum pressure (kept folded only)."""
+        if method not in ("footprint", "cell_sum"):
+            raise ValueError(f"method={method!r}: allowed values are ('footprint', 'cell_sum')")
+        if method == "cell_sum" and not folded:
+            raise ValueError("method='cell_sum' is kept folded only: pass folded=True")
         name = "base_pressure_folded" if folded else "base_pressure"
+        if method == "cell_sum":
+            name = "base_pressure_cellsum_folded"
         acc = self._acc(name)
         return {
             "x": self.grid("base_x_folded" if folded else "base_x"),

@@ -26,7 +26,13 @@ What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y
 * ``base_pressure`` on cells of width 4 centred at x = 4k, k = -K..K (``grid/base_x``),
   the pile's normalised profile (``an.base_pressure(pile).per_pile[0]``, zero outside
   it); ``base_pressure_folded``: (p_k + p_-k)/2 for k >= 0 (``grid/base_x_folded``),
-  averaged per pile so that its standard error is the analysis' folded error;
+  averaged per pile so that its standard error is the analysis' folded error (both
+  with ``an.base_pressure``'s default footprint pressure);
+  ``base_pressure_cellsum_folded``: the same folded profile with ``method='cell_sum'``
+  (for comparison: it reads the floor row's layering as a dip); ``floor_counts_folded``:
+  floor grains of the pile proper per cell (mean of the two mirror cells); scalar
+  ``centre_small``: the fraction of the centre cell's floor grains that are small (NaN
+  when it holds none);
 * ``stress`` (ny, ncol, 4): ``an.plaquette_stress`` on the floor-anchored grid
   (``grid/stress_x`` column centres, ``grid/stress_y`` row centres above the floor), in
   the paper's frame, components (s_xx, s_xz, s_zx, s_zz), with covariances;
@@ -49,11 +55,12 @@ import math
 import numpy as np
 
 from .. import analysis as an
+from ..analysis._util import pile_cluster
 from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
 
-MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-2"
+MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-3"
 BASE_CELL = 4.0  # an.base_pressure's default cell
 PLAQUETTE = an.SIDE  # 2.4
 SCALARS = (
@@ -68,6 +75,7 @@ SCALARS = (
     "excluded",
     "density",
     "n",
+    "centre_small",
 )
 
 
@@ -117,12 +125,25 @@ def growth_states(params: Params) -> np.ndarray:
     return np.array(ns, dtype=np.int64)
 
 
+def _centre_small(pile: Pile) -> float:
+    """Fraction of the centre base cell's floor grains (pile proper) that are small."""
+    keep = pile_cluster(pile)
+    held = np.unique(pile.floor.i)
+    held = held[keep[held]]
+    centre = held[np.floor(pile.x[held, 0] / BASE_CELL + 0.5) == 0]
+    if not len(centre):
+        return math.nan
+    m = pile.params.model
+    return float(np.mean(pile.radius[centre] < 0.5 * (m.radius_small + m.radius_large)))
+
+
 def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
     """The per-pile quantities the ensemble averages (see the module docstring)."""
     p = pile.params
     try:
         rep = an.angle_of_repose(pile)
         bp = an.base_pressure(pile)
+        bp_sum = an.base_pressure(pile, method="cell_sum")
     except ValueError as e:
         raise MeasureError(str(e)) from None
 
@@ -134,9 +155,19 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
             f"base pressure reaches x = {bp.x[np.abs(k).argmax()]:.4g}, past the fixed "
             f"grid of this point (|x| <= {K * BASE_CELL:g})"
         )
-    base = np.zeros(2 * K + 1)
-    base[k + K] = bp.per_pile[0]
-    base_folded = 0.5 * (base[K:] + base[K::-1])
+
+    def on_grid(values: np.ndarray) -> np.ndarray:
+        full = np.zeros(2 * K + 1)
+        full[k + K] = values
+        return full
+
+    def fold(full: np.ndarray) -> np.ndarray:
+        return 0.5 * (full[K:] + full[K::-1])
+
+    base = on_grid(bp.per_pile[0])
+    base_folded = fold(base)
+    counts = on_grid(bp.counts[0])
+    centre_small = _centre_small(pile)
 
     # plaquette stress on the fixed floor-anchored grid, paper frame
     grid = stress_grid(p)
@@ -180,10 +211,13 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
         "excluded": float(bp.excluded[0]),
         "density": float(pile.mass.sum() / rep.area),
         "n": float(pile.n),
+        "centre_small": centre_small,
         "base_pressure": base,
         "grid/base_x": BASE_CELL * np.arange(-K, K + 1, dtype=float),
         "base_pressure_folded": base_folded,
         "grid/base_x_folded": BASE_CELL * np.arange(0, K + 1, dtype=float),
+        "base_pressure_cellsum_folded": fold(on_grid(bp_sum.per_pile[0])),
+        "floor_counts_folded": fold(counts),
         "stress": sigma,
         "stress_folded": stress_folded,
         "stress_coverage": coverage,

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -409,10 +408,22 @@ def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:
 
 
 # --------------------------------------------------------------------------- base pressure
-def dip(point: Point) -> an.Dip:
+def dip(point: Point, method: str = "footprint") -> an.Dip:
     """The dip of the folded ensemble profile, exactly as ``an.BasePressure.dip``: depth =
-    peak over 0 < x <= x_max/2 minus the centre, error bars in quadrature."""
-    bp = point.summary.base_pressure(folded=True)
+    peak over 0 < x <= x_max/2 minus the centre, error bars in quadrature. ``method``:
+    the pressure of ``an.base_pressure`` ('cell_sum' for the comparison)."""
+    key = ("dip", method)
+    if key in point.cache:
+        return point.cache[key]
+    point.cache[key] = out = _dip(point, method)
+    return out
+
+
+def _dip(point: Point, method: str) -> an.Dip:
+    try:
+        bp = point.summary.base_pressure(folded=True, method=method)
+    except KeyError:
+        raise Unavailable(f"the summary of {point.label()} has no {method} profile") from None
     xf, pf, ef = bp["x"], bp["p"], bp["err"]
     x_max = float(point.summary.mean("x_max"))
     inner = (xf > 0) & (xf <= 0.5 * x_max)
@@ -476,10 +487,6 @@ def critical_sizes(data: Data, threshold: float = DIP_THRESHOLD) -> dict[float, 
     return out
 
 
-#: recordings read per point for the floor-cell diagnostic (the summary keeps no counts)
-FLOOR_CELL_PILES = 12
-
-
 def _index(data: Data):
     from ..ensemble.index import Index
 
@@ -509,103 +516,31 @@ def growth_time(data: Data) -> dict[str, float] | None:
     }
 
 
-def recording_paths(data: Data, point: Point) -> list[Path]:
-    """The recordings of a point's piles, lowest seed first."""
-    names = point.summary.per_pile("name")
-    seeds = point.summary.per_pile("seed")
-    idx = _index(data)
-    out = []
-    for k in np.argsort(seeds, kind="stable"):
-        name = str(names[k])
-        rel = idx.tasks[name].recording if idx is not None and name in idx.tasks else None
-        out.append(data.root / (rel or f"piles/{name}.h5"))
-    return out
-
-
 @dataclass(frozen=True, eq=False)
 class FloorCells:
-    """How the floor grains fill the base-pressure cells, from up to FLOOR_CELL_PILES
-    recordings of a point (a diagnostic beside the summary, which keeps no counts).
+    """How the floor grains fill the base cells of a point, and the dip the cell-sum
+    pressure reads from it (a diagnostic, from the summary).
 
     ``x`` cell centres (k >= 0, folded), ``counts`` the mean number of floor grains of the
-    pile proper per cell (mean of the two mirror cells), ``per_grain`` and ``per_grain_err``
-    the mean floor force per floor grain in the cell, divided by the pile's mean floor
-    force per floor grain (1 everywhere for a uniform floor), mean and standard error over
-    the piles; ``dip``: the dip of that profile with the rule of ``an.BasePressure.dip``;
-    ``centre_small``: the fraction of the centre cell's floor grains that are small ones."""
+    pile proper per cell (mean of the two mirror cells); ``cell_sum``: the dip of the
+    cell-sum profile; ``centre_small``: the mean fraction of the centre cell's floor
+    grains that are small ones."""
 
     point: Point
-    piles: int
     x: np.ndarray
     counts: np.ndarray
-    per_grain: np.ndarray
-    per_grain_err: np.ndarray
-    dip: an.Dip
+    cell_sum: an.Dip
     centre_small: float
 
 
-def floor_cells(data: Data, point: Point, max_piles: int = FLOOR_CELL_PILES) -> FloorCells:
-    import taichipile as tp
-
-    from ..analysis._util import pile_cluster
-
-    key = ("floor_cells", max_piles)
-    if key in point.cache:
-        return point.cache[key]
-    paths = [p for p in recording_paths(data, point) if p.exists()][:max_piles]
-    if not paths:
-        raise Unavailable(f"no recording of {point.label()} is readable")
-    cell = 4.0
-    rows_c, xmax, centre = [], [], []
-    K = None
-    for path in paths:
-        pile = tp.load(path)
-        keep = pile_cluster(pile)
-        fl = pile.floor
-        on = keep[fl.i] if len(fl) else np.zeros(0, bool)
-        x = pile.x[fl.i[on], 0]
-        f = np.hypot(*fl.force[on].T)
-        k = np.floor(x / cell + 0.5).astype(np.int64)
-        xm = float(np.max(np.abs(pile.x[keep, 0]) + pile.radius[keep]))
-        m = pile.params.model
-        small = pile.radius[fl.i[on]] < 0.5 * (m.radius_small + m.radius_large)
-        centre.append(small[k == 0])
-        K = max(K or 0, int(np.ceil(xm / cell)) + 1)
-        rows_c.append((k, f))
-        xmax.append(xm)
-    counts = np.zeros((len(paths), K + 1))
-    per = np.full((len(paths), K + 1), np.nan)
-    for r, (k, f) in enumerate(rows_c):
-        a = np.abs(k)
-        c = np.bincount(a, minlength=K + 1)[: K + 1].astype(float)
-        sf = np.bincount(a, weights=f, minlength=K + 1)[: K + 1]
-        counts[r] = np.where(np.arange(K + 1) == 0, c, c / 2)
-        mean_f = f.sum() / max(len(f), 1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            per[r] = np.where(c > 0, sf / c / mean_f, np.nan)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        pg = np.nanmean(per, axis=0)
-        n_ok = np.sum(np.isfinite(per), axis=0)
-        pe = np.where(
-            n_ok >= 2, np.nanstd(per, axis=0, ddof=1) / np.sqrt(np.maximum(n_ok, 1)), np.nan
-        )
-    xf = cell * np.arange(K + 1, dtype=float)
-    inner = (xf > 0) & (xf <= 0.5 * float(np.mean(xmax))) & np.isfinite(pg)
-    if inner.any() and np.isfinite(pg[0]):
-        j = int(np.nonzero(inner)[0][np.argmax(pg[inner])])
-        depth = float(pg[j] - pg[0])
-        err = float(np.hypot(pe[j], pe[0]))
-        d = an.Dip(
-            depth, err, depth / err if err > 0 else np.nan, float(pg[0]), float(pg[j]), float(xf[j])
-        )
-    else:
-        d = an.Dip(np.nan, np.nan, np.nan, float(pg[0]), np.nan, np.nan)
-    cs = np.concatenate(centre) if centre else np.zeros(0)
-    frac = float(cs.mean()) if len(cs) else np.nan
-    out = FloorCells(point, len(paths), xf, counts.mean(axis=0), pg, pe, d, frac)
-    point.cache[key] = out
-    return out
+def floor_cells(point: Point) -> FloorCells:
+    s = point.summary
+    try:
+        counts = s.mean("floor_counts_folded")
+        small = float(s.mean("centre_small"))
+    except KeyError:
+        raise Unavailable(f"the summary of {point.label()} has no floor-cell counts") from None
+    return FloorCells(point, s.grid("base_x_folded"), counts, dip(point, "cell_sum"), small)
 
 
 def muf_group(data: Data) -> tuple[float, int, dict[float, Point]]:

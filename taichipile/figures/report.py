@@ -463,14 +463,14 @@ def comparisons(data: Data) -> Comparison:
 
 
 def _floor_row(rows: list[Row], facts: dict, data: Data, point: ex.Point, where: str) -> None:
-    """The per-floor-grain dip of a point (a diagnostic from its first recordings)."""
+    """The dip a cell-sum pressure reads at a point, and how the floor row fills the cells."""
     try:
-        fc = ex.floor_cells(data, point)
+        fc = ex.floor_cells(point)
     except FAILURES as e:
-        rows.append(_unavailable(f"base-pressure dip per floor grain at {where}", "-", str(e)))
+        rows.append(_unavailable(f"cell-sum dip at {where}", "-", str(e)))
         return
     facts.setdefault("floor_cells", {})[point.name] = fc
-    d = fc.dip
+    d = fc.cell_sum
     meas = (
         f"{fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
         if np.isfinite(d.err)
@@ -478,12 +478,11 @@ def _floor_row(rows: list[Row], facts: dict, data: Data, point: ex.Point, where:
     )
     rows.append(
         Row(
-            f"base-pressure dip per floor grain at {where} (diagnostic)",
-            "'the force on each grain ... averaged in symmetric cells'",
+            f"cell-sum dip at {where} (comparison)",
+            "-",
             meas,
-            f"mean floor force per floor grain in each cell / the pile's mean, first "
-            f"{fc.piles} recordings; floor grains per cell x = 0, 4, 8: "
-            + ", ".join(f"{c:.2f}" for c in fc.counts[:3]),
+            "sum of the floor forces in each 4-lambda cell / 4 lambda; floor grains per "
+            "cell x = 0, 4, 8: " + ", ".join(f"{c:.2f}" for c in fc.counts[:3]),
             "dip seen" if d.seen(ex.DIP_THRESHOLD) else "no significant dip",
             d.depth,
             d.err,
@@ -685,25 +684,21 @@ def _d_floor_cells(data: Data, facts: dict, floor) -> list[str]:
     c0 = np.array([fc.counts[0] for fc in fcs.values()])
     c1 = np.array([fc.counts[1] for fc in fcs.values() if len(fc.counts) > 1])
     small = np.array([fc.centre_small for fc in fcs.values()])
+    seen = sum(fc.cell_sum.seen(ex.DIP_THRESHOLD) for fc in fcs.values())
     line = (
-        f"Cells and the floor row: over the {len(fcs)} points read (up to "
-        f"{ex.FLOOR_CELL_PILES} recordings each), the centre cell [-2, 2) holds "
-        f"{c0.min():.2f}-{c0.max():.2f} floor grains and each of its neighbours "
-        f"{c1.min():.2f}-{c1.max():.2f}; the centre grains are small ones in "
-        f"{100 * np.nanmean(small):.0f}% of the piles (the first grain is deposited at x = 0). "
+        f"Cells and the floor row: at the {len(fcs)} points of the dip rows, the centre "
+        f"cell [-2, 2) holds {c0.min():.2f}-{c0.max():.2f} floor grains and each of its "
+        f"neighbours {c1.min():.2f}-{c1.max():.2f}; the centre grains are small ones in "
+        f"{100 * np.nanmean(small):.0f}% of the piles (the first grain is deposited at "
+        f"x = 0, its floor neighbours near x = +-2.2, on the centre cell's edges). "
+        f"Summing a cell's floor forces over its width (the 'cell-sum' rows) reads a dip "
+        f"at {seen} of these {len(fcs)} points: a centre cell with fewer grains reads low "
+        f"whatever the pile does. The dip rows above use each floor grain's force over the "
+        f"floor length it holds (its footprint: midpoint to midpoint with its floor "
+        f"neighbours), averaged in the same symmetric cells, which is the paper's 'force "
+        f"acting on each grain ... averaged in symmetric cells' as a pressure and does not "
+        f"count grains (taichipile.analysis.base_pressure, docs/analysis.md)."
     )
-    if len(c1) and np.mean(c0) < 0.8 * np.mean(c1):
-        line += (
-            "With the pressure of a cell taken as the sum of its floor forces over 4 lambda "
-            "(taichipile.analysis), a centre cell with fewer grains reads low whatever the "
-            "pile does: at these sizes the dips of the table are largely this layering of "
-            "the floor row, common to every seed, mu and N, not the pile-scale dip of the "
-            "paper (whose peak sits at a fraction of x_max). The paper's wording, 'the force "
-            "acting on each grain fixed on the bottom and averaged in symmetric cells', "
-            "reads as a mean per grain; the per-floor-grain rows remove the count. What dip "
-            "they still show is carried by the one centre grain, the same small grain in "
-            "most piles, so at these sizes it cannot be told apart from a grain-size effect."
-        )
     return [line]
 
 
