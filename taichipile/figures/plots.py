@@ -19,12 +19,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from matplotlib.collections import EllipseCollection, LineCollection
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .. import analysis as an
 from .. import theory as th
+from ..render.scenes import frame_pile, grains_by_size
 from . import extract as ex
 from .extract import Data, Unavailable
 
@@ -110,33 +111,8 @@ def _pile_of(data: Data, point: ex.Point):
 
 # --------------------------------------------------------------------------- sandpiles
 def _draw_grains(ax, p) -> None:
-    m = p.params.model
-    d = 2 * p.radius
-    large = p.radius > 0.5 * (m.radius_small + m.radius_large)
-    colors = np.where(large[:, None], [[0.55, 0.35, 0.17, 1]], [[0.85, 0.7, 0.44, 1]])
-    ax.add_collection(
-        EllipseCollection(
-            d,
-            d,
-            0,
-            units="xy",
-            offsets=p.x,
-            offset_transform=ax.transData,
-            facecolors=colors,
-            edgecolors="0.25",
-            linewidths=0.2,
-        )
-    )
-    lo = float((p.x[:, 0] - p.radius).min())
-    hi = float((p.x[:, 0] + p.radius).max())
-    top = float((p.x[:, 1] + p.radius).max())
-    pad = 0.02 * (hi - lo) + 1
-    ax.set_xlim(lo - pad, hi + pad)
-    ax.set_ylim(-0.5, top + pad)
-    ax.set_aspect("equal")
-    ax.axhline(0, color="0.3", lw=0.8)
-    ax.set_xlabel("x / \u03bb")
-    ax.set_ylabel("y / \u03bb")
+    grains_by_size(ax, p)
+    frame_pile(ax, p, pad=0.02, long_labels=False)
 
 
 def _aspect(height: float, width: float) -> float:

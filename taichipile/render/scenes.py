@@ -74,17 +74,45 @@ def _mean_of(piles: list[Pile]) -> str:
     return "one pile" if len(piles) == 1 else f"mean of {len(piles)} piles"
 
 
-def _frame(ax, p: Pile) -> None:
+SMALL_COLOUR = (0.85, 0.7, 0.44)
+LARGE_COLOUR = (0.55, 0.35, 0.17)
+
+
+def frame_pile(ax, p: Pile, pad: float = 0.03, long_labels: bool = True) -> None:
+    """Equal-aspect limits around the pile (``pad``: fraction of its width), the floor
+    line and the axis labels."""
     lo = float((p.x[:, 0] - p.radius).min())
     hi = float((p.x[:, 0] + p.radius).max())
     top = float((p.x[:, 1] + p.radius).max())
-    pad = 0.03 * (hi - lo) + 1
-    ax.set_xlim(lo - pad, hi + pad)
-    ax.set_ylim(-0.5, top + pad)
+    margin = pad * (hi - lo) + 1
+    ax.set_xlim(lo - margin, hi + margin)
+    ax.set_ylim(-0.5, top + margin)
     ax.set_aspect("equal")
     ax.axhline(0, color="0.3", lw=0.8)
-    ax.set_xlabel("x / \u03bb (from the deposition axis)")
-    ax.set_ylabel("y / \u03bb (above the floor)")
+    tail = (" (from the deposition axis)", " (above the floor)") if long_labels else ("", "")
+    ax.set_xlabel("x / \u03bb" + tail[0])
+    ax.set_ylabel("y / \u03bb" + tail[1])
+
+
+def grains_by_size(ax, p: Pile) -> EllipseCollection:
+    """The grains as disks, small and large in two colours (added to ``ax``)."""
+    m = p.params.model
+    d = 2 * p.radius
+    large = p.radius > 0.5 * (m.radius_small + m.radius_large)
+    colors = np.where(large[:, None], [[*LARGE_COLOUR, 1]], [[*SMALL_COLOUR, 1]])
+    col = EllipseCollection(
+        d,
+        d,
+        0,
+        units="xy",
+        offsets=p.x,
+        offset_transform=ax.transData,
+        facecolors=colors,
+        edgecolors="0.25",
+        linewidths=0.2,
+    )
+    ax.add_collection(col)
+    return col
 
 
 # --------------------------------------------------------------------------- scenes
@@ -96,25 +124,11 @@ def draw_pile(fig: Figure, piles: list[Pile], color: str = "size") -> None:
     ax = fig.add_subplot()
     d = 2 * p.radius
     if color == "size":
-        m = p.params.model
-        large = p.radius > 0.5 * (m.radius_small + m.radius_large)
-        colors = np.where(large[:, None], [[0.55, 0.35, 0.17, 1]], [[0.85, 0.7, 0.44, 1]])
-        col = EllipseCollection(
-            d,
-            d,
-            0,
-            units="xy",
-            offsets=p.x,
-            offset_transform=ax.transData,
-            facecolors=colors,
-            edgecolors="0.25",
-            linewidths=0.2,
-        )
-        ax.add_collection(col)
+        grains_by_size(ax, p)
         ax.legend(
             handles=[
-                Line2D([], [], ls="", marker="o", color=(0.85, 0.7, 0.44), label="small"),
-                Line2D([], [], ls="", marker="o", color=(0.55, 0.35, 0.17), label="large"),
+                Line2D([], [], ls="", marker="o", color=SMALL_COLOUR, label="small"),
+                Line2D([], [], ls="", marker="o", color=LARGE_COLOUR, label="large"),
             ],
             loc="upper right",
             fontsize=7,
@@ -140,7 +154,7 @@ def draw_pile(fig: Figure, piles: list[Pile], color: str = "size") -> None:
         what = "coloured by grain pressure (trace/2 of the grain's contact stress)"
     else:
         raise ValueError(f"color={color!r}: allowed values are 'size', 'pressure'")
-    _frame(ax, p)
+    frame_pile(ax, p)
     _title(ax, f"pile: {_label(p)}{_which(piles)}, {what}")
 
 
@@ -177,7 +191,7 @@ def draw_chains(fig: Figure, piles: list[Pile], threshold: float | None = None) 
         ax.add_collection(
             LineCollection(fseg[s], colors="k", linewidths=0.4 + 3.0 * ff[s] / max(fmax, 1e-300))
         )
-    _frame(ax, p)
+    frame_pile(ax, p)
     ax.legend(
         handles=[
             Line2D([], [], color="k", lw=2, label=f"|f| \u2265 f* = {f_star / mg:.3g} m g"),
