@@ -96,6 +96,23 @@ def test_rolled_off_grain_is_not_the_pile(stack):
     assert bp.total[0] == pytest.approx(1.0) and bp.x.tolist() == [0.0]
 
 
+def test_floor_size_bias_reads_the_load_of_small_against_large_floor_grains():
+    # floor row 2.2 apart, every other grain small; small ones carry 70% of the pressure
+    pile = _row_pile(2.2, 40, 1.0)
+    j = np.arange(-40, 41)
+    small = j % 2 == 0  # the axis grain is small, as with alternating sizes
+    radius = pile.radius.copy()
+    radius[: len(j)] = np.where(small, 1.0, 1.4)
+    f = pile.floor.force.copy()
+    f[:, 1] *= np.where(small, 0.7, 1.0)
+    floor = syn._floor(pile.x, radius, pile.floor.i, f)
+    biased = syn.make_pile(pile.x, radius, pile.mass, pile.contacts, floor, n=pile.n)
+    assert an.floor_size_bias(biased, component="normal") == pytest.approx(0.7, rel=0.02)
+    assert an.floor_size_bias(pile, component="normal") != an.floor_size_bias(biased)
+    with pytest.raises(ValueError, match="reach=2"):
+        an.floor_size_bias(pile, reach=2)
+
+
 def test_bad_method_names_the_parameter(stack):
     with pytest.raises(ValueError, match="method='voronoi'.*footprint"):
         an.base_pressure(stack, method="voronoi")

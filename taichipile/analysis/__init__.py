@@ -14,7 +14,14 @@ uncertainty makes sense. Definitions are in each module's docstring and in
 """
 
 from .basepressure import METHODS as BP_METHODS
-from .basepressure import BasePressure, CriticalSize, Dip, base_pressure, critical_size
+from .basepressure import (
+    BasePressure,
+    CriticalSize,
+    Dip,
+    base_pressure,
+    critical_size,
+    floor_size_bias,
+)
 from .chains import ChainThreshold, chain_threshold, spans
 from .repose import (
     PadeFit,
@@ -78,6 +85,7 @@ __all__ = [
     "PadeFit",
     "SizeExponent",
     "base_pressure",
+    "floor_size_bias",
     "BP_METHODS",
     "critical_size",
     "BasePressure",

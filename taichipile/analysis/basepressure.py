@@ -172,7 +172,7 @@ def _one(pile: Pile, component: str, cell: float, method: str):
         width = np.zeros(len(idx))
     norm = mass * g / (2 * x_max)
     total = float(force.sum() / (mass * g))
-    return k, force, width, norm, x_max, total, int((~keep).sum())
+    return k, force, width, norm, x_max, total, int((~keep).sum()), idx
 
 
 def base_pressure(
@@ -222,6 +222,29 @@ def base_pressure(
         length=length,
         counts=counts,
     )
+
+
+def floor_size_bias(pile: Pile, component: str = "magnitude", reach: float = 0.5) -> float:
+    """Mean footprint pressure of the small floor grains over that of the large ones, for
+    the floor grains of the pile proper with ``cell/2 <= |x| <= reach * x_max`` (off the
+    centre cell, under the pile's core). Under a grain-size-blind load it is 1; the
+    centre cell's floor grain is the first grain, a small one with the paper's
+    alternating sizes, so a ratio below 1 reads as a dip there. NaN when either size is
+    missing."""
+    if component not in COMPONENTS:
+        raise ValueError(f"component={component!r}: allowed values are {COMPONENTS}")
+    if not 0 < reach <= 1:
+        raise ValueError(f"reach={reach!r}: must be in (0, 1]")
+    _k, force, width, _norm, x_max, _total, _excl, idx = _one(pile, component, CELL, "footprint")
+    m = pile.params.model
+    small = pile.radius[idx] < 0.5 * (m.radius_small + m.radius_large)
+    ax = np.abs(pile.x[idx, 0])
+    core = (ax >= 0.5 * CELL) & (ax <= reach * x_max)
+    pressure = force / np.where(width > 0, width, np.nan)
+    ps, pl = pressure[core & small], pressure[core & ~small]
+    if not len(ps) or not len(pl):
+        return float("nan")
+    return float(np.mean(ps) / np.mean(pl))
 
 
 @dataclass(frozen=True, eq=False)

@@ -32,7 +32,8 @@ What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y
   (for comparison: it reads the floor row's layering as a dip); ``floor_counts_folded``:
   floor grains of the pile proper per cell (mean of the two mirror cells); scalar
   ``centre_small``: the fraction of the centre cell's floor grains that are small (NaN
-  when it holds none);
+  when it holds none); ``floor_size_bias``: ``an.floor_size_bias`` (small floor grains'
+  mean footprint pressure over the large ones', off the centre cell);
 * ``stress`` (ny, ncol, 4): ``an.plaquette_stress`` on the floor-anchored grid
   (``grid/stress_x`` column centres, ``grid/stress_y`` row centres above the floor), in
   the paper's frame, components (s_xx, s_xz, s_zx, s_zz), with covariances;
@@ -60,7 +61,7 @@ from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
 
-MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-3"
+MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-4"
 BASE_CELL = 4.0  # an.base_pressure's default cell
 PLAQUETTE = an.SIDE  # 2.4
 SCALARS = (
@@ -76,6 +77,7 @@ SCALARS = (
     "density",
     "n",
     "centre_small",
+    "floor_size_bias",
 )
 
 
@@ -212,6 +214,7 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
         "density": float(pile.mass.sum() / rep.area),
         "n": float(pile.n),
         "centre_small": centre_small,
+        "floor_size_bias": an.floor_size_bias(pile),
         "base_pressure": base,
         "grid/base_x": BASE_CELL * np.arange(-K, K + 1, dtype=float),
         "base_pressure_folded": base_folded,

@@ -524,13 +524,16 @@ class FloorCells:
     ``x`` cell centres (k >= 0, folded), ``counts`` the mean number of floor grains of the
     pile proper per cell (mean of the two mirror cells); ``cell_sum``: the dip of the
     cell-sum profile; ``centre_small``: the mean fraction of the centre cell's floor
-    grains that are small ones."""
+    grains that are small ones; ``size_bias`` and ``size_bias_err``: the mean and
+    standard error of ``an.floor_size_bias`` over the piles."""
 
     point: Point
     x: np.ndarray
     counts: np.ndarray
     cell_sum: an.Dip
     centre_small: float
+    size_bias: float = math.nan
+    size_bias_err: float = math.nan
 
 
 def floor_cells(point: Point) -> FloorCells:
@@ -540,7 +543,13 @@ def floor_cells(point: Point) -> FloorCells:
         small = float(s.mean("centre_small"))
     except KeyError:
         raise Unavailable(f"the summary of {point.label()} has no floor-cell counts") from None
-    return FloorCells(point, s.grid("base_x_folded"), counts, dip(point, "cell_sum"), small)
+    try:
+        bias, bias_err = float(s.mean("floor_size_bias")), float(s.sem("floor_size_bias"))
+    except KeyError:
+        bias = bias_err = math.nan
+    return FloorCells(
+        point, s.grid("base_x_folded"), counts, dip(point, "cell_sum"), small, bias, bias_err
+    )
 
 
 def muf_group(data: Data) -> tuple[float, int, dict[float, Point]]:

@@ -699,6 +699,27 @@ def _d_floor_cells(data: Data, facts: dict, floor) -> list[str]:
         f"acting on each grain ... averaged in symmetric cells' as a pressure and does not "
         f"count grains (taichipile.analysis.base_pressure, docs/analysis.md)."
     )
+    parts = []
+    for fc in fcs.values():
+        if not np.isfinite(fc.size_bias):
+            continue
+        d = ex.dip(fc.point)
+        # a size-blind pile with a small centre grain: the centre reads r x its pressure
+        size_only = (1 - fc.size_bias) * fc.centre_small * d.peak
+        parts.append(
+            f"{fc.point.label()}: r = {fmt(fc.size_bias, fc.size_bias_err)}, dip "
+            f"{fmt(d.depth, d.err)} against {size_only:.2f} from the size alone"
+        )
+    if parts:
+        line += (
+            " What footprints cannot remove is the grain's size: off the centre cell, a "
+            "small floor grain carries r times a large one's pressure (an.floor_size_bias). "
+            "The centre cell's grain is the first grain, small with the alternating sizes, "
+            "so a pile whose floor load ignored the axis would still read a dip of about "
+            "(1 - r) x (fraction of small centre grains) x peak: "
+            + "; ".join(parts)
+            + ". Where the two are alike the dip is the first grain's size, not the pile's."
+        )
     return [line]
 
 
