@@ -96,8 +96,9 @@ def test_rolled_off_grain_is_not_the_pile(stack):
     assert bp.total[0] == pytest.approx(1.0) and bp.x.tolist() == [0.0]
 
 
-def test_floor_size_bias_reads_the_load_of_small_against_large_floor_grains():
-    # floor row 2.2 apart, every other grain small; small ones carry 70% of the pressure
+def _sized_row(small_share):
+    """_row_pile with alternating sizes, the axis grain small; small ones carry
+    `small_share` of a large one's floor force."""
     pile = _row_pile(2.2, 40, 1.0)
     j = np.arange(-40, 41)
     small = j % 2 == 0  # the axis grain is small, as with alternating sizes
@@ -106,11 +107,38 @@ def test_floor_size_bias_reads_the_load_of_small_against_large_floor_grains():
     f = pile.floor.force.copy()
     f[:, 1] *= np.where(small, 0.7, 1.0)
     floor = syn._floor(pile.x, radius, pile.floor.i, f)
-    biased = syn.make_pile(pile.x, radius, pile.mass, pile.contacts, floor, n=pile.n)
+    return pile, syn.make_pile(pile.x, radius, pile.mass, pile.contacts, floor, n=pile.n)
+
+
+def test_floor_size_bias_reads_the_load_of_small_against_large_floor_grains():
+    pile, biased = _sized_row(0.7)
     assert an.floor_size_bias(biased, component="normal") == pytest.approx(0.7, rel=0.02)
     assert an.floor_size_bias(pile, component="normal") != an.floor_size_bias(biased)
     with pytest.raises(ValueError, match="reach=2"):
         an.floor_size_bias(pile, reach=2)
+
+
+def test_size_matched_profiles_remove_the_small_first_grain():
+    # a size-blind pile (no dip) whose small floor grains carry 70%: the all-grain
+    # footprint profile dips at the small axis grain, the size-matched ones do not
+    _, biased = _sized_row(0.7)
+    every = an.base_pressure(biased, component="normal")
+    small = an.base_pressure(biased, component="normal", grains="small")
+    large = an.base_pressure(biased, component="normal", grains="large")
+    assert every.dip().depth > 0.1 * every.dip().peak
+    c, cl = len(small.x) // 2, len(large.x) // 2
+    assert small.counts[0, c] == 1 and large.counts[0, cl] == 0 and np.isnan(large.p[cl])
+    inner = np.abs(small.x) <= 60
+    big = np.nanmean(large.p[np.abs(large.x) <= 60])
+    held = inner & np.isfinite(small.p)  # small grains every 4.4: some cells hold none
+    assert held.sum() > 0.8 * inner.sum()
+    np.testing.assert_allclose(small.p[held], 0.7 * big, rtol=0.05)
+    assert abs(small.dip().depth) < 0.05 * small.dip().peak
+    assert np.isnan(large.dip().depth)  # no large grain at the centre: no dip to read
+    with pytest.raises(ValueError, match="grains='small' needs method='footprint'"):
+        an.base_pressure(biased, grains="small", method="cell_sum")
+    with pytest.raises(ValueError, match="grains='medium'"):
+        an.base_pressure(biased, grains="medium")
 
 
 def test_bad_method_names_the_parameter(stack):

@@ -406,6 +406,20 @@ def test_summary_fields_equal_the_analysis_over_all_piles(tmp_path):
     c = counts.shape[1] // 2
     folded_counts = 0.5 * (counts[:, c:] + counts[:, c::-1]).mean(axis=0)
     np.testing.assert_allclose(pt.mean("floor_counts_folded")[: len(xs)], folded_counts)
+    # the size-matched small-grain profile: per pile folded, NaN cells left out
+    per = []
+    for pile in piles:
+        one = an.base_pressure(pile, grains="small")
+        xo, po, _ = one.folded()
+        row = np.full(len(bs["x"]), np.nan)
+        row[np.rint(xo / 4).astype(int)] = po
+        per.append(row)
+    per = np.array(per)
+    sm = pt.base_pressure(folded=True, method="small")
+    ok = np.isfinite(per).any(axis=0)
+    assert ok.sum() > 3
+    np.testing.assert_allclose(sm["p"][ok], np.nanmean(per[:, ok], axis=0), rtol=1e-12)
+    np.testing.assert_array_equal(sm["count"], np.isfinite(per).sum(axis=0))
     with pytest.raises(ValueError, match="method='sum'"):
         pt.base_pressure(method="sum")
     # roughness: W(n), its error and L(n) on the states the analysis fits

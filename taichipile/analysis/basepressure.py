@@ -26,6 +26,12 @@ Definitions
   cell's edges, so in grown piles the centre cell [-2, 2) holds one floor grain and its
   neighbours two: the cell sum reads a dip under the apex in every pile whatever the
   pile does (see docs/analysis.md). Kept for comparison.
+* **Size-matched profiles**, ``grains='small'`` or ``'large'``: the footprint pressure
+  of one size class only (footprints still tile the whole floor row); a cell holding no
+  grain of that class is NaN (missing, not zero). Small and large floor grains carry
+  different pressures (:func:`floor_size_bias`), and the centre cell's grain is the
+  first grain, a small one with the alternating sizes, so only a size-matched profile
+  compares the centre with its neighbours like for like.
 * **Normalisation**: ``M g / (2 x_max)`` with M the mass of the pile proper and
   ``x_max = max_i (|x_i| + r_i)`` over its grains: the largest horizontal reach of the
   pile from the axis (outer edge of the outermost grain).
@@ -45,6 +51,7 @@ Definitions
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -56,6 +63,7 @@ from ._util import as_piles, group_by, pile_cluster, sem
 CELL = 4.0
 COMPONENTS = ("magnitude", "normal")
 METHODS = ("footprint", "cell_sum")
+GRAINS = ("all", "small", "large")
 
 
 @dataclass(frozen=True)
@@ -99,6 +107,7 @@ class BasePressure:
     component: str
     cell: float
     method: str = "footprint"
+    grains: str = "all"
     length: np.ndarray | None = None
     counts: np.ndarray | None = None
 
@@ -111,19 +120,23 @@ class BasePressure:
         c = len(self.x) // 2
         right = self.per_pile[:, c:]
         left = self.per_pile[:, c::-1]
-        sym = 0.5 * (right + left)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a cell missing on both sides
+            sym = np.nanmean(np.stack([right, left]), axis=0)
         if self.n_piles >= 2:
             err = sem(sym)
         else:
             err = 0.5 * np.abs(right[0] - left[0])
             err[0] = np.nan
-        return self.x[c:], sym.mean(axis=0), err
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return self.x[c:], np.nanmean(sym, axis=0), err
 
     def dip(self) -> Dip:
         """The dip under the apex against its error bar (see the module docstring)."""
         xf, pf, ef = self.folded()
-        inner = (xf > 0) & (xf <= 0.5 * float(np.mean(self.x_max)))
-        if not inner.any():
+        inner = (xf > 0) & (xf <= 0.5 * float(np.mean(self.x_max))) & np.isfinite(pf)
+        if not inner.any() or not np.isfinite(pf[0]):
             return Dip(np.nan, np.nan, np.nan, float(pf[0]), np.nan, np.nan)
         k = int(np.nonzero(inner)[0][np.argmax(pf[inner])])
         depth = float(pf[k] - pf[0])
@@ -153,7 +166,7 @@ def footprints(x: np.ndarray, radius: np.ndarray) -> np.ndarray:
     return w
 
 
-def _one(pile: Pile, component: str, cell: float, method: str):
+def _one(pile: Pile, component: str, cell: float, method: str, grains: str = "all"):
     g = pile.params.model.g
     keep = pile_cluster(pile)
     fl = pile.floor
@@ -172,6 +185,11 @@ def _one(pile: Pile, component: str, cell: float, method: str):
         width = np.zeros(len(idx))
     norm = mass * g / (2 * x_max)
     total = float(force.sum() / (mass * g))
+    if grains != "all":
+        m = pile.params.model
+        large = pile.radius[idx] > 0.5 * (m.radius_small + m.radius_large)
+        sel = large if grains == "large" else ~large
+        k, force, width, idx = k[sel], force[sel], width[sel], idx[sel]
     return k, force, width, norm, x_max, total, int((~keep).sum()), idx
 
 
@@ -180,21 +198,30 @@ def base_pressure(
     component: str = "magnitude",
     cell: float = CELL,
     method: str = "footprint",
+    grains: str = "all",
 ) -> BasePressure:
-    """Normalised base pressure of one pile or the ensemble mean of several."""
+    """Normalised base pressure of one pile or the ensemble mean of several; ``grains``:
+    'small' or 'large' for a size-matched footprint profile (see the module docstring)."""
     if component not in COMPONENTS:
         raise ValueError(f"component={component!r}: allowed values are {COMPONENTS}")
     if method not in METHODS:
         raise ValueError(f"method={method!r}: allowed values are {METHODS}")
+    if grains not in GRAINS:
+        raise ValueError(f"grains={grains!r}: allowed values are {GRAINS}")
+    if grains != "all" and method != "footprint":
+        raise ValueError(f"grains={grains!r} needs method='footprint' (got {method!r})")
     if not cell > 0:
         raise ValueError(f"cell={cell!r}: must be > 0")
     plist = as_piles(piles)
-    parts = [_one(p, component, cell, method) for p in plist]
+    parts = [_one(p, component, cell, method, grains) for p in plist]
     if all(len(k) == 0 for k, *_ in parts):
-        raise ValueError("no grain of the pile touches the floor: no base pressure")
+        which = "" if grains == "all" else f"{grains} "
+        raise ValueError(f"no {which}grain of the pile touches the floor: no base pressure")
     kmax = max(int(np.abs(k).max()) for k, *_ in parts if len(k))
     ncell = 2 * kmax + 1
-    prof = np.zeros((len(plist), ncell))
+    prof = (
+        np.zeros((len(plist), ncell)) if grains == "all" else np.full((len(plist), ncell), np.nan)
+    )
     length = np.zeros((len(plist), ncell))
     counts = np.zeros((len(plist), ncell))
     for r, (k, force, width, norm, *_rest) in enumerate(parts):
@@ -207,9 +234,12 @@ def base_pressure(
         else:
             length[r] = cell
             prof[r] = summed / cell / norm
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN cells of a size class
+        mean = np.nanmean(prof, axis=0)
     return BasePressure(
         x=cell * np.arange(-kmax, kmax + 1, dtype=float),
-        p=prof.mean(axis=0),
+        p=mean,
         err=sem(prof),
         per_pile=prof,
         x_max=np.array([q[4] for q in parts]),
@@ -219,6 +249,7 @@ def base_pressure(
         component=component,
         cell=float(cell),
         method=method,
+        grains=grains,
         length=length,
         counts=counts,
     )

@@ -307,14 +307,16 @@ class PointSummary:
     ) -> dict[str, np.ndarray]:
         """x (cell centres), p (mean normalised pressure), err (standard error), count;
         ``folded``: the mirror-averaged profile on x >= 0 (the dip's input);
-        ``method='cell_sum'``: the cell-sum pressure (kept folded only)."""
-        if method not in ("footprint", "cell_sum"):
-            raise ValueError(f"method={method!r}: allowed values are ('footprint', 'cell_sum')")
-        if method == "cell_sum" and not folded:
-            raise ValueError("method='cell_sum' is kept folded only: pass folded=True")
-        name = "base_pressure_folded" if folded else "base_pressure"
-        if method == "cell_sum":
-            name = "base_pressure_cellsum_folded"
+        ``method='cell_sum'``: the cell-sum pressure, ``'small'``: the size-matched
+        footprint pressure of the small floor grains (both kept folded only)."""
+        kept = {"cell_sum": "base_pressure_cellsum_folded", "small": "base_pressure_small_folded"}
+        if method not in ("footprint", *kept):
+            raise ValueError(
+                f"method={method!r}: allowed values are ('footprint', 'cell_sum', 'small')"
+            )
+        if method in kept and not folded:
+            raise ValueError(f"method={method!r} is kept folded only: pass folded=True")
+        name = kept.get(method, "base_pressure_folded" if folded else "base_pressure")
         acc = self._acc(name)
         return {
             "x": self.grid("base_x_folded" if folded else "base_x"),

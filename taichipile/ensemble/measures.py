@@ -29,7 +29,10 @@ What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y
   averaged per pile so that its standard error is the analysis' folded error (both
   with ``an.base_pressure``'s default footprint pressure);
   ``base_pressure_cellsum_folded``: the same folded profile with ``method='cell_sum'``
-  (for comparison: it reads the floor row's layering as a dip); ``floor_counts_folded``:
+  (for comparison: it reads the floor row's layering as a dip);
+  ``base_pressure_small_folded``: the folded size-matched profile of the small floor
+  grains (``grains='small'``; NaN where a pile has no small floor grain in either mirror
+  cell), which compares a small centre grain like for like; ``floor_counts_folded``:
   floor grains of the pile proper per cell (mean of the two mirror cells); scalar
   ``centre_small``: the fraction of the centre cell's floor grains that are small (NaN
   when it holds none); ``floor_size_bias``: ``an.floor_size_bias`` (small floor grains'
@@ -61,7 +64,7 @@ from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
 
-MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-4"
+MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-5"
 BASE_CELL = 4.0  # an.base_pressure's default cell
 PLAQUETTE = an.SIDE  # 2.4
 SCALARS = (
@@ -168,6 +171,14 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
 
     base = on_grid(bp.per_pile[0])
     base_folded = fold(base)
+    small_folded = np.full(K + 1, np.nan)
+    try:
+        bs = an.base_pressure(pile, grains="small")
+    except ValueError:  # no small floor grain: the size-matched profile is missing
+        bs = None
+    if bs is not None:
+        xs, ps, _ = bs.folded()
+        small_folded[np.rint(xs / BASE_CELL).astype(np.int64)] = ps
     counts = on_grid(bp.counts[0])
     centre_small = _centre_small(pile)
 
@@ -221,6 +232,7 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
         "grid/base_x_folded": BASE_CELL * np.arange(0, K + 1, dtype=float),
         "base_pressure_cellsum_folded": fold(on_grid(bp_sum.per_pile[0])),
         "floor_counts_folded": fold(counts),
+        "base_pressure_small_folded": small_folded,
         "stress": sigma,
         "stress_folded": stress_folded,
         "stress_coverage": coverage,

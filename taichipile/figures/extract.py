@@ -411,7 +411,8 @@ def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:
 def dip(point: Point, method: str = "footprint") -> an.Dip:
     """The dip of the folded ensemble profile, exactly as ``an.BasePressure.dip``: depth =
     peak over 0 < x <= x_max/2 minus the centre, error bars in quadrature. ``method``:
-    the pressure of ``an.base_pressure`` ('cell_sum' for the comparison)."""
+    the pressure of ``an.base_pressure`` ('cell_sum' for the comparison, 'small' for the
+    size-matched profile of the small floor grains)."""
     key = ("dip", method)
     if key in point.cache:
         return point.cache[key]
@@ -426,8 +427,8 @@ def _dip(point: Point, method: str) -> an.Dip:
         raise Unavailable(f"the summary of {point.label()} has no {method} profile") from None
     xf, pf, ef = bp["x"], bp["p"], bp["err"]
     x_max = float(point.summary.mean("x_max"))
-    inner = (xf > 0) & (xf <= 0.5 * x_max)
-    if not inner.any():
+    inner = (xf > 0) & (xf <= 0.5 * x_max) & np.isfinite(pf)
+    if not inner.any() or not np.isfinite(pf[0]):
         return an.Dip(np.nan, np.nan, np.nan, float(pf[0]), np.nan, np.nan)
     k = int(np.nonzero(inner)[0][np.argmax(pf[inner])])
     depth = float(pf[k] - pf[0])

@@ -476,6 +476,25 @@ def _floor_row(rows: list[Row], facts: dict, data: Data, point: ex.Point, where:
         if np.isfinite(d.err)
         else fmt(d.depth)
     )
+    try:
+        dm = ex.dip(point, "small")
+    except FAILURES:
+        dm = None
+    if dm is not None and np.isfinite(dm.depth):
+        rows.append(
+            Row(
+                f"size-matched dip at {where} (small floor grains only)",
+                "-",
+                f"{fmt(dm.depth, dm.err)} ({dm.significance:.1f}\u03c3)"
+                if np.isfinite(dm.err)
+                else fmt(dm.depth),
+                f"footprint pressure of the small floor grains; peak at x = {dm.x_peak:.3g}; "
+                f"the centre grain is small in {100 * fc.centre_small:.0f}% of the piles",
+                "dip seen" if dm.seen(ex.DIP_THRESHOLD) else "no significant dip",
+                dm.depth,
+                dm.err,
+            )
+        )
     rows.append(
         Row(
             f"cell-sum dip at {where} (comparison)",
@@ -718,7 +737,9 @@ def _d_floor_cells(data: Data, facts: dict, floor) -> list[str]:
             "so a pile whose floor load ignored the axis would still read a dip of about "
             "(1 - r) x (fraction of small centre grains) x peak: "
             + "; ".join(parts)
-            + ". Where the two are alike the dip is the first grain's size, not the pile's."
+            + ". Where the two are alike the dip is the first grain's size, not the pile's; "
+            "the 'size-matched' rows compare the small centre grain with the small grains "
+            "of the neighbouring cells only, and are the ones to read for the pile's dip."
         )
     return [line]
 
