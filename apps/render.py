@@ -40,6 +40,14 @@ def build_parser(scenes: tuple[str, ...]) -> OneLineParser:
     )
     p.add_argument("--dpi", type=float, default=150, help="dots per inch (default 150)")
     p.add_argument("--color", help="colouring: pile 'size'|'pressure', psi 'Y'|'P'")
+    p.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a scene option, e.g. basepressure method=cell_sum, grains=small, "
+        "component=normal (repeatable)",
+    )
     return p
 
 
@@ -64,6 +72,16 @@ def main(argv: list[str] | None = None) -> int:
         if "color" not in SCENES[args.scene].options:
             parser.error(f"scene {args.scene!r} takes no --color")
         options["color"] = args.color
+    allowed = SCENES[args.scene].options
+    for item in args.option:
+        name, eq, value = item.partition("=")
+        if not eq or not name:
+            parser.error(f"--option {item!r}: expected NAME=VALUE")
+        if name not in allowed:
+            parser.error(
+                f"--option {name!r}: scene {args.scene!r} takes {', '.join(allowed) or 'none'}"
+            )
+        options[name] = value
     piles = []
     for path in args.recordings:
         if not path.is_file():

@@ -131,3 +131,20 @@ def test_app_refuses_a_pile_too_small_for_the_scene(app, stack, tmp_path, capsys
     assert code == 2 and str(rec) in err and "too small" in err and not out.exists()
     code, err = run_app(app, [rec, "--scene", "roughness", "--color", "Y"], capsys)
     assert code == 2 and "--color" in err
+    code, err = run_app(app, [rec, "--scene", "pile", "--option", "grains=small"], capsys)
+    assert code == 2 and "'grains'" in err and "'pile' takes color" in err
+    code, err = run_app(app, [rec, "--scene", "basepressure", "--option", "grains"], capsys)
+    assert code == 2 and "NAME=VALUE" in err
+    code, err = run_app(app, [rec, "--scene", "basepressure", "--option", "method=voronoi"], capsys)
+    assert code == 2 and "method='voronoi'" in err and "footprint" in err
+
+
+def test_app_passes_scene_options(app, recording, tmp_path, capsys):
+    outs = {}
+    for opt in ("method=footprint", "method=cell_sum"):
+        outs[opt] = tmp_path / f"{opt.split('=')[1]}.svg"
+        argv = [recording, "--scene", "basepressure", "--option", opt, "--out", outs[opt]]
+        assert app.main([str(a) for a in argv]) == 0
+    # the two pressures are different curves, and the title says which
+    a, b = (outs[k].read_text() for k in ("method=footprint", "method=cell_sum"))
+    assert "footprint" in a and "summed per cell" in b

@@ -301,8 +301,8 @@ def fig_basep(data: Data, path: Path, dpi: float) -> Path:
     _title(ax2, f"\u03bc = {mu1:g}, several N: mean \u00b1 standard error over piles")
     _suptitle(
         fig,
-        "base pressure (fig. basep): magnitude of the floor force per 4\u03bb cell, normalised "
-        f"by M g/(2 x_max) per pile - campaign {data.label}",
+        "base pressure (fig. basep): each floor grain's |F| over its share of the floor, "
+        f"averaged in 4\u03bb cells, normalised by M g/(2 x_max) - campaign {data.label}",
     )
     return _save(fig, path, dpi)
 

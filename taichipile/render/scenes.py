@@ -252,9 +252,15 @@ def draw_psi(fig: Figure, piles: list[Pile], color: str = "Y", side: float = an.
     _title(ax, _field_title(piles, f"principal axis \u03a8 on {sf.grid.side:g}\u03bb plaquettes"))
 
 
-def draw_basepressure(fig: Figure, piles: list[Pile], component: str = "magnitude") -> None:
+def draw_basepressure(
+    fig: Figure,
+    piles: list[Pile],
+    component: str = "magnitude",
+    method: str = "footprint",
+    grains: str = "all",
+) -> None:
     """Normalised base pressure in cells of 4 lambda with error bars, and the dip."""
-    bp = an.base_pressure(piles, component=component)
+    bp = an.base_pressure(piles, component=component, method=method, grains=grains)
     ax = fig.add_subplot()
     err = bp.err if bp.n_piles >= 2 else None
     ax.errorbar(bp.x, bp.p, yerr=err, fmt="o-", ms=3, lw=1, capsize=2)
@@ -268,9 +274,12 @@ def draw_basepressure(fig: Figure, piles: list[Pile], component: str = "magnitud
     ax.set_xlabel(f"x / \u03bb (cells of {bp.cell:g}\u03bb centred on the axis)")
     ax.set_ylabel("p / (M g / 2 x_max)")
     bars = "\u00b1 standard error" if err is not None else "no error bars"
+    how = "summed per cell" if method == "cell_sum" else "over each grain's footprint"
+    which = "" if grains == "all" else f", {grains} floor grains only"
     _title(
         ax,
-        f"base pressure ({component} of the floor force): {_mean_of(piles)}, {_ens(piles)}, {bars}",
+        f"base pressure ({component} of the floor force {how}{which}): {_mean_of(piles)}, "
+        f"{_ens(piles)}, {bars}",
     )
 
 
@@ -384,7 +393,12 @@ SCENES: dict[str, Scene] = {
         Scene("pile", draw_pile, "the grains, coloured by size or pressure", ("color",)),
         Scene("chains", draw_chains, "force chains and the spanning threshold", ("threshold",)),
         Scene("psi", draw_psi, "principal-axis direction per plaquette", ("color", "side")),
-        Scene("basepressure", draw_basepressure, "normalised base pressure", ("component",)),
+        Scene(
+            "basepressure",
+            draw_basepressure,
+            "normalised base pressure",
+            ("component", "method", "grains"),
+        ),
         Scene("psilines", draw_psilines, "Psi(S, z) curves", ("heights", "side")),
         Scene("sij", draw_sij, "scaled stresses s_ij(S, z)", ("heights", "side")),
         Scene("roughness", draw_roughness, "surface width W(L), log-log", ("min_n",)),
