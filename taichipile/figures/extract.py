@@ -460,11 +460,14 @@ class CriticalSize:
     threshold: float
 
 
-def critical_sizes(data: Data, threshold: float = DIP_THRESHOLD) -> dict[float, CriticalSize]:
+def critical_sizes(
+    data: Data, threshold: float = DIP_THRESHOLD, method: str = "footprint"
+) -> dict[float, CriticalSize]:
+    """N_c per mu from the dips of ``method`` (see :func:`dip`)."""
     out = {}
     for mu in data.mus():
         ns = data.sizes(mu)
-        dips = [dip(data.standard[(mu, n)]) for n in ns]
+        dips = [dip(data.standard[(mu, n)], method) for n in ns]
         sig = np.array([d.significance for d in dips], dtype=float)
         seen = np.isfinite(sig) & (sig > threshold)
         n_c = n_below = np.nan

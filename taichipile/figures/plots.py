@@ -309,6 +309,10 @@ def fig_basep(data: Data, path: Path, dpi: float) -> Path:
 
 def fig_Nc(data: Data, path: Path, dpi: float) -> Path:
     cs = ex.critical_sizes(data)
+    try:
+        matched = ex.critical_sizes(data, method="small")
+    except Unavailable:
+        matched = {}
     fig = _fig(6.4, 7.6)
     ax1, ax2 = fig.subplots(2, 1)
     mus = sorted(cs)
@@ -327,6 +331,9 @@ def fig_Nc(data: Data, path: Path, dpi: float) -> Path:
             )
             ax1.plot(mu, c.n[-1], "^", color=col, ms=6)
         ax2.plot(c.n, c.significance, "o-", color=col, ms=3, label=f"\u03bc = {mu:g}")
+        if mu in matched:
+            m = matched[mu]
+            ax2.plot(m.n, m.significance, "s--", color=col, ms=3, lw=0.8, alpha=0.8)
     ax1.set_xscale("log")
     ax1.set_yscale("log")
     _plain_log(ax1)
@@ -346,7 +353,11 @@ def fig_Nc(data: Data, path: Path, dpi: float) -> Path:
     ax2.set_ylabel("dip depth / its error")
     ax2.legend(fontsize=7)
     ax2.grid(alpha=0.3)
-    _title(ax2, "significance of the base-pressure dip (folded profiles, mean over piles)")
+    _title(
+        ax2,
+        "significance of the base-pressure dip (folded profiles, mean over piles); "
+        "dashed: size-matched (small floor grains only)",
+    )
     _suptitle(fig, f"critical size (fig. Nc) - campaign {data.label}")
     return _save(fig, path, dpi)
 

@@ -338,17 +338,14 @@ def comparisons(data: Data) -> Comparison:
                 )
             )
             _floor_row(rows, facts, data, data.standard[(mu, n)], f"mu = {mu:g}, N = {n}")
+        try:
+            matched = ex.critical_sizes(data, method="small")
+        except FAILURES:
+            matched = {}
         for mu, c in sorted(cs.items()):
-            if np.isfinite(c.n_c) and np.isfinite(c.n_below):
-                meas = f"{c.n_below:g} < N_c \u2264 {c.n_c:g}"
-            elif np.isfinite(c.n_c):
-                meas = f"N_c \u2264 {c.n_c:g} (dip at every size)"
-            else:
-                meas = f"N_c > {c.n[-1]:g} (no dip up to the largest N)"
-            sig = ", ".join(f"N={n:g}: {s:.1f}\u03c3" for n, s in zip(c.n, c.significance))
-            rows.append(
-                Row(f"N_c at mu = {mu:g}", _paper_nc(mu), meas, f"dip significance {sig}", "-")
-            )
+            rows.append(_nc_row(f"N_c at mu = {mu:g}", _paper_nc(mu), c))
+            if mu in matched:
+                rows.append(_nc_row(f"N_c at mu = {mu:g} (size-matched dip)", "-", matched[mu]))
     except FAILURES as e:
         rows.append(_unavailable("base-pressure dip", "grows with mu and N", str(e)))
         rows.append(_unavailable("N_c", "fig. Nc", str(e)))
@@ -460,6 +457,17 @@ def comparisons(data: Data) -> Comparison:
 
     disc += _discussion(data, rows, facts, floor)
     return Comparison(rows, disc, facts)
+
+
+def _nc_row(what: str, paper: str, c: ex.CriticalSize) -> Row:
+    if np.isfinite(c.n_c) and np.isfinite(c.n_below):
+        meas = f"{c.n_below:g} < N_c \u2264 {c.n_c:g}"
+    elif np.isfinite(c.n_c):
+        meas = f"N_c \u2264 {c.n_c:g} (dip at every size)"
+    else:
+        meas = f"N_c > {c.n[-1]:g} (no dip up to the largest N)"
+    sig = ", ".join(f"N={n:g}: {s:.1f}\u03c3" for n, s in zip(c.n, c.significance))
+    return Row(what, paper, meas, f"dip significance {sig}", "-")
 
 
 def _floor_row(rows: list[Row], facts: dict, data: Data, point: ex.Point, where: str) -> None:
