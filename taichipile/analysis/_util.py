@@ -35,6 +35,12 @@ def sem(values: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.where(n >= 2, s, np.nan)
 
 
+def is_large(pile: Pile) -> np.ndarray:
+    """(N,) bool: the large grains (radius above the mean of the two radii)."""
+    m = pile.params.model
+    return pile.radius > 0.5 * (m.radius_small + m.radius_large)
+
+
 def pile_cluster(pile: Pile) -> np.ndarray:
     """(N,) bool: the grains of the pile proper.
 

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..pile import Pile
-from ._util import as_piles, group_by, pile_cluster, sem
+from ._util import as_piles, group_by, is_large, pile_cluster, sem
 
 CELL = 4.0
 COMPONENTS = ("magnitude", "normal")
@@ -186,8 +186,7 @@ def _one(pile: Pile, component: str, cell: float, method: str, grains: str = "al
     norm = mass * g / (2 * x_max)
     total = float(force.sum() / (mass * g))
     if grains != "all":
-        m = pile.params.model
-        large = pile.radius[idx] > 0.5 * (m.radius_small + m.radius_large)
+        large = is_large(pile)[idx]
         sel = large if grains == "large" else ~large
         k, force, width, idx = k[sel], force[sel], width[sel], idx[sel]
     return k, force, width, norm, x_max, total, int((~keep).sum()), idx
@@ -267,8 +266,7 @@ def floor_size_bias(pile: Pile, component: str = "magnitude", reach: float = 0.5
     if not 0 < reach <= 1:
         raise ValueError(f"reach={reach!r}: must be in (0, 1]")
     _k, force, width, _norm, x_max, _total, _excl, idx = _one(pile, component, CELL, "footprint")
-    m = pile.params.model
-    small = pile.radius[idx] < 0.5 * (m.radius_small + m.radius_large)
+    small = ~is_large(pile)[idx]
     ax = np.abs(pile.x[idx, 0])
     core = (ax >= 0.5 * CELL) & (ax <= reach * x_max)
     pressure = force / np.where(width > 0, width, np.nan)

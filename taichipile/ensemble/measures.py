@@ -59,7 +59,7 @@ import math
 import numpy as np
 
 from .. import analysis as an
-from ..analysis._util import pile_cluster
+from ..analysis._util import is_large, pile_cluster
 from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
@@ -138,8 +138,7 @@ def _centre_small(pile: Pile) -> float:
     centre = held[np.floor(pile.x[held, 0] / BASE_CELL + 0.5) == 0]
     if not len(centre):
         return math.nan
-    m = pile.params.model
-    return float(np.mean(pile.radius[centre] < 0.5 * (m.radius_small + m.radius_large)))
+    return float(np.mean(~is_large(pile)[centre]))
 
 
 def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:

@@ -21,7 +21,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import FormatStrFormatter
 
 from .. import analysis as an
-from ..analysis._util import as_piles
+from ..analysis._util import as_piles, is_large
 from ..pile import Pile
 
 FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
@@ -96,9 +96,8 @@ def frame_pile(ax, p: Pile, pad: float = 0.03, long_labels: bool = True) -> None
 
 def grains_by_size(ax, p: Pile) -> EllipseCollection:
     """The grains as disks, small and large in two colours (added to ``ax``)."""
-    m = p.params.model
     d = 2 * p.radius
-    large = p.radius > 0.5 * (m.radius_small + m.radius_large)
+    large = is_large(p)
     colors = np.where(large[:, None], [[*LARGE_COLOUR, 1]], [[*SMALL_COLOUR, 1]])
     col = EllipseCollection(
         d,
