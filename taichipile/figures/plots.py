@@ -148,7 +148,7 @@ def fig_sandpiles(data: Data, path: Path, dpi: float) -> Path:
         _title(
             ax,
             f"\u03bc = {mu:g}, N = {pile.n}: one pile (seed {seed}) of the {pt.n_piles} at this "
-            f"point; ensemble tan \u03c6 = {s.mean('tan_phi'):.3f} \u00b1 {s.sem('tan_phi'):.3f}",
+            f"point; ensemble tan \u03c6 = {s.mean('tan_phi'):.3g} \u00b1 {s.sem('tan_phi'):.2g}",
         )
     axes[0].legend(
         handles=[
