@@ -85,8 +85,9 @@ def test_scales_are_valid_campaigns_with_the_stated_sizes():
 
 
 def test_grids_hold_small_mu_piles_as_steep_as_the_floor_makes_them():
-    """The laptop run's mu = 0.01 piles stand at tan phi = 0.15-0.27 (the floor holds
-    them), not at the Pade law's 0.024: the stress grid must be tall enough for them."""
+    """On floor = 'fixed' the mu = 0.01, N = 1000 piles stood at tan phi = 0.15-0.27 (the
+    floor holds them), not at the Pade law's 0.024; on the default 'gripping' floor they
+    stand at 0.02 and spread 840 wide: the grids must be tall and wide enough for both."""
     from taichipile.ensemble.measures import grid_extent
     from taichipile.params import Params
 

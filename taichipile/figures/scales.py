@@ -7,7 +7,7 @@ mu_f study reuses the plain mu = 1 point for mu_f = 2 mu = 2).
 
 * ``quick``: a smoke run that finishes in a few minutes on two cores (CI runs it): N up
   to 240, 4 seeds per point, 5 values of mu (52 piles).
-* ``laptop``: under 2 hours on two cores: N up to 1000, 12 to 20 seeds per point.
+* ``laptop``: under 2 hours on two cores: N up to 1000, 16 to 48 seeds per point.
 * ``paper``: the paper's sizes and counts (718, 1123 and 555 piles at mu = 0.01, 0.1, 1 and
   N = 4000, the mu sweep at N = 3000, the N sweep, mu_f = 1, 2, 4, N = 600 at mu = 0.35);
   meant for a cluster (``--scheduler``).
@@ -40,14 +40,16 @@ SCALES: dict[str, dict[str, Any]] = {
     },
     "laptop": {
         "name": "figures-laptop",
-        "description": "laptop run: N <= 1000, 12-20 seeds per point (about 1-2 h on 2 cores)",
+        "description": "laptop run: N <= 1000, 16-48 seeds per point (about 1 h on 2 cores)",
         "seeds": 16,
         "base": {"snapshot_every": 25},
         "grid": [
             {"mu": [0.01, 0.03, 0.1, 0.2, 0.35, 0.6, 1.0], "n": [500]},
             {"mu": [0.01, 0.1, 1.0], "n": [1000], "seeds": 20},
+            # the dip at mu = 1 is a few tenths of M g/(2 x_max): 48 piles for its error bar
+            {"mu": [1.0], "n": [1000], "seeds": 48},
             {"mu": [0.01, 0.1, 1.0], "n": [125, 250, 500]},
-            {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [1000], "seeds": 12},
+            {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [1000], "seeds": 24},
             {"mu": [0.35], "n": [600], "seeds": 2},
         ],
     },
