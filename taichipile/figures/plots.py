@@ -25,7 +25,7 @@ from matplotlib.lines import Line2D
 
 from .. import analysis as an
 from .. import theory as th
-from ..render.scenes import frame_pile, grains_by_size
+from ..render.scenes import draw_curves, frame_pile, grains_by_size
 from . import extract as ex
 from .extract import Data, Unavailable
 
@@ -431,26 +431,7 @@ def fig_psidir(data: Data, path: Path, dpi: float) -> Path:
 
 
 def _curves(ax, curves: an.Curves, ylabel: str) -> None:
-    cols = _colors(len(curves.z))
-    for col, z, S, v, e in zip(cols, curves.z, curves.S, curves.value, curves.err):
-        ok = np.isfinite(S) & np.isfinite(v)
-        if not ok.any():
-            continue
-        yerr = e[ok] if np.isfinite(e[ok]).all() else None
-        ax.errorbar(
-            S[ok],
-            v[ok],
-            yerr=yerr,
-            fmt="o-",
-            ms=2,
-            lw=0.8,
-            capsize=1.2,
-            color=col,
-            label=f"z = {z:.3g}",
-        )
-    ax.set_xlabel("S = x tan \u03c6 / z")
-    ax.set_ylabel(ylabel)
-    ax.axhline(0, color="0.6", lw=0.5)
+    draw_curves(ax, curves, ylabel, cmap="viridis")
     ax.set_xlim(-1.3, 1.3)
     ax.grid(alpha=0.3)
 

@@ -282,13 +282,14 @@ def draw_basepressure(
     )
 
 
-def _curve_axes(ax, curves: an.Curves, label: str) -> None:
-    cmap = _cmap("plasma")
+def draw_curves(ax, curves: an.Curves, ylabel: str, cmap: str = "plasma") -> None:
+    """One curve per height z against S, with error bars where every point has one."""
+    colours = _cmap(cmap)
     for k, (z, S, v, e) in enumerate(zip(curves.z, curves.S, curves.value, curves.err)):
         ok = np.isfinite(S) & np.isfinite(v)
         if not ok.any():
             continue
-        col = cmap(k / max(len(curves.z) - 1, 1) * 0.85)
+        col = colours(k / max(len(curves.z) - 1, 1) * 0.85)
         yerr = e[ok] if np.isfinite(e[ok]).all() else None
         ax.errorbar(
             S[ok],
@@ -302,7 +303,7 @@ def _curve_axes(ax, curves: an.Curves, label: str) -> None:
             label=f"z = {z:.3g}",
         )
     ax.set_xlabel("S = x tan \u03c6 / z")
-    ax.set_ylabel(label)
+    ax.set_ylabel(ylabel)
     ax.axhline(0, color="0.6", lw=0.5)
 
 
@@ -331,7 +332,7 @@ def draw_psilines(fig: Figure, piles: list[Pile], heights=None, side: float = an
     sf = an.stress_field(piles, side)
     curves = an.psi_curves(sf, _heights(sf, heights))
     ax = fig.add_subplot()
-    _curve_axes(ax, curves, "\u03a8 (rad)")
+    draw_curves(ax, curves, "\u03a8 (rad)")
     a = (np.pi - 2 * sf.phi) / 4
     ax.axhline(a, color="0.4", ls=":", lw=0.8)
     ax.axhline(-a, color="0.4", ls=":", lw=0.8)
@@ -347,7 +348,7 @@ def draw_sij(fig: Figure, piles: list[Pile], heights=None, side: float = an.SIDE
     axes = fig.subplots(1, 3, sharex=True)
     heights = _heights(sf, heights)
     for ax, name in zip(axes, ("zz", "xz", "xx")):
-        _curve_axes(ax, an.scaled_curves(sf, name, heights), f"s_{name}")
+        draw_curves(ax, an.scaled_curves(sf, name, heights), f"s_{name}")
         ax.set_xlim(-1.3, 1.3)
     axes[0].legend(fontsize=5, loc="lower center")
     fig.suptitle(
