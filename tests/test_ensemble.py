@@ -420,6 +420,16 @@ def test_summary_fields_equal_the_analysis_over_all_piles(tmp_path):
     assert ok.sum() > 3
     np.testing.assert_allclose(sm["p"][ok], np.nanmean(per[:, ok], axis=0), rtol=1e-12)
     np.testing.assert_array_equal(sm["count"], np.isfinite(per).sum(axis=0))
+    # centre_small: the centre cell's floor grains that are small, counted directly
+    from taichipile.analysis._util import is_large, pile_cluster
+
+    fracs = []
+    for pile in piles:
+        held = np.unique(pile.floor.i)
+        held = held[pile_cluster(pile)[held]]
+        centre = held[np.abs(pile.x[held, 0]) < 2.0]
+        fracs.append(np.mean(~is_large(pile)[centre]) if len(centre) else np.nan)
+    assert pt.mean("centre_small") == pytest.approx(np.nanmean(fracs), rel=1e-12)
     with pytest.raises(ValueError, match="method='sum'"):
         pt.base_pressure(method="sum")
     # roughness: W(n), its error and L(n) on the states the analysis fits

@@ -59,7 +59,6 @@ import math
 import numpy as np
 
 from .. import analysis as an
-from ..analysis._util import is_large, pile_cluster
 from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
@@ -130,17 +129,6 @@ def growth_states(params: Params) -> np.ndarray:
     return np.array(ns, dtype=np.int64)
 
 
-def _centre_small(pile: Pile) -> float:
-    """Fraction of the centre base cell's floor grains (pile proper) that are small."""
-    keep = pile_cluster(pile)
-    held = np.unique(pile.floor.i)
-    held = held[keep[held]]
-    centre = held[np.floor(pile.x[held, 0] / BASE_CELL + 0.5) == 0]
-    if not len(centre):
-        return math.nan
-    return float(np.mean(~is_large(pile)[centre]))
-
-
 def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
     """The per-pile quantities the ensemble averages (see the module docstring)."""
     p = pile.params
@@ -175,11 +163,13 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
         bs = an.base_pressure(pile, grains="small")
     except ValueError:  # no small floor grain: the size-matched profile is missing
         bs = None
+    counts = on_grid(bp.counts[0])
+    centre_small = math.nan  # the centre cell holds no floor grain
     if bs is not None:
         xs, ps, _ = bs.folded()
         small_folded[np.rint(xs / BASE_CELL).astype(np.int64)] = ps
-    counts = on_grid(bp.counts[0])
-    centre_small = _centre_small(pile)
+    if counts[K] > 0:
+        centre_small = float(bs.counts[0, len(bs.x) // 2] / counts[K]) if bs is not None else 0.0
 
     # plaquette stress on the fixed floor-anchored grid, paper frame
     grid = stress_grid(p)
