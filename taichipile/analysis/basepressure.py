@@ -135,20 +135,27 @@ class BasePressure:
     def dip(self) -> Dip:
         """The dip under the apex against its error bar (see the module docstring)."""
         xf, pf, ef = self.folded()
-        inner = (xf > 0) & (xf <= 0.5 * float(np.mean(self.x_max))) & np.isfinite(pf)
-        if not inner.any() or not np.isfinite(pf[0]):
-            return Dip(np.nan, np.nan, np.nan, float(pf[0]), np.nan, np.nan)
-        k = int(np.nonzero(inner)[0][np.argmax(pf[inner])])
-        depth = float(pf[k] - pf[0])
-        err = float(np.hypot(ef[k], ef[0]))
-        return Dip(
-            depth=depth,
-            err=err,
-            significance=depth / err if err > 0 else np.nan,
-            centre=float(pf[0]),
-            peak=float(pf[k]),
-            x_peak=float(xf[k]),
-        )
+        return folded_dip(xf, pf, ef, float(np.mean(self.x_max)))
+
+
+def folded_dip(x: np.ndarray, p: np.ndarray, err: np.ndarray, x_max: float) -> Dip:
+    """The dip of a folded profile (``x`` >= 0 cell centres, ``p`` pressure, ``err`` its
+    error bars; NaN cells are missing): the peak over 0 < x <= x_max / 2 minus the centre,
+    the two error bars in quadrature."""
+    inner = (x > 0) & (x <= 0.5 * x_max) & np.isfinite(p)
+    if not inner.any() or not np.isfinite(p[0]):
+        return Dip(np.nan, np.nan, np.nan, float(p[0]), np.nan, np.nan)
+    k = int(np.nonzero(inner)[0][np.argmax(p[inner])])
+    depth = float(p[k] - p[0])
+    e = float(np.hypot(err[k], err[0]))
+    return Dip(
+        depth=depth,
+        err=e,
+        significance=depth / e if e > 0 else np.nan,
+        centre=float(p[0]),
+        peak=float(p[k]),
+        x_peak=float(x[k]),
+    )
 
 
 def footprints(x: np.ndarray, radius: np.ndarray) -> np.ndarray:

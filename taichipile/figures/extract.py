@@ -40,6 +40,7 @@ import numpy as np
 from .. import analysis as an
 from .. import theory as th
 from ..analysis._util import weighted_linear_fit
+from ..analysis.basepressure import folded_dip
 from ..ensemble.aggregate import PointSummary, Summary
 
 #: growth states with fewer grains are left out of the roughness fits (too few surface
@@ -425,22 +426,7 @@ def _dip(point: Point, method: str) -> an.Dip:
         bp = point.summary.base_pressure(folded=True, method=method)
     except KeyError:
         raise Unavailable(f"the summary of {point.label()} has no {method} profile") from None
-    xf, pf, ef = bp["x"], bp["p"], bp["err"]
-    x_max = float(point.summary.mean("x_max"))
-    inner = (xf > 0) & (xf <= 0.5 * x_max) & np.isfinite(pf)
-    if not inner.any() or not np.isfinite(pf[0]):
-        return an.Dip(np.nan, np.nan, np.nan, float(pf[0]), np.nan, np.nan)
-    k = int(np.nonzero(inner)[0][np.argmax(pf[inner])])
-    depth = float(pf[k] - pf[0])
-    err = float(np.hypot(ef[k], ef[0]))
-    return an.Dip(
-        depth=depth,
-        err=err,
-        significance=depth / err if err > 0 else np.nan,
-        centre=float(pf[0]),
-        peak=float(pf[k]),
-        x_peak=float(xf[k]),
-    )
+    return folded_dip(bp["x"], bp["p"], bp["err"], float(point.summary.mean("x_max")))
 
 
 @dataclass(frozen=True, eq=False)

@@ -320,11 +320,7 @@ def comparisons(data: Data) -> Comparison:
         for mu, n in chosen:
             d = dips[(mu, n)]
             seen = d.seen(ex.DIP_THRESHOLD)
-            meas = (
-                f"{fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
-                if np.isfinite(d.err)
-                else fmt(d.depth)
-            )
+            meas = _dip_text(d)
             rows.append(
                 Row(
                     f"base-pressure dip at mu = {mu:g}, N = {n}",
@@ -357,11 +353,7 @@ def comparisons(data: Data) -> Comparison:
         for mf, p in group.items():
             d = ex.dip(p)
             depths[mf] = d
-            meas = (
-                f"{fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
-                if np.isfinite(d.err)
-                else fmt(d.depth)
-            )
+            meas = _dip_text(d)
             rows.append(
                 Row(
                     f"floor friction mu_f = {mf:g}: dip at mu = {mu:g}, N = {n}",
@@ -459,6 +451,13 @@ def comparisons(data: Data) -> Comparison:
     return Comparison(rows, disc, facts)
 
 
+def _dip_text(d) -> str:
+    """A dip's depth with its error and significance (the bare depth without an error)."""
+    if not np.isfinite(d.err):
+        return fmt(d.depth)
+    return f"{fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
+
+
 def _nc_row(what: str, paper: str, c: ex.CriticalSize) -> Row:
     if np.isfinite(c.n_c) and np.isfinite(c.n_below):
         meas = f"{c.n_below:g} < N_c \u2264 {c.n_c:g}"
@@ -479,11 +478,7 @@ def _floor_row(rows: list[Row], facts: dict, data: Data, point: ex.Point, where:
         return
     facts.setdefault("floor_cells", {})[point.name] = fc
     d = fc.cell_sum
-    meas = (
-        f"{fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
-        if np.isfinite(d.err)
-        else fmt(d.depth)
-    )
+    meas = _dip_text(d)
     try:
         dm = ex.dip(point, "small")
     except FAILURES:
@@ -493,9 +488,7 @@ def _floor_row(rows: list[Row], facts: dict, data: Data, point: ex.Point, where:
             Row(
                 f"size-matched dip at {where} (small floor grains only)",
                 "-",
-                f"{fmt(dm.depth, dm.err)} ({dm.significance:.1f}\u03c3)"
-                if np.isfinite(dm.err)
-                else fmt(dm.depth),
+                _dip_text(dm),
                 f"footprint pressure of the small floor grains; peak at x = {dm.x_peak:.3g}; "
                 f"the centre grain is small in {100 * fc.centre_small:.0f}% of the piles",
                 "dip seen" if dm.seen(ex.DIP_THRESHOLD) else "no significant dip",
