@@ -167,7 +167,8 @@ def test_killed_worker_resumes_to_the_uninterrupted_set(client, tmp_path):
     killed = [t for t in res.index.tasks.values() if t.seed == 1]
     assert killed and all(Path(tmp_path / "k" / (t.recording + ".died")).exists() for t in killed)
     # dask retried the task on a fresh worker; it continued from the checkpoint
-    assert all(t.attempts == 2 and t.resumed for t in killed)
+    seen = [(t.name, t.attempts, t.resumed) for t in killed]
+    assert all(t.attempts == 2 and t.resumed for t in killed), seen
     loop = _plain_loop(camp, tmp_path / "loop", fake_grow)
     for name, path in loop.items():
         assert_same_recording(tmp_path / "k" / res.index.tasks[name].recording, path)

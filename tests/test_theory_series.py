@@ -116,17 +116,42 @@ def test_series_matches_the_ode_to_the_orders_below_m2(tanh_case):
     assert np.all(np.abs(r0 - 1) < 5e-3) and np.all(np.abs(r2 - 1) < 5e-3)
 
 
+def _power_law_misfit(S, d, powers):
+    """Largest relative residual of d ~ c S^p (1 + e S^2), fitted with relative weights."""
+    A = np.c_[S**powers, S ** (powers + 2)] / d[:, None]
+    coef, *_ = np.linalg.lstsq(A, np.ones_like(d), rcond=None)
+    return float(np.max(np.abs(A @ coef - 1))), coef
+
+
 def test_series_stops_at_m2(tanh_case):
     """Beyond S^4 the ODE solution is not analytic: the second local solution c2 S^m2,
-    m2 = 5.39, is there and no even power describes it."""
+    m2 = 5.39, is there and no even power describes it.
+
+    The remainder is a difference of nearly equal numbers (1e-11 of s_zz at S = 0.005), so
+    every bound here is derived from the integrator's own error, estimated as the change in
+    the ODE solution when its tolerance is loosened tenfold, not from one machine's rounding.
+    """
     phi, psi, sol, cs = tanh_case
     S = np.geomspace(0.005, 0.03, 8)
     cmp = cs.compare(sol, S, orders=(0, 2, 4, 6))
     assert cmp["slope"][0] == pytest.approx(2, abs=0.03)
     assert cmp["slope"][2] == pytest.approx(4, abs=0.05)
     assert cmp["slope"]["all"] == pytest.approx(cs.m2, abs=0.02)  # not 6, not 8
-    c2 = cmp["diff"]["all"] / S**cs.m2
-    assert np.ptp(c2) / np.mean(c2) < 0.02  # a clean S^m2 law
+    # a clean c2 S^m2 law (with its own S^(m2+2) correction) where the ODE is trusted
+    coarse = th.solve_from_surface(phi, psi, rtol=10 * th.scaling.RTOL)
+    S_fit = np.geomspace(0.005, 0.04, 12)
+    ode = np.asarray(sol.at(S_fit)[2])
+    d = np.abs(ode - cs.at(S_fit)[2])
+    ode_error = np.abs(ode - np.asarray(coarse.at(S_fit)[2])) / d
+    trusted = ode_error < 1e-3
+    assert trusted.sum() >= 6, ode_error
+    S_fit, d = S_fit[trusted], d[trusted]
+    misfit, (c2, c2e) = _power_law_misfit(S_fit, d, cs.m2)
+    omitted = (c2e / c2) ** 2 * S_fit[-1] ** 4  # size of the next correction, S^(m2+4)
+    assert misfit < 3 * ode_error[trusted].max() + omitted + 1e-4, misfit
+    assert c2 > 0 and abs(c2e / c2) * S_fit[-1] ** 2 < 0.1  # the correction stays small
+    for p in (6.0, 8.0):  # an even power with its own correction does not fit
+        assert _power_law_misfit(S_fit, d, p)[0] > 0.1
     # adding S^6 (and S^8, ...) does not help: the error through S^6 is already the whole
     # non-analytic remainder, far above the b8 S^8 it would be if the series went on
     d6, d_all = cmp["diff"][6], cmp["diff"]["all"]

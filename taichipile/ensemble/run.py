@@ -81,6 +81,21 @@ def _emit(msg: dict[str, Any]) -> None:
         w.log_event(TOPIC, {**msg, "worker": w.address, "pid": os.getpid(), "time": time.time()})
 
 
+def _count_attempt(path: Path, token: str) -> int:
+    """Note this attempt beside the recording and return how many this run has made.
+
+    A worker killed mid-task may die before its "start" event reaches the client, so the
+    count lives on the filesystem (written before any work), keyed by the run's token.
+    """
+    marker = Path(str(path) + ".attempts")
+    with open(marker, "a", encoding="utf-8") as fh:
+        fh.write(f"{token} {os.getpid()} {time.time():.3f}\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+    lines = marker.read_text(encoding="utf-8").splitlines()
+    return sum(1 for line in lines if line.split(" ", 1)[0] == token)
+
+
 def run_pile(
     spec: dict[str, Any],
     grow: GrowFn | None = None,
@@ -109,6 +124,7 @@ def run_pile(
         active = _init_engine(arch, threads)
         used_threads = _engine_threads()
     path.parent.mkdir(parents=True, exist_ok=True)
+    attempt = _count_attempt(path, spec.get("token", ""))
     resume = path.exists()
     last = [time.monotonic()]
 
@@ -121,10 +137,14 @@ def run_pile(
     t0 = time.perf_counter()
     pile = grow(params, recording=path, resume=resume, callback=progress, arch=arch)
     seconds = time.perf_counter() - t0
+    if pile.complete:
+        with contextlib.suppress(OSError):
+            Path(str(path) + ".attempts").unlink()
     return {
         "name": name,
         "seconds": seconds,
         "resumed": resume,
+        "attempt": attempt,
         "n": int(pile.n),
         "complete": bool(pile.complete),
         "arch": active,
@@ -363,6 +383,7 @@ def _run(client, index, todo, prog, grow, arch, threads, on_update) -> RunResult
             "name": name,
             "path": str(index.recording_path(name)),
             "params": rec.task.params.to_json(),
+            "token": token,
         }
         fut = client.submit(
             run_pile, spec, grow, arch, threads, key=f"pile-{name}-{token}", pure=False
@@ -394,7 +415,7 @@ def _run(client, index, todo, prog, grow, arch, threads, on_update) -> RunResult
                     rec.threads = res.get("threads")
                     rec.started = res["start"]
                     starts.setdefault(name, set()).add(res["start"])
-                    rec.attempts = len(starts[name])
+                    rec.attempts = max(len(starts[name]), int(res.get("attempt", 0)))
                     prog.done += 1
                     prog.finished_now += 1
                     prog.cost_done += _cost(rec.task.params.growth.n)
