@@ -51,16 +51,10 @@ class Checkpoint:
 
 
 def _versions() -> dict[str, str]:
-    from . import __version__
+    from .engine.backend import arithmetic
+    from .provenance import provenance
 
-    out = {"taichipile": __version__, "numpy": np.__version__, "h5py": h5py.__version__}
-    try:
-        from importlib.metadata import version
-
-        out["taichi"] = version("taichi")
-    except Exception:  # pragma: no cover - taichi missing is not fatal for reading
-        pass
-    return out
+    return provenance(arithmetic())
 
 
 def _write(

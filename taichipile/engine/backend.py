@@ -8,7 +8,10 @@ Nothing here runs at import: :func:`init` is called by the first :class:`Engine`
   Taichi silently falls back to x64 when a GPU backend is unavailable; this module
   checks which arch actually started and raises :class:`BackendError` (naming the
   requested and the started arch) when it is not the one asked for.
-* Floating point is ``ti.f64`` throughout (overlaps ~1e-3, forces ~1e-3 of m g).
+* Floating point is ``ti.f64`` throughout (overlaps ~1e-3, forces ~1e-3 of m g), with
+  ``fast_math`` off: Taichi's default lets LLVM fuse multiply-adds and reassociate, which
+  rounds differently on each instruction set, and a pile is history-dependent; strict
+  IEEE arithmetic costs nothing measurable here (see :mod:`taichipile.provenance`).
 """
 
 from __future__ import annotations
@@ -86,6 +89,7 @@ def init(
             "debug": bool(debug),
             "offline_cache": bool(offline_cache),
             "log_level": ti.WARN,
+            "fast_math": False,
         }
         if threads is not None:
             kwargs["cpu_max_num_threads"] = int(threads)
@@ -103,6 +107,14 @@ def init(
                 started=active,
             )
         return active
+
+
+ARITHMETIC = "ieee754-strict"  # what init() asks for: fast_math off
+
+
+def arithmetic() -> str | None:
+    """How the running Taichi computes ("ieee754-strict"), or None before it started."""
+    return None if _started is None else ARITHMETIC
 
 
 def started() -> bool:
