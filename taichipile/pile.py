@@ -84,6 +84,11 @@ class Snapshots:
         for k in range(len(self)):
             yield int(self.n[k]), self.positions(k)
 
+    def __repr__(self) -> str:
+        if not len(self):
+            return "Snapshots(0 frames)"
+        return f"Snapshots({len(self)} frames, {self.n[0]} to {self.n[-1]} grains)"
+
     @classmethod
     def in_memory(cls, frames: list[np.ndarray]) -> Snapshots:
         frames = [np.asarray(f, dtype=float) for f in frames]
@@ -143,6 +148,105 @@ class Pile:
         np.add.at(f, self.contacts.j, -self.contacts.force)
         np.add.at(f, self.floor.i, self.floor.force)
         return f
+
+    def __repr__(self) -> str:
+        m, g = self.params.model, self.params.growth
+        state = "complete" if self.complete else f"{self.n} of {g.n} grains"
+        where = f", from {self.source.name}" if self.source is not None else ""
+        return (
+            f"Pile(n={self.n}, mu={m.mu:g}, floor={m.floor!r}, seed={g.seed}, {state}, "
+            f"{len(self.contacts)} contacts, {len(self.floor)} on the floor, "
+            f"{len(self.snapshots)} snapshots{where})"
+        )
+
+    def _repr_html_(self) -> str:
+        import html
+
+        m, g, r = self.params.model, self.params.growth, self.params.relax
+        rows = [
+            ("grains", f"{self.n} of {g.n}" + (" (complete)" if self.complete else "")),
+            ("mu, mu_floor", f"{m.mu:g}, {m.mu_f:g}"),
+            ("floor", m.floor),
+            ("seed", str(g.seed)),
+            ("solver, tol", f"{r.solver}, {r.tol:g}"),
+            ("contacts", f"{len(self.contacts)} (+{len(self.floor)} on the floor)"),
+            ("snapshots", repr(self.snapshots)),
+            ("recording", str(self.source) if self.source is not None else "not saved"),
+        ]
+        body = "".join(
+            f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+            f"<td style='text-align:left'>{html.escape(v)}</td></tr>"
+            for k, v in rows
+        )
+        return f"<table><caption>taichipile Pile</caption>{body}</table>"
+
+    @classmethod
+    def from_arrays(
+        cls,
+        x: np.ndarray,
+        radius: np.ndarray,
+        mass: np.ndarray | None = None,
+        *,
+        contacts: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+        floor: tuple[np.ndarray, np.ndarray] | None = None,
+        params: Params | None = None,
+        theta: np.ndarray | None = None,
+    ) -> Pile:
+        """A pile from another code's arrays, for every analysis of taichipile.
+
+        ``x`` (N, 2) centres in the storage frame (y up from the floor at y = 0);
+        ``radius`` (N,); ``mass`` (N,) (default: the model's small mass times (r / r_small)^2);
+        ``contacts`` = (i, j, force): force (K, 2) on grain i from grain j (pairs are
+        reordered so that i < j, with the force's sign flipped where swapped);
+        ``floor`` = (i, force): the floor's force (F, 2) on grain i. Overlaps are computed
+        from the positions; tangential springs are unknown (zero). ``params`` default to
+        ``Params`` with n = N.
+
+        >>> import numpy as np
+        >>> p = Pile.from_arrays(np.array([[0.0, 1.0], [0.0, 3.0]]), np.array([1.0, 1.0]),
+        ...                      contacts=([1], [0], [[0.002, -0.001]]))
+        >>> p.contacts.i, p.contacts.force
+        (array([0]), array([[-0.002,  0.001]]))
+        """
+        x = np.asarray(x, dtype=float).reshape(-1, 2)
+        radius = np.asarray(radius, dtype=float).reshape(-1)
+        n = len(x)
+        if len(radius) != n:
+            raise ValueError(f"radius has {len(radius)} values for {n} grains")
+        if params is None:
+            params = Params.from_kwargs(n=max(n, 1))
+        model = params.model
+        if mass is None:
+            mass = model.mass_small * (radius / model.radius_small) ** 2
+        mass = np.asarray(mass, dtype=float).reshape(-1)
+        if len(mass) != n:
+            raise ValueError(f"mass has {len(mass)} values for {n} grains")
+        cc = Contacts.empty()
+        if contacts is not None:
+            i, j, f = (np.asarray(a) for a in contacts)
+            i, j = i.astype(np.int64).reshape(-1), j.astype(np.int64).reshape(-1)
+            f = np.asarray(f, dtype=float).reshape(-1, 2)
+            swap = i > j
+            i, j = np.where(swap, j, i), np.where(swap, i, j)
+            f = np.where(swap[:, None], -f, f)
+            overlap = radius[i] + radius[j] - np.hypot(*(x[j] - x[i]).T)
+            cc = Contacts(i, j, overlap, np.zeros(len(i)), f)
+        fc = FloorContacts.empty()
+        if floor is not None:
+            fi = np.asarray(floor[0]).astype(np.int64).reshape(-1)
+            ff = np.asarray(floor[1], dtype=float).reshape(-1, 2)
+            fc = FloorContacts(fi, radius[fi] - x[fi, 1], np.zeros(len(fi)), ff)
+        return cls(
+            params=params,
+            x=x,
+            theta=np.zeros(n) if theta is None else np.asarray(theta, float).reshape(-1),
+            radius=radius,
+            mass=mass,
+            contacts=cc,
+            floor=fc,
+            fixed=np.zeros(n, bool),
+            log={},
+        )
 
     def save(self, path: str | Path) -> Path:
         """Write the pile as an HDF5 recording (see taichipile.recording)."""

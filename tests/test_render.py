@@ -73,6 +73,21 @@ def test_layers_import_nothing_they_must_not():
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 
 
+def test_no_module_switches_the_backend(tmp_path):
+    """A notebook's backend survives importing and using render, figures and the theory
+    plots (they draw on Figure objects; an Agg switch would kill inline plots)."""
+    code = (
+        "import matplotlib; matplotlib.use('svg');"
+        "import taichipile.render, taichipile.figures, taichipile.theory.plots as tpl;"
+        "from taichipile.analysis import synthetic as syn;"
+        f"taichipile.render.render_scene('pile', [syn.stack3()], r'{tmp_path}/p.png');"
+        f"tpl.theory_figures(r'{tmp_path}', phi_values=(0.36,));"
+        "assert matplotlib.get_backend() == 'svg', matplotlib.get_backend()"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+    assert (tmp_path / "p.png").stat().st_size > 1000 and len(list(tmp_path.glob("*.png"))) > 3
+
+
 # --------------------------------------------------------------------------- the app
 
 

@@ -99,9 +99,6 @@ def make_figures(
     """Draw every figure of the paper from ``root``'s summary into ``out`` and write
     ``out/report.md``. A figure that the campaign cannot give is a PNG saying why (and
     listed in ``FigureResult.failed`` and in the report); the others are drawn anyway."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
     from . import plots
     from .report import write_report
 

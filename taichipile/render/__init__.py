@@ -3,19 +3,12 @@
 >>> from taichipile.render import render_scene, SCENES
 >>> render_scene("chains", [pile], "chains.png", size=(8, 4), dpi=150)   # doctest: +SKIP
 
-Importing this package selects the Agg backend unless pyplot is already in use (a
-notebook keeps its own backend); the scenes draw on ``matplotlib.figure.Figure``
-objects, never on pyplot's global state, so they are headless either way. Importing
-``taichipile`` alone never imports matplotlib.
+The scenes draw on ``matplotlib.figure.Figure`` objects, never on pyplot's global
+state, and importing this package never selects a backend: they are headless anywhere,
+and a notebook keeps its inline plots. Importing ``taichipile`` alone never imports
+matplotlib.
 """
 
-import sys
-
-import matplotlib
-
-if "matplotlib.pyplot" not in sys.modules:
-    matplotlib.use("Agg")
-
-from .scenes import FORMATS, SCENES, Scene, draw_scene, render_scene, scene_names  # noqa: E402
+from .scenes import FORMATS, SCENES, Scene, draw_scene, render_scene, scene_names
 
 __all__ = ["SCENES", "FORMATS", "Scene", "render_scene", "draw_scene", "scene_names"]

@@ -23,13 +23,13 @@ from .series import CentreSeries, alpha_c, series_recursion
 DEFAULT_PHIS = (0.1, 0.2, 0.3, 0.36, 0.45)
 
 
-def _plt():
-    import matplotlib
+def _subplots(*shape: int, figsize: tuple[float, float], **kw):
+    """A pyplot-free figure and its axes (the Figure API: no backend is ever switched, so
+    a notebook's inline plots keep working)."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(*shape, **kw)
 
 
 def theory_figures(
@@ -47,7 +47,6 @@ def theory_figures(
     """Write the theory figures into ``outdir``; returns the written paths.
 
     ``psi_data`` = (S, Psi) measured points to overlay on fit.png and psifit2.png."""
-    plt = _plt()
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     S = np.linspace(0.0, 1.0, 401)
@@ -57,11 +56,10 @@ def theory_figures(
     def save(fig, name: str) -> None:
         p = out / name
         fig.savefig(p, dpi=dpi)
-        plt.close(fig)
         written.append(p)
 
     # numsol: s_xx, s_xz, s_zz for several phi
-    fig, axes = plt.subplots(3, 1, figsize=(5.5, 9), sharex=True)
+    fig, axes = _subplots(3, 1, figsize=(5.5, 9), sharex=True)
     for phi, sol in sols.items():
         vals = sol.at(S)
         lab = f"phi={phi:.3g}" + ("" if sol.reaches_axis else f" (ends at S={sol.S_stop:.3f})")
@@ -77,7 +75,7 @@ def theory_figures(
     save(fig, "numsol.png")
 
     # stab: Y^2
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = _subplots(figsize=(5.5, 4))
     for phi, sol in sols.items():
         ax.plot(S, sol.Y2(S), label=f"phi={phi:.3g}")
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
@@ -92,7 +90,7 @@ def theory_figures(
     # szzxxfig: centre series for a range of alpha, per unit M
     t = math.tan(szz_phi)
     Ss = np.linspace(0.0, 0.3, 301)
-    fig, axes = plt.subplots(2, 1, figsize=(5.5, 7), sharex=True)
+    fig, axes = _subplots(2, 1, figsize=(5.5, 7), sharex=True)
     for a in alphas:
         c = series_recursion(t, SeriesPsi(a, PAPER_FIT["beta"], PAPER_FIT["gamma"]).taylor(7), 6)
         zz = np.polynomial.polynomial.polyval(Ss, c["s_zz"][:7]) - c["s_zz"][0]
@@ -114,7 +112,7 @@ def theory_figures(
     save(fig, "szzxxfig.png")
 
     # half: bottom models
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = _subplots(figsize=(5.5, 4))
     for phi in phi_values:
         if bottom_S_m < QUARTIC_SM_MAX:
             cl = bottom_closure(phi, S_m=bottom_S_m)
@@ -132,7 +130,7 @@ def theory_figures(
     save(fig, "half.png")
 
     # dip: base pressure with the bottom model
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = _subplots(figsize=(5.5, 4))
     for phi in phi_values:
         if bottom_S_m >= QUARTIC_SM_MAX:
             break
@@ -147,7 +145,7 @@ def theory_figures(
     save(fig, "dip.png")
 
     # fit: the tanh closure
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = _subplots(figsize=(5.5, 4))
     for phi in phi_values:
         ax.plot(S, TanhPsi(phi, beta)(S), label=f"phi={phi:.3g}")
     if psi_data is not None:
@@ -163,7 +161,7 @@ def theory_figures(
     # psifit2: the paper's centre fit
     Sc = np.linspace(0.0, 0.6, 301)
     sp = SeriesPsi(**PAPER_FIT)
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = _subplots(figsize=(5.5, 4))
     ax.plot(Sc, sp(Sc), "b", label="alpha S - beta S^3 + gamma S^5 (paper's fit)")
     ax.plot(Sc, TanhPsi(szz_phi, beta)(Sc), "g--", label=f"tanh, phi=pi/9, beta={beta:g}")
     cs = CentreSeries(szz_phi, sp, M=1.0)
