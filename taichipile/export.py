@@ -7,7 +7,7 @@ OVITO has no H5MD reader and MDAnalysis refuses 2-D boxes, so a recording is wri
   types ``small`` / ``large``, the contact forces in the frame's log
   (``log/contacts/force``, the force on ``bonds.group[:, 0]`` from ``group[:, 1]``) and
   the floor's in ``log/floor/{grain,force}``. Positions are float32, as GSD stores them.
-  Needs the ``gsd`` package (``pip install -e ".[export]"``).
+  Needs the ``gsd`` package (the ``[export]`` extra).
 * ``lammps``: ``dump custom`` text of every snapshot (``id type x y z radius mass``; ids
   from 1, as LAMMPS counts) and a ``dump local`` of the final contacts
   (``id1 id2 fx fy overlap spring``), as ``NAME.dump`` and ``NAME.contacts.dump``.
@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .extras import require
 from .pile import Contacts, FloorContacts, Pile
 
 FORMATS = ("gsd", "lammps", "extxyz")
@@ -74,19 +75,16 @@ def export(pile: Pile, path: str | Path, fmt: str) -> list[Path]:
 
 def to_gsd(pile: Pile, path: str | Path) -> list[Path]:
     """GSD (HOOMD schema) file, one frame per snapshot plus the final state."""
-    try:
-        import gsd.hoomd
-    except ImportError as e:
-        raise ImportError('the GSD export needs the gsd package: pip install -e ".[export]"') from e
+    gsd_hoomd = require("gsd.hoomd", "export")
     path = Path(path)
     hx, hy = _box(pile)
     types = _types(pile)
     frames = _frames(pile)
     none, floor0 = Contacts.empty(), FloorContacts.empty()
-    with gsd.hoomd.open(str(path), mode="w") as out:
+    with gsd_hoomd.open(str(path), mode="w") as out:
         for k, pos in enumerate(frames):
             n = len(pos)
-            fr = gsd.hoomd.Frame()
+            fr = gsd_hoomd.Frame()
             fr.configuration.step = n
             fr.configuration.dimensions = 2
             fr.configuration.box = [2 * hx, 2 * hy, 0.0, 0.0, 0.0, 0.0]

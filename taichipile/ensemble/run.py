@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..extras import require
 from .campaign import Campaign
 from .index import CampaignLock, Index
 
@@ -163,7 +164,8 @@ def connect(
 ):
     """(client, cluster): a LocalCluster (cluster is not None, close both) or a client of
     the scheduler at ``scheduler`` (cluster is None)."""
-    from distributed import Client, LocalCluster
+    distributed = require("distributed", "ensemble")
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
 
     if scheduler is not None:
         if workers is not None:
@@ -343,7 +345,7 @@ def run_campaign(
 
 
 def _run(client, index, todo, prog, grow, arch, threads, on_update) -> RunResult:
-    from distributed import as_completed
+    as_completed = require("distributed", "ensemble").as_completed
 
     lock = threading.Lock()
     starts: dict[str, set[float]] = {}  # attempts seen: start times from events and results
