@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -247,6 +248,18 @@ class Pile:
             fixed=np.zeros(n, bool),
             log={},
         )
+
+    def plot(self, scene: str = "pile", fig: Any = None, **options: Any) -> Any:
+        """Draw a render scene of this pile and return the figure (shown inline in a
+        notebook). ``fig``: a matplotlib Figure or SubFigure to draw on (e.g. one of
+        ``fig.subfigures(1, 2)`` to put two scenes side by side); default a new Figure
+        sized to the pile. Scenes and their options: ``taichipile.render.SCENES``."""
+        from .render import draw_scene, style
+        from .render.scenes import fitted_size
+
+        if fig is None:
+            fig = style.figure(*fitted_size(scene, [self]))
+        return draw_scene(scene, [self], fig, **options)
 
     def save(self, path: str | Path) -> Path:
         """Write the pile as an HDF5 recording (see taichipile.recording)."""

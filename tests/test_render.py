@@ -11,6 +11,7 @@ import h5py
 import numpy as np
 import pytest
 
+import taichipile as tp
 from taichipile.render import SCENES, render_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,3 +164,24 @@ def test_app_passes_scene_options(app, recording, tmp_path, capsys):
     # the two pressures are different curves, and the title says which
     a, b = (outs[k].read_text() for k in ("method=footprint", "method=cell_sum"))
     assert "footprint" in a and "summed per cell" in b
+
+
+def test_pile_scenes_fit_the_pile_and_y_is_centred_at_one(tmp_path):
+    """A wide pile's image is not mostly blank; Y = 1 (the stability limit) is the
+    diverging map's centre, so 1 < Y reads as unstable."""
+    from matplotlib.image import imread
+
+    from taichipile.render import style
+    from taichipile.render.scenes import fitted_size
+
+    pile = tp.load(ROOT / "recordings" / "reference_n300_mu1.h5")
+    w, h = fitted_size("chains", [pile])
+    assert w == 8.0 and h < 0.5 * w  # the reference pile is about three times as wide
+    assert fitted_size("roughness", [pile]) == (6.4, 4.8)
+    path = render_scene("chains", [pile], tmp_path / "c.png", dpi=60)
+    img = imread(path)[..., :3]
+    blank_rows = np.mean(np.all(img > 0.98, axis=(1, 2)))
+    assert blank_rows < 0.25, blank_rows
+    norm = style.y_norm(2.2)
+    assert norm(1.0) == 0.5 and norm(0.0) == 0.0 and norm(2.2) == 1.0
+    assert style.y_norm(0.6).vmax > 1.0  # a stable field still has Y = 1 at the centre

@@ -16,7 +16,9 @@ Nothing here runs at import: :func:`init` is called by the first :class:`Engine`
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import threading
 
 ARCHS = ("cpu", "cuda", "vulkan")
@@ -81,7 +83,10 @@ def init(
                     started=_started["active"],
                 )
             return _started["active"]
-        import taichi as ti
+        # Taichi prints its banner and "Starting on arch" with print(): send them to stderr
+        # so that stdout holds only a program's results
+        with contextlib.redirect_stdout(sys.stderr):
+            import taichi as ti
 
         kwargs = {
             "default_fp": ti.f64,
@@ -94,7 +99,8 @@ def init(
         if threads is not None:
             kwargs["cpu_max_num_threads"] = int(threads)
         target = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch]
-        ti.init(arch=target, **kwargs)
+        with contextlib.redirect_stdout(sys.stderr):
+            ti.init(arch=target, **kwargs)
         active = _arch_name(ti.lang.impl.current_cfg().arch)
         _started = {**want, "active": active}
         if arch == "cpu" and active not in ("x64", "arm64"):

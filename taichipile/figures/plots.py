@@ -25,11 +25,12 @@ from matplotlib.lines import Line2D
 
 from .. import analysis as an
 from .. import theory as th
+from ..render import style
 from ..render.scenes import draw_curves, frame_pile, grains_by_size
 from . import extract as ex
 from .extract import Data, Unavailable
 
-TITLE = 8
+TITLE = style.TITLE_SIZE
 PAPER_PADE = (2.5, math.radians(24.0))  # C1, phi_max of the paper's text
 PAPER_ALPHA = ((0.01, 0.5), (1.0, 0.39))  # roughness exponent: ~0.5 at small mu, 0.39 at mu=1
 
@@ -43,13 +44,11 @@ def _wrap(text: str, width: int) -> str:
 
 
 def _title(ax, text: str) -> None:
-    w = max(30, int(ax.figure.get_figwidth() * 72 / (0.55 * TITLE) * 0.95))
-    ax.set_title(_wrap(text, w), fontsize=TITLE)
+    style.title(ax, text)
 
 
 def _suptitle(fig: Figure, text: str) -> None:
-    w = max(30, int(fig.get_figwidth() * 72 / (0.55 * (TITLE + 1))))
-    fig.suptitle(_wrap(text, w), fontsize=TITLE + 1)
+    style.suptitle(fig, text)
 
 
 def _save(fig: Figure, path: Path, dpi: float) -> Path:
@@ -76,10 +75,7 @@ def _plain_log(ax, which: str = "both") -> None:
 
 
 def _colors(k: int):
-    from matplotlib import colormaps
-
-    cmap = colormaps["viridis"]
-    return [cmap(0.85 * i / max(k - 1, 1)) for i in range(k)]
+    return style.sequence_colours(k)
 
 
 def _piles_text(points) -> str:
@@ -156,7 +152,7 @@ def fig_sandpiles(data: Data, path: Path, dpi: float) -> Path:
             Line2D([], [], ls="", marker="o", color=(0.55, 0.35, 0.17), label="large (1.4\u03bb)"),
         ],
         loc="upper right",
-        fontsize=7,
+        fontsize=style.LEGEND_SIZE,
     )
     _suptitle(fig, f"sandpiles (fig. sandpiles) - campaign {data.label}")
     return _save(fig, path, dpi)
@@ -193,7 +189,7 @@ def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
     _plain_log(ax1, "x")
     ax1.set_xlabel("\u03bc (grain-grain friction)")
     ax1.set_ylabel("tan \u03c6")
-    ax1.legend(fontsize=7)
+    ax1.legend(fontsize=style.LEGEND_SIZE)
     ax1.grid(alpha=0.3)
     _title(
         ax1,
@@ -226,7 +222,7 @@ def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
     _plain_log(ax2, "x")
     ax2.set_xlabel("\u03bc")
     ax2.set_ylabel(f"tan \u03c6 \u00b7 N^{x:.3f}")
-    ax2.legend(fontsize=7, ncol=2)
+    ax2.legend(fontsize=style.LEGEND_SIZE, ncol=2)
     ax2.grid(alpha=0.3)
     _title(ax2, f"data collapse tan \u03c6 \u00b7 N^x (paper: x \u2248 0.12); {xt}")
     _suptitle(fig, f"angle of repose (fig. tanphi) - campaign {data.label}")
@@ -281,7 +277,7 @@ def _bp_axes(ax) -> None:
     ax.set_ylabel("p / (M g / 2 x_max)")
     ax.axhline(1.0, color="0.6", lw=0.6, ls=":")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=6)
+    ax.legend(fontsize=style.LEGEND_SIZE)
 
 
 def fig_basep(data: Data, path: Path, dpi: float) -> Path:
@@ -351,7 +347,7 @@ def fig_Nc(data: Data, path: Path, dpi: float) -> Path:
     _plain_log(ax2, "x")
     ax2.set_xlabel("N")
     ax2.set_ylabel("dip depth / its error")
-    ax2.legend(fontsize=7)
+    ax2.legend(fontsize=style.LEGEND_SIZE)
     ax2.grid(alpha=0.3)
     _title(
         ax2,
@@ -388,12 +384,12 @@ def _psi_map(fig, ax, sf: an.StressField) -> None:
     d = h * np.column_stack([np.sin(psi), -np.cos(psi)])
     ctr = np.column_stack([X[ok], Yc[ok]])
     lc = LineCollection(
-        np.stack([ctr - d, ctr + d], axis=1), array=sf.Y[ok], cmap="coolwarm", lw=1.4
+        np.stack([ctr - d, ctr + d], axis=1), array=sf.Y[ok], cmap=style.Y_MAP, lw=1.4
     )
-    lc.set_clim(0, max(1.0, float(np.nanmax(sf.Y[ok])) if ok.any() else 1.0))
+    lc.set_norm(style.y_norm(float(np.nanmax(sf.Y[ok])) if ok.any() else 1.0))
     ax.add_collection(lc)
     cax = ax.inset_axes([1.02, 0.0, 0.025, 1.0])
-    fig.colorbar(lc, cax=cax, label="Y = R/(P sin \u03c6)")
+    fig.colorbar(lc, cax=cax, label="Y = R/(P sin \u03c6): > 1 unstable")
     half = sf.apex_height / sf.tan_phi
     xs = np.linspace(-half, half, 3)
     ax.plot(xs, sf.apex_height - sf.tan_phi * np.abs(xs), "--", color="0.5", lw=0.8)
@@ -448,9 +444,9 @@ def fig_psilines(data: Data, path: Path, dpi: float) -> Path:
         a = (np.pi - 2 * sf.phi) / 4
         for s in (a, -a):
             ax.axhline(s, color="0.4", ls=":", lw=0.8)
-        ax.text(1.28, a, "(\u03c0-2\u03c6)/4", fontsize=6, va="bottom", ha="right")
+        ax.text(1.28, a, "(\u03c0-2\u03c6)/4", fontsize=style.LEGEND_SIZE, va="bottom", ha="right")
         ax.set_ylim(-np.pi / 2 - 0.25, np.pi / 2 + 0.25)
-        ax.legend(fontsize=6, ncol=2, loc="lower right")
+        ax.legend(fontsize=style.LEGEND_SIZE, ncol=2, loc="lower right")
         _title(
             ax,
             f"\u03bc = {mu:g}, N = {pt.n}: \u03a8(S, z) along plaquette rows, from the mean "
@@ -469,7 +465,7 @@ def fig_simsol(data: Data, path: Path, dpi: float) -> Path:
     axes = fig.subplots(3, 1, sharex=True)
     for ax, name in zip(axes, ("zz", "xz", "xx")):
         _curves(ax, an.scaled_curves(sf, name, heights), f"s_{name}")
-    axes[0].legend(fontsize=6, ncol=2)
+    axes[0].legend(fontsize=style.LEGEND_SIZE, ncol=2)
     _suptitle(
         fig,
         f"scaled stresses s_ij(S, z) = \u03c3_ij/(\u03c1 g z) (fig. simsol) at \u03bc = {mu:g}, "
@@ -510,7 +506,7 @@ def fig_fit(data: Data, path: Path, dpi: float) -> Path:
     ax.axhline((np.pi - 2 * pa.phi) / 4, color="0.5", ls=":", lw=0.8)
     ax.set_xlabel("S")
     ax.set_ylabel("\u03a8 (rad)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
     _title(
         ax,
@@ -560,7 +556,7 @@ def fig_psifit2(data: Data, path: Path, dpi: float) -> Path:
     )
     ax.set_xlabel("S")
     ax.set_ylabel("\u03a8 (rad)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
     _title(
         ax,
@@ -655,7 +651,7 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
     _plain_log(ax1)
     ax1.set_xlabel("flank length L / \u03bb")
     ax1.set_ylabel("surface width W / \u03bb")
-    ax1.legend(fontsize=6)
+    ax1.legend(fontsize=style.LEGEND_SIZE)
     ax1.grid(alpha=0.3, which="both")
     _title(
         ax1,
@@ -677,7 +673,7 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
     _plain_log(ax2, "x")
     ax2.set_xlabel("\u03bc")
     ax2.set_ylabel("\u03b1")
-    ax2.legend(fontsize=7)
+    ax2.legend(fontsize=style.LEGEND_SIZE)
     ax2.grid(alpha=0.3)
     _title(
         ax2,

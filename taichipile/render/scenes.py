@@ -9,7 +9,6 @@ say so; averaged scenes say what was averaged over how many piles.
 from __future__ import annotations
 
 import os
-import textwrap
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,9 +22,10 @@ from matplotlib.ticker import FormatStrFormatter
 from .. import analysis as an
 from ..analysis._util import as_piles, is_large
 from ..pile import Pile
+from . import style
 
 FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
-TITLE_SIZE = 8
+TITLE_SIZE = style.TITLE_SIZE
 
 
 @dataclass(frozen=True)
@@ -39,13 +39,11 @@ class Scene:
 
 
 def _wrap(fig: Figure, text: str) -> str:
-    """Wrap a title to the figure's width (about 0.55 em per character)."""
-    width = max(20, int(fig.get_figwidth() * 72 / (0.55 * TITLE_SIZE)))
-    return "\n".join(textwrap.fill(line, width) for line in text.split("\n"))
+    return style.wrap(text, style.width_inches(fig))
 
 
 def _title(ax, text: str) -> None:
-    ax.set_title(_wrap(ax.figure, text), fontsize=TITLE_SIZE)
+    style.title(ax, text)
 
 
 def _colorbar(fig: Figure, ax, mappable, label: str) -> None:
@@ -130,7 +128,7 @@ def draw_pile(fig: Figure, piles: list[Pile], color: str = "size") -> None:
                 Line2D([], [], ls="", marker="o", color=LARGE_COLOUR, label="large"),
             ],
             loc="upper right",
-            fontsize=7,
+            fontsize=style.LEGEND_SIZE,
         )
         what = "coloured by size"
     elif color == "pressure":
@@ -197,7 +195,7 @@ def draw_chains(fig: Figure, piles: list[Pile], threshold: float | None = None) 
             Line2D([], [], color="0.75", lw=1, label="weaker contacts"),
         ],
         loc="upper right",
-        fontsize=7,
+        fontsize=style.LEGEND_SIZE,
     )
     _title(
         ax,
@@ -222,7 +220,7 @@ def draw_psi(fig: Figure, piles: list[Pile], color: str = "Y", side: float = an.
     X, Yc = np.meshgrid(sf.x, sf.y)
     ok = (sf.coverage >= 0.5) & np.isfinite(sf.psi)
     if color == "Y":
-        val, label, cmap = sf.Y, "Y = R / (P sin \u03c6)", "coolwarm"
+        val, label, cmap = sf.Y, "Y = R / (P sin \u03c6): > 1 unstable", style.Y_MAP
     elif color == "P":
         m = piles[0].params.model
         val = sf.P / (m.mass_small * m.g / m.radius_small)
@@ -236,7 +234,7 @@ def draw_psi(fig: Figure, piles: list[Pile], color: str = "Y", side: float = an.
     ctr = np.column_stack([X[ok], Yc[ok]])
     lc = LineCollection(np.stack([ctr - d, ctr + d], axis=1), array=val[ok], cmap=cmap, lw=1.5)
     if color == "Y":
-        lc.set_clim(0, max(1.0, float(np.nanmax(val[ok])) if ok.any() else 1.0))
+        lc.set_norm(style.y_norm(float(np.nanmax(val[ok])) if ok.any() else 1.0))
     ax.add_collection(lc)
     _colorbar(fig, ax, lc, label)
     xs = np.linspace(-sf.apex_height / sf.tan_phi, sf.apex_height / sf.tan_phi, 3)
@@ -269,7 +267,7 @@ def draw_basepressure(
         txt = f"dip depth {dip.depth:.3g}"
         if np.isfinite(dip.err):
             txt += f" \u00b1 {dip.err:.2g} ({dip.significance:.2g} \u03c3)"
-        ax.text(0.02, 0.95, txt, transform=ax.transAxes, va="top", fontsize=7)
+        ax.text(0.02, 0.95, txt, transform=ax.transAxes, va="top", fontsize=style.LEGEND_SIZE)
     ax.set_xlabel(f"x / \u03bb (cells of {bp.cell:g}\u03bb centred on the axis)")
     ax.set_ylabel("p / (M g / 2 x_max)")
     bars = "\u00b1 standard error" if err is not None else "no error bars"
@@ -289,7 +287,7 @@ def draw_curves(ax, curves: an.Curves, ylabel: str, cmap: str = "plasma") -> Non
         ok = np.isfinite(S) & np.isfinite(v)
         if not ok.any():
             continue
-        col = colours(k / max(len(curves.z) - 1, 1) * 0.85)
+        col = colours(style.SEQUENCE_END * k / max(len(curves.z) - 1, 1))
         yerr = e[ok] if np.isfinite(e[ok]).all() else None
         ax.errorbar(
             S[ok],
@@ -336,9 +334,9 @@ def draw_psilines(fig: Figure, piles: list[Pile], heights=None, side: float = an
     a = (np.pi - 2 * sf.phi) / 4
     ax.axhline(a, color="0.4", ls=":", lw=0.8)
     ax.axhline(-a, color="0.4", ls=":", lw=0.8)
-    ax.text(1.0, a, " (\u03c0-2\u03c6)/4", fontsize=6, va="bottom", ha="right")
+    ax.text(1.0, a, " (\u03c0-2\u03c6)/4", fontsize=style.LEGEND_SIZE, va="bottom", ha="right")
     ax.set_xlim(-1.3, 1.3)
-    ax.legend(fontsize=6, ncol=2, loc="lower right")
+    ax.legend(fontsize=style.LEGEND_SIZE, ncol=2, loc="lower right")
     _title(ax, _field_title(piles, f"\u03a8(S, z), \u03c6 = {sf.phi:.3g}"))
 
 
@@ -350,7 +348,7 @@ def draw_sij(fig: Figure, piles: list[Pile], heights=None, side: float = an.SIDE
     for ax, name in zip(axes, ("zz", "xz", "xx")):
         draw_curves(ax, an.scaled_curves(sf, name, heights), f"s_{name}")
         ax.set_xlim(-1.3, 1.3)
-    axes[0].legend(fontsize=5, loc="lower center")
+    axes[0].legend(fontsize=style.LEGEND_SIZE, loc="lower center")
     fig.suptitle(
         _wrap(
             fig,
@@ -382,7 +380,7 @@ def draw_roughness(fig: Figure, piles: list[Pile], min_n: int = 0) -> None:
         axis.set_minor_formatter(FormatStrFormatter("%g"))
     ax.set_xlabel("flank length L / \u03bb")
     ax.set_ylabel("surface width W / \u03bb")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=style.LEGEND_SIZE)
     over = "growth snapshots of one pile" if len(piles) == 1 else f"{len(piles)} piles"
     _title(ax, f"surface roughness over the {over} ({_ens(piles)}), {len(rg.n)} sizes")
 
@@ -424,24 +422,46 @@ def draw_scene(name: str, piles: Pile | Iterable[Pile], fig: Figure, **options) 
     return fig
 
 
+PILE_SCENES = ("pile", "chains", "psi")  # drawn to the pile's own aspect
+
+
+def fitted_size(name: str, piles: Pile | Iterable[Pile], width: float = 8.0) -> tuple[float, float]:
+    """Default image size: a pile scene as tall as the pile's aspect needs at ``width``
+    inches (plus room for the title and labels), other scenes 6.4 x 4.8 inches."""
+    if name not in PILE_SCENES:
+        return (6.4, 4.8)
+    p = as_piles(piles)[0]
+    if p.n == 0:
+        return (width, 0.5 * width)
+    span = float((p.x[:, 0] + p.radius).max() - (p.x[:, 0] - p.radius).min())
+    top = float((p.x[:, 1] + p.radius).max())
+    plot_w = width - (1.6 if name == "psi" else 0.9)  # the colour bar and the y label
+    height = plot_w * top / max(span, 1e-9) + 1.5  # title, x label
+    return (width, float(min(max(height, 2.5), 1.2 * width)))
+
+
 def render_scene(
     name: str,
     piles: Pile | Iterable[Pile],
     path: str | os.PathLike,
-    size: tuple[float, float] = (6.4, 4.8),
+    size: tuple[float, float] | None = None,
     dpi: float = 150,
     **options,
 ) -> Path:
     """Render scene ``name`` to ``path`` (format from the suffix: .png, .svg or .pdf).
 
     The image is ``size`` inches at ``dpi`` (a PNG is exactly round(w dpi) x round(h dpi)
-    pixels). Everything is computed before the file is touched, and the file is replaced
-    atomically, so a failing scene leaves an existing file as it was.
+    pixels); by default (``size=None``) the pile scenes fit the pile's aspect
+    (:func:`fitted_size`). Everything is computed before the file is touched, and the file
+    is replaced atomically, so a failing scene leaves an existing file as it was.
     """
     path = Path(path)
     fmt = FORMATS.get(path.suffix.lower())
     if fmt is None:
         raise ValueError(f"{path}: unknown image format {path.suffix!r}; use .png, .svg or .pdf")
+    piles = as_piles(piles)
+    if size is None:
+        size = fitted_size(name, piles)
     w, h = (float(v) for v in size)
     if not (w > 0 and h > 0 and dpi > 0):
         raise ValueError(f"size={size!r}, dpi={dpi!r}: must be positive")

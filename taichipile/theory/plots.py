@@ -26,9 +26,9 @@ DEFAULT_PHIS = (0.1, 0.2, 0.3, 0.36, 0.45)
 def _subplots(*shape: int, figsize: tuple[float, float], **kw):
     """A pyplot-free figure and its axes (the Figure API: no backend is ever switched, so
     a notebook's inline plots keep working)."""
-    from matplotlib.figure import Figure
+    from ..render import style
 
-    fig = Figure(figsize=figsize)
+    fig = style.figure(*figsize)
     return fig, fig.subplots(*shape, **kw)
 
 
@@ -47,6 +47,8 @@ def theory_figures(
     """Write the theory figures into ``outdir``; returns the written paths.
 
     ``psi_data`` = (S, Psi) measured points to overlay on fit.png and psifit2.png."""
+    from ..render import style
+
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     S = np.linspace(0.0, 1.0, 401)
@@ -68,10 +70,9 @@ def theory_figures(
     for ax, name in zip(axes, ("s_xx", "s_xz", "s_zz")):
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
-    axes[0].set_title(f"inward solutions, tanh closure beta={beta:g} (eq. psifit)")
+    axes[0].legend(fontsize=style.LEGEND_SIZE)
+    style.title(axes[0], f"inward solutions, tanh closure beta={beta:g} (eq. psifit)")
     axes[-1].set_xlabel("S")
-    fig.tight_layout()
     save(fig, "numsol.png")
 
     # stab: Y^2
@@ -81,10 +82,9 @@ def theory_figures(
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
     ax.set_xlabel("S")
     ax.set_ylabel("Y^2 = R^2/(P sin phi)^2")
-    ax.set_title("stability of the scaling solutions (Y^2 > 1: unstable)")
-    ax.legend(fontsize=7)
+    style.title(ax, "stability of the scaling solutions (Y^2 > 1: unstable)")
+    ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     save(fig, "stab.png")
 
     # szzxxfig: centre series for a range of alpha, per unit M
@@ -100,15 +100,14 @@ def theory_figures(
     axes[0].set_ylabel("(s_zz - s_zz(0)) / M")
     axes[1].set_ylabel("(s_xx - s_xx(0)) / M")
     axes[1].set_xlabel("S")
-    axes[0].set_title(
+    style.title(
+        axes[0],
         f"centre series to S^6, phi=pi/9, beta={PAPER_FIT['beta']}, gamma={PAPER_FIT['gamma']}"
         f"\nalpha_c={alpha_c(PAPER_FIT['beta']):.4f}, alpha_sing={1 / (3 * t):.4f}",
-        fontsize=9,
     )
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=style.LEGEND_SIZE)
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
     save(fig, "szzxxfig.png")
 
     # half: bottom models
@@ -123,10 +122,9 @@ def theory_figures(
     ax.plot(S, cl(S), "k--", label=f"power, phi={phi_mid:.3g}, S_m={sm:.3f} (N={N:g})")
     ax.set_xlabel("S")
     ax.set_ylabel("Psi(S, z=h)")
-    ax.set_title("bottom model: Psi(0) = Psi(1) = 0, maximum at S_m")
-    ax.legend(fontsize=7)
+    style.title(ax, "bottom model: Psi(0) = Psi(1) = 0, maximum at S_m")
+    ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     save(fig, "half.png")
 
     # dip: base pressure with the bottom model
@@ -138,10 +136,9 @@ def theory_figures(
         ax.plot(S, bs.base_pressure(S), label=f"phi={phi:.3g}")
     ax.set_xlabel("S")
     ax.set_ylabel("p = s_xx + s_zz")
-    ax.set_title(f"base pressure, quartic bottom model S_m={bottom_S_m:g}")
-    ax.legend(fontsize=7)
+    style.title(ax, f"base pressure, quartic bottom model S_m={bottom_S_m:g}")
+    ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     save(fig, "dip.png")
 
     # fit: the tanh closure
@@ -152,10 +149,9 @@ def theory_figures(
         ax.plot(psi_data[0], psi_data[1], "o", ms=3, color="r", label="data")
     ax.set_xlabel("S")
     ax.set_ylabel("Psi_fit(S)")
-    ax.set_title(f"eq. (psifit), beta={beta:g}: Psi(1) = (pi - 2 phi)/4")
-    ax.legend(fontsize=7)
+    style.title(ax, f"eq. (psifit), beta={beta:g}: Psi(1) = (pi - 2 phi)/4")
+    ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     save(fig, "fit.png")
 
     # psifit2: the paper's centre fit
@@ -170,9 +166,8 @@ def theory_figures(
         ax.plot(psi_data[0], psi_data[1], "o", ms=3, color="r", label="data")
     ax.set_xlabel("S")
     ax.set_ylabel("Psi(S)")
-    ax.set_title("the paper's centre fit: alpha, beta, gamma = 1.64052, 2.77268, 3.872", fontsize=9)
-    ax.legend(fontsize=7)
+    style.title(ax, "the paper's centre fit: alpha, beta, gamma = 1.64052, 2.77268, 3.872")
+    ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     save(fig, "psifit2.png")
     return written
