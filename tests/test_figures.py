@@ -214,7 +214,11 @@ def test_summary_adapters_equal_the_analysis_on_the_same_piles(tmp_path):
 
 # --------------------------------------------------------------------------- figures
 def test_every_figure_and_report_row_from_a_synthetic_campaign(synthetic, tmp_path):
-    res = tf.make_figures(synthetic, tmp_path / "out", scale="synthetic", dpi=60)
+    told = []
+    res = tf.make_figures(
+        synthetic, tmp_path / "out", scale="synthetic", dpi=60, on_figure=lambda *a: told.append(a)
+    )
+    assert sorted(told) == sorted(res.figures.items())  # progress: each figure once
     text = check_output(tmp_path / "out", res.figures)
     assert "figures-synthetic" in text and "56 piles" in text
 

@@ -95,10 +95,12 @@ def make_figures(
     summary: str | Path | None = None,
     timings: dict[str, float] | None = None,
     only: tuple[str, ...] | None = None,
+    on_figure: Callable[[str, str], None] | None = None,
 ) -> FigureResult:
     """Draw every figure of the paper from ``root``'s summary into ``out`` and write
     ``out/report.md``. A figure that the campaign cannot give is a PNG saying why (and
-    listed in ``FigureResult.failed`` and in the report); the others are drawn anyway."""
+    listed in ``FigureResult.failed`` and in the report); the others are drawn anyway.
+    ``on_figure(name, status)`` is called after each figure (for a progress bar)."""
     from . import plots
     from .report import write_report
 
@@ -118,6 +120,10 @@ def make_figures(
         status[name] = why
         plots.placeholder(out / f"{name}.png", name, why, data.label, dpi)
 
+    def tell(name: str) -> None:
+        if on_figure is not None:
+            on_figure(name, status[name])
+
     theory_wanted = [n for n in names if n in plots.THEORY_FILES]
     if theory_wanted:
         try:
@@ -127,6 +133,8 @@ def make_figures(
         except Exception as e:  # noqa: BLE001 - reported, never hidden
             for n in theory_wanted:
                 failed(n, e)
+        for n in theory_wanted:
+            tell(n)
     for name in names:
         if name in plots.THEORY_FILES:
             continue
@@ -135,6 +143,7 @@ def make_figures(
             status[name] = "ok"
         except Exception as e:  # noqa: BLE001 - reported, never hidden
             failed(name, e)
+        tell(name)
     ordered = {n: status[n] for n in names}
     tim = dict(timings or {})
     tim["figures"] = time.perf_counter() - t0
