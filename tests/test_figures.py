@@ -301,3 +301,32 @@ def test_quick_scale_end_to_end(tmp_path):
     )
     assert r.returncode == 0, r.stdout + r.stderr
     assert f"0 piles added, {n} already in" in r.stdout
+
+
+def test_verdicts_compare_at_the_measured_n_and_reject_failed_fits(synthetic):
+    """The paper's tan(phi) law is carried to the measured N before any comparison, and
+    a law that fails its chi^2 test gets no verdict on its parameters."""
+    from taichipile import paper
+    from taichipile.figures.report import _fit_note
+
+    data = ex.load(synthetic)
+    comp = comparisons(data)
+    (row,) = [r for r in comp.rows if r.label.startswith("phi at mu = 1")]
+    mu1 = data.nearest_mu(1.0)
+    n1 = data.largest(mu1).n
+    assert row.paper_value == pytest.approx(paper.tan_phi(mu1, n1))
+    assert row.paper_value != pytest.approx(paper.tan_phi(mu1, paper.PADE_N))  # carried
+    assert row.value == pytest.approx(math.tan(ex.phi_at(data, mu1).value))
+    free = [r for r in comp.rows if "model-free" in r.label]
+    assert len(free) == 2
+    assert all(r.verdict.split()[0] in ("consistent", "**differs**") for r in free)
+    # law carried by N^-0.12: from N = 3000 to 1000 the paper's tan at mu = 1 is 0.431
+    assert paper.tan_phi(1.0, 1000) == pytest.approx(0.431, abs=5e-4)
+    bad, good = an.fit_quality(160.0, 5), an.fit_quality(1.2, 5)
+    assert _fit_note("consistent (0.4σ)", bad).startswith("**fit rejected** (chi2/dof = 1.6e+02")
+    assert _fit_note("consistent (0.4σ)", good) == "consistent (0.4σ)"
+    pr = ex.pade(data)  # errors as fitted: not scaled by sqrt(chi2/dof)
+    from taichipile import theory as th
+
+    direct = th.fit_pade(pr.table.mu, pr.table.tan, pr.table.tan_err)
+    assert pr.fit.C1_err == pytest.approx(direct.C1_err)

@@ -23,6 +23,7 @@ from .basepressure import (
     floor_size_bias,
 )
 from .chains import ChainThreshold, chain_threshold, spans
+from .fits import REJECT_P, FitQuality, fit_quality
 from .repose import (
     PadeFit,
     Repose,
@@ -71,6 +72,9 @@ from .stress import (
 )
 
 __all__ = [
+    "FitQuality",
+    "REJECT_P",
+    "fit_quality",
     "angle_of_repose",
     "fit_triangle",
     "exposed",

@@ -258,13 +258,18 @@ def tan_vs_n(data: Data, mu: float) -> TanTable:
 
 @dataclass(frozen=True, eq=False)
 class PadeResult:
-    """The Pade fit at the mu sweep's N; its errors are scaled by sqrt(chi2/dof) when that
-    exceeds 1 (points scattered beyond their error bars: the law describes them poorly)."""
+    """The Pade fit at the mu sweep's N, with its errors as fitted (never scaled by
+    sqrt(chi2/dof)): ``quality`` says whether the law describes the points at all."""
 
     fit: th.PadeFit
     n: int
     table: TanTable
     weighted: bool
+
+    @property
+    def quality(self) -> an.FitQuality:
+        dof = len(self.table.mu) - 2 if self.weighted else 0
+        return an.fit_quality(self.fit.chi2_dof, dof)
 
 
 def pade(data: Data) -> PadeResult:
@@ -278,17 +283,6 @@ def pade(data: Data) -> PadeResult:
         fit = th.fit_pade(t.mu, t.tan, t.tan_err if w else None)
     except (RuntimeError, ValueError) as e:
         raise Unavailable(f"the Pade fit failed: {e}") from None
-    b = birge(fit.chi2_dof)
-    if b > 1:
-        import dataclasses
-
-        fit = dataclasses.replace(
-            fit,
-            C1_err=fit.C1_err * b,
-            C2_err=fit.C2_err * b,
-            phi_max_err=fit.phi_max_err * b,
-            cov=fit.cov * b * b,
-        )
     if not (np.isfinite(fit.C1) and np.isfinite(fit.C2) and fit.C2 > 0):
         raise Unavailable(f"the Pade fit gave no saturation (C1 = {fit.C1:.3g}, C2 = {fit.C2:.3g})")
     return PadeResult(fit, n, t, w)
@@ -298,7 +292,7 @@ def pade(data: Data) -> PadeResult:
 class SizeExponents:
     """tan(phi) ~ A_mu N^-x: ``per_mu`` {mu: (x, err, sizes)} for mu with >= 3 sizes, and
     the joint fit with one x for every mu with >= 2 sizes (its own amplitude per mu; its
-    error scaled by sqrt(chi2/dof) when that exceeds 1)."""
+    error as fitted, ``quality`` its chi^2 test)."""
 
     per_mu: dict[float, tuple[float, float, int]]
     x: float
@@ -307,6 +301,11 @@ class SizeExponents:
     mus: tuple[float, ...]
     amplitude: dict[float, float]
     weighted: bool
+    dof: int = 0
+
+    @property
+    def quality(self) -> an.FitQuality:
+        return an.fit_quality(self.chi2_dof, self.dof if self.weighted else 0)
 
 
 def size_exponents(data: Data) -> SizeExponents:
@@ -342,11 +341,12 @@ def size_exponents(data: Data) -> SizeExponents:
     return SizeExponents(
         per_mu=per_mu,
         x=float(c[-1]),
-        err=float(math.sqrt(cov[-1, -1])) * birge(chi2),
+        err=float(math.sqrt(cov[-1, -1])),
         chi2_dof=float(chi2),
         mus=mus,
         amplitude={mu: float(math.exp(c[k])) for k, mu in enumerate(mus)},
         weighted=w,
+        dof=len(y) - len(mus) - 1,
     )
 
 
@@ -361,9 +361,9 @@ def phi_at(data: Data, mu: float) -> Value:
 class RoughnessFit:
     """W(L) of one point over its growth states and W = A L^alpha fitted on log-log axes.
 
-    ``err`` is the fit's error, scaled up by sqrt(chi2/dof) when that exceeds 1. The states
-    of one pile are correlated (each grows from the last), so even that understates the
-    error; compare alphas of different mu with that in mind."""
+    ``err`` is the fit's error as fitted; ``quality`` its chi^2 test. The states of one
+    pile are correlated (each grows from the last), so the error understates the scatter
+    of alpha over piles; compare alphas of different mu with that in mind."""
 
     point: Point
     n: np.ndarray
@@ -375,6 +375,10 @@ class RoughnessFit:
     amplitude: float
     chi2_dof: float
     min_n: int
+
+    @property
+    def quality(self) -> an.FitQuality:
+        return an.fit_quality(self.chi2_dof, len(self.L) - 2)
 
 
 def roughness_fit(point: Point, min_n: int = ROUGHNESS_MIN_N) -> RoughnessFit:
@@ -389,8 +393,6 @@ def roughness_fit(point: Point, min_n: int = ROUGHNESS_MIN_N) -> RoughnessFit:
     basis = np.column_stack([np.ones(len(L)), np.log(L)])
     c, cov, chi2 = weighted_linear_fit(basis, np.log(W), lerr)
     err = float(math.sqrt(cov[1, 1]))
-    if np.isfinite(chi2) and chi2 > 1:
-        err *= math.sqrt(chi2)
     return RoughnessFit(
         point, n, L, W, We, float(c[1]), err, float(math.exp(c[0])), float(chi2), min_n
     )
@@ -649,15 +651,7 @@ def psi_analysis(point: Point, s_max_series: float = 0.6) -> PsiAnalysis:
     return point.cache[key]
 
 
-def birge(chi2_dof: float) -> float:
-    """The factor sqrt(chi2/dof) by which a weighted fit's errors are scaled when the
-    points scatter more than their error bars say (1 otherwise, or without chi2)."""
-    return math.sqrt(chi2_dof) if np.isfinite(chi2_dof) and chi2_dof > 1 else 1.0
-
-
 def _psi_analysis(point: Point, s_max_series: float) -> PsiAnalysis:
-    import dataclasses
-
     folded = stress_field(point, folded=True)
     why: dict[str, str] = {}
     tanh = series = coll = surface = None
@@ -668,19 +662,10 @@ def _psi_analysis(point: Point, s_max_series: float) -> PsiAnalysis:
         S, v, e = S[good], v[good], e[good]
     try:
         tanh = an.fit_psi_tanh((S, v, e), phi=folded.phi)
-        tanh = dataclasses.replace(tanh, err=tanh.err * birge(tanh.chi2_dof))
     except (ValueError, RuntimeError) as ex:
         why["tanh"] = str(ex)
     try:
         series = an.fit_psi_series((S, v, e), s_max=s_max_series)
-        b = birge(series.chi2_dof)
-        series = dataclasses.replace(
-            series,
-            alpha_err=series.alpha_err * b,
-            beta_err=series.beta_err * b,
-            gamma_err=series.gamma_err * b,
-            cov=series.cov * b * b,
-        )
     except (ValueError, np.linalg.LinAlgError) as ex:
         why["series"] = str(ex)
     s_m = {}
@@ -699,8 +684,9 @@ def _psi_analysis(point: Point, s_max_series: float) -> PsiAnalysis:
         if _finite_pos(en):
             w = 1 / en**2
             mean = float(np.sum(w * vn) / w.sum())
+            # a mean over plaquettes, not a law: its error allows for their scatter
             chi2 = float(np.sum(w * (vn - mean) ** 2) / (len(vn) - 1))
-            err = float(1 / math.sqrt(w.sum())) * birge(chi2)
+            err = float(math.sqrt(max(chi2, 1.0) / w.sum()))
         else:
             mean, err = float(vn.mean()), float(vn.std(ddof=1) / math.sqrt(len(vn)))
         surface = Value(mean, err, point.label(), point.n_piles)

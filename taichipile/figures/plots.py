@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .. import analysis as an
+from .. import paper
 from .. import theory as th
 from ..render import style
 from ..render.scenes import draw_curves, frame_pile, grains_by_size
@@ -31,8 +32,11 @@ from . import extract as ex
 from .extract import Data, Unavailable
 
 TITLE = style.TITLE_SIZE
-PAPER_PADE = (2.5, math.radians(24.0))  # C1, phi_max of the paper's text
-PAPER_ALPHA = ((0.01, 0.5), (1.0, 0.39))  # roughness exponent: ~0.5 at small mu, 0.39 at mu=1
+PAPER_PADE = (paper.C1.value, math.radians(paper.PHI_MAX_DEG.value))  # C1, phi_max
+PAPER_ALPHA = (  # roughness exponent: ~0.5 at small mu, 0.39 at mu = 1
+    (0.01, paper.ROUGHNESS_ALPHA_SMALL_MU.value),
+    (1.0, paper.ROUGHNESS_ALPHA_MU1.value),
+)
 
 
 def _fig(w: float, h: float) -> Figure:
@@ -202,7 +206,7 @@ def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
         mus_txt = ", ".join(f"{m:g}" for m in se.mus)
         xt = f"x = {x:.3f} \u00b1 {xe:.3f} (joint fit over \u03bc = {mus_txt})"
     except Unavailable as e:
-        x, xt = 0.12, f"x = 0.12 (the paper's; ours unavailable: {e})"
+        x, xt = paper.N_EXPONENT.value, f"x = 0.12 (the paper's; ours unavailable: {e})"
     ns = sorted({n for _, n in data.standard})
     for n, col in zip(ns, _colors(len(ns))):
         tt = ex.tan_vs_mu(data, n)
@@ -549,7 +553,7 @@ def fig_psifit2(data: Data, path: Path, dpi: float) -> Path:
         )
     ax.plot(
         Ss,
-        th.SeriesPsi(1.64052, 2.77268, 3.872)(Ss),
+        th.SeriesPsi(*(q.value for q in paper.PSI_CENTRE))(Ss),
         "k--",
         lw=0.8,
         label="paper: \u03b1, \u03b2, \u03b3 = 1.64, 2.77, 3.87",

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import analysis as an
+from .. import paper
 from .. import theory as th
 from . import extract as ex
 from .extract import Data
@@ -88,13 +90,52 @@ def _verdict(v: float, e: float, paper: float | None, paper_text: str | None) ->
     return f"consistent ({k:.1f}\u03c3)" if k <= 2 else f"**differs** ({k:.1f}\u03c3)"
 
 
-POOR_FIT = 3.0  # chi2/dof above which a fitted law is flagged as describing its points poorly
-
-
-def _fit_note(verdict: str, chi2_dof: float) -> str:
-    if np.isfinite(chi2_dof) and chi2_dof > POOR_FIT:
-        return f"{verdict}; poor fit (chi2/dof = {chi2_dof:.2g}, errors scaled by its root)"
+def _fit_note(verdict: str, quality: an.FitQuality) -> str:
+    """A fitted parameter's verdict, unless its fit fails the chi^2 test: then the law does
+    not describe the points and its parameters are compared with nothing."""
+    if quality.rejected:
+        return f"**fit rejected** ({quality.text()}): no verdict on its parameters"
     return verdict
+
+
+def _matched_tan_row(label: str, mu: float, n: int, phi: float, phi_err: float, src: str) -> Row:
+    """tan(phi) measured at (mu, n) against the paper's law carried to the same n: eq.
+    (pade) at N = 3000 times (n / 3000)^-0.12, with the law's own printed precision."""
+    tan, tan_err = math.tan(phi), phi_err / math.cos(phi) ** 2
+    law, prec = paper.tan_phi(mu, n), paper.tan_phi_precision(mu, n)
+    k = abs(tan - law) / math.hypot(tan_err if np.isfinite(tan_err) else 0.0, prec)
+    verdict = f"consistent ({k:.1f}\u03c3)" if k <= 2 else f"**differs** ({k:.1f}\u03c3)"
+    return Row(
+        label,
+        f"tan \u03c6 = {law:.3f} \u00b1 {prec:.3f} (eq. pade at N = {paper.PADE_N} carried to "
+        f"N = {n} by N^-0.12; the bare 0.36 rad of the stress section gives no N)",
+        f"tan \u03c6 = {fmt(tan, tan_err)} (\u03c6 = {fmt(phi, phi_err, ' rad')})",
+        src,
+        verdict,
+        tan,
+        tan_err,
+        law,
+    )
+
+
+def _model_free_pade_rows(pr) -> list[Row]:
+    """What the Pade law's parameters stand for, read without the law: tan(phi) / mu at
+    the smallest mu (-> C1) and tan(phi) at the largest (-> tan phi_max), each against the
+    paper's law at the same mu and N."""
+    t = pr.table
+    out = []
+    for k, what in ((int(np.argmin(t.mu)), "C1"), (int(np.argmax(t.mu)), "phi_max")):
+        mu = float(t.mu[k])
+        row = _matched_tan_row(
+            f"{what} of the Pade law, model-free: tan phi at mu = {mu:g}, N = {pr.n}",
+            mu,
+            pr.n,
+            float(t.phi[k]),
+            float(t.phi_err[k]),
+            f"{int(t.count[k])} piles; no fitted law",
+        )
+        out.append(row)
+    return out
 
 
 def _unavailable(label: str, paper: str, why: str) -> Row:
@@ -134,7 +175,7 @@ def comparisons(data: Data) -> Comparison:
                 "2.5",
                 fmt(f.C1, f.C1_err),
                 src,
-                _fit_note(_verdict(f.C1, f.C1_err, 2.5, "2.5"), f.chi2_dof),
+                _fit_note(_verdict(f.C1, f.C1_err, paper.C1.value, paper.C1.text), pr.quality),
                 f.C1,
                 f.C1_err,
                 2.5,
@@ -147,13 +188,16 @@ def comparisons(data: Data) -> Comparison:
                 "24\u00b0",
                 fmt(pm, pe, "\u00b0"),
                 src,
-                _fit_note(_verdict(pm, pe, 24.0, "24"), f.chi2_dof),
+                _fit_note(
+                    _verdict(pm, pe, paper.PHI_MAX_DEG.value, paper.PHI_MAX_DEG.text), pr.quality
+                ),
                 pm,
                 pe,
                 24.0,
             )
         )
         facts["pade"] = pr
+        rows += _model_free_pade_rows(pr)
     except FAILURES as e:
         rows.append(_unavailable("C1 of the Pade law", "2.5", str(e)))
         rows.append(_unavailable("phi_max of the Pade law", "24\u00b0", str(e)))
@@ -170,7 +214,10 @@ def comparisons(data: Data) -> Comparison:
                 f"tan phi ~ A_mu N^-x over mu = {', '.join(f'{m:g}' for m in se.mus)}, "
                 f"N = {', '.join(str(n) for n in sorted({n for _, n in data.standard}))}; "
                 f"chi2/dof = {se.chi2_dof:.2g}",
-                _fit_note(_verdict(se.x, se.err, 0.12, "0.12"), se.chi2_dof),
+                _fit_note(
+                    _verdict(se.x, se.err, paper.N_EXPONENT.value, paper.N_EXPONENT.text),
+                    se.quality,
+                ),
                 se.x,
                 se.err,
                 0.12,
@@ -183,7 +230,7 @@ def comparisons(data: Data) -> Comparison:
                     "\u2248 0.12",
                     fmt(x, e),
                     f"{k} sizes",
-                    _verdict(x, e, 0.12, "0.12"),
+                    _verdict(x, e, paper.N_EXPONENT.value, paper.N_EXPONENT.text),
                     x,
                     e,
                     0.12,
@@ -197,19 +244,9 @@ def comparisons(data: Data) -> Comparison:
     try:
         mu1 = data.nearest_mu(1.0)
         v = ex.phi_at(data, mu1)
-        lab = "phi at mu = 1" + ("" if mu1 == 1.0 else f" (nearest: mu = {mu1:g})")
-        rows.append(
-            Row(
-                lab,
-                "\u2248 0.36 rad",
-                fmt(v.value, v.err, " rad"),
-                f"{v.where}, {v.piles} piles",
-                _verdict(v.value, v.err, 0.36, "0.36"),
-                v.value,
-                v.err,
-                0.36,
-            )
-        )
+        n1 = data.largest(mu1).n
+        lab = f"phi at mu = 1, N = {n1}" + ("" if mu1 == 1.0 else f" (nearest: mu = {mu1:g})")
+        rows.append(_matched_tan_row(lab, mu1, n1, v.value, v.err, f"{v.where}, {v.piles} piles"))
         facts["phi1"] = (mu1, v)
     except FAILURES as e:
         rows.append(_unavailable("phi at mu = 1", "\u2248 0.36 rad", str(e)))
@@ -218,23 +255,27 @@ def comparisons(data: Data) -> Comparison:
     try:
         fits = ex.roughness_by_mu(data)
         for mu, rf in sorted(fits.items()):
-            paper, ptxt = (
-                (0.39, "0.39") if mu >= 0.5 else ((0.5, "0.5") if mu <= 0.05 else (None, None))
+            pv, ptxt = (
+                (paper.ROUGHNESS_ALPHA_MU1.value, paper.ROUGHNESS_ALPHA_MU1.text)
+                if mu >= 0.5
+                else (
+                    (paper.ROUGHNESS_ALPHA_SMALL_MU.value, paper.ROUGHNESS_ALPHA_SMALL_MU.text)
+                    if mu <= 0.05
+                    else (None, None)
+                )
             )
             rows.append(
                 Row(
                     f"roughness exponent alpha at mu = {mu:g}",
-                    "\u2248 0.5 (small mu) ... 0.39 (mu = 1)"
-                    if paper is None
-                    else f"\u2248 {ptxt}",
+                    "\u2248 0.5 (small mu) ... 0.39 (mu = 1)" if pv is None else f"\u2248 {ptxt}",
                     fmt(rf.alpha, rf.err),
                     f"W(L) over {len(rf.n)} growth states N = {int(rf.n.min())}..{int(rf.n.max())} "
                     f"(L = {rf.L.min():.0f}..{rf.L.max():.0f}), {rf.point.n_piles} piles; "
                     f"chi2/dof = {rf.chi2_dof:.2g}",
-                    _fit_note(_verdict(rf.alpha, rf.err, paper, ptxt), rf.chi2_dof),
+                    _fit_note(_verdict(rf.alpha, rf.err, pv, ptxt), rf.quality),
                     rf.alpha,
                     rf.err,
-                    paper,
+                    pv,
                 )
             )
         facts["roughness"] = fits
@@ -372,7 +413,8 @@ def comparisons(data: Data) -> Comparison:
         rows.append(_unavailable("floor friction mu_f", "dip grows with mu_f", str(e)))
 
     # ---------------------------------------------------------------- Psi fits
-    paper_fit = (("alpha", 1.64052, "1.64"), ("beta", 2.77268, "2.77"), ("gamma", 3.872, "3.87"))
+    names = ("alpha", "beta", "gamma")
+    paper_fit = tuple((k, q.value, f"{q.value:.2f}") for k, q in zip(names, paper.PSI_CENTRE))
     if pa is not None and pa.series is not None:
         s = pa.series
         src = (
@@ -388,7 +430,7 @@ def comparisons(data: Data) -> Comparison:
                     ptxt,
                     fmt(v, e),
                     src,
-                    _fit_note(_verdict(v, e, pv, ptxt), s.chi2_dof),
+                    _fit_note(_verdict(v, e, pv, ptxt), an.fit_quality(s.chi2_dof, s.n_points - 3)),
                     v,
                     e,
                     pv,
@@ -406,7 +448,10 @@ def comparisons(data: Data) -> Comparison:
                 "3",
                 fmt(t.beta, t.err),
                 f"phi = {t.phi:.3f} fixed, {t.n_points} plaquettes, chi2/dof = {t.chi2_dof:.2g}",
-                _fit_note(_verdict(t.beta, t.err, 3.0, "3"), t.chi2_dof),
+                _fit_note(
+                    _verdict(t.beta, t.err, paper.TANH_BETA.value, paper.TANH_BETA.text),
+                    an.fit_quality(t.chi2_dof, t.n_points - 1),
+                ),
                 t.beta,
                 t.err,
                 3.0,
@@ -553,9 +598,9 @@ def _d_pade(data: Data, facts: dict, floor) -> list[str]:
         f"{fmt(math.degrees(f.phi_max), math.degrees(f.phi_max_err), ' deg')} (paper 2.5, 24 deg)."
     )
     t = pr.table
-    c2p = th.pade_C2(2.5, math.radians(24))
+    c2p = th.pade_C2(paper.C1.value, math.radians(paper.PHI_MAX_DEG.value))
     k = int(np.argmin(t.mu))
-    law = 2.5 * t.mu[k] / (1 + c2p * t.mu[k])
+    law = paper.C1.value * t.mu[k] / (1 + c2p * t.mu[k])
     ratio = t.tan[k] / law
     line += (
         f" At the smallest mu = {t.mu[k]:g} the piles stand at tan phi = "
@@ -589,30 +634,18 @@ def _d_size(data: Data, facts: dict, floor) -> list[str]:
 
 
 def _d_phi1(data: Data, facts: dict, floor) -> list[str]:
-    p1, se = facts.get("phi1"), facts.get("size")
+    p1 = facts.get("phi1")
     if p1 is None:
         return []
     mu1, v = p1
-    if abs(v.value - 0.36) <= 2 * math.hypot(v.err if np.isfinite(v.err) else 0, 0.005):
-        return []
     n = data.largest(mu1).n
-    why = (
-        f"phi at mu = {mu1:g} is {fmt(v.value, v.err)} rad against the paper's 0.36 (N = {n} here)."
-    )
-    if se is not None and se.x > 0 and math.tan(v.value) > math.tan(0.36):
-        ext = math.atan(math.tan(v.value) * (4000 / n) ** (-se.x))
-        n_star = n * (math.tan(v.value) / math.tan(0.36)) ** (1 / se.x)
-        why += (
-            f" Extrapolated with the measured size exponent x = {fmt(se.x, se.err)}, the angle "
-            f"falls to {ext:.3f} rad at N = 4000 and reaches 0.36 at N = {n_star:.3g}: "
-            + (
-                "the size trend alone would close the gap within the paper's sizes"
-                if n_star <= 4000
-                else "the size trend alone would not close the gap at the paper's sizes"
-            )
-            + f", if the exponent measured over N = {min(data.sizes(mu1))}..{n} held that far."
-        )
-    return [why]
+    law = paper.tan_phi(mu1, n)
+    return [
+        f"phi at mu = {mu1:g}, N = {n}: tan phi = {math.tan(v.value):.3f} against the paper's "
+        f"law carried to the same N, {law:.3f} (eq. pade at N = {paper.PADE_N}, "
+        f"{paper.tan_phi(mu1, paper.PADE_N):.3f}, times (N / {paper.PADE_N})^-0.12). The "
+        "0.36 rad the paper quotes with its stress fields names no N, so it is not compared."
+    ]
 
 
 def _d_roughness(data: Data, facts: dict, floor) -> list[str]:

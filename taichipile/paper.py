@@ -1,0 +1,76 @@
+"""The numbers the paper quotes, in one place: value, the text as printed (its precision),
+the system size it refers to and where in the paper it stands.
+
+Hentschel, Jaiswal, Mondal, Procaccia, Zylberg, "The sandpile revisited"
+(``../shared/paper/sandpile-revisited.tex``). A comparison at another N carries the
+paper's law to that N (:func:`tan_phi`), never the bare number.
+
+>>> round(tan_phi(1.0, 3000), 4)  # eq. (pade) at mu = 1, N = 3000
+0.3779
+>>> round(tan_phi(1.0, 1000), 4)  # the same law carried to N = 1000 by N^-0.12
+0.4312
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Quoted:
+    """One number of the paper: ``value``, ``text`` as printed, the ``n`` it is quoted at
+    (None where the paper does not say), and ``source`` (where it is)."""
+
+    value: float
+    text: str
+    source: str
+    n: int | None = None
+
+    @property
+    def precision(self) -> float:
+        """Half a unit of the printed number's last digit ('2.5' -> 0.05, '24' -> 0.5)."""
+        t = self.text.strip().lstrip("~\u2248").rstrip("\u00b0")
+        return 0.5 * 10 ** -len(t.split(".")[1]) if "." in t else 0.5
+
+
+PADE_N = 3000  # fig. tanphi (upper panel): "for a given system size N = 3000"
+C1 = Quoted(2.5, "2.5", "text before eq. (pade): tan phi ~ C1 mu, C1 ~ 2.5", PADE_N)
+PHI_MAX_DEG = Quoted(24.0, "24", "text before eq. (pade): phi_max ~ 24 degrees", PADE_N)
+N_EXPONENT = Quoted(0.12, "0.12", "text after fig. tanphi: tan phi decreases like N^-0.12")
+PHI_STRESS_MU1 = Quoted(
+    0.36, "0.36", "section 'breaking of scaling': mu = 1 and phi ~ 0.36 = pi/8.73 (N not given)"
+)
+PSI_CENTRE = (
+    Quoted(1.64052, "1.64052", "eq. (psifit2): alpha of Psi near the centre"),
+    Quoted(2.77268, "2.77268", "eq. (psifit2): beta"),
+    Quoted(3.872, "3.872", "eq. (psifit2): gamma"),
+)
+TANH_BETA = Quoted(3.0, "3", "eq. (psifit): beta of the tanh closure")
+ROUGHNESS_ALPHA_SMALL_MU = Quoted(0.5, "0.5", "section on roughness: alpha ~ 0.5 at small mu")
+ROUGHNESS_ALPHA_MU1 = Quoted(0.39, "0.39", "section on roughness: alpha ~ 0.39 at mu = 1")
+BASE_PRESSURE_N = 4000  # figs. basep, Nc, muf
+STRESS_ENSEMBLES = {0.01: 718, 0.1: 1123, 1.0: 555}  # realizations, text of fig. psidir
+
+
+def pade_tan(mu: float, c1: float = C1.value, phi_max_deg: float = PHI_MAX_DEG.value) -> float:
+    """Eq. (pade) at N = 3000: tan phi = C1 mu / (1 + C2 mu), C1 / C2 = tan phi_max."""
+    c2 = c1 / math.tan(math.radians(phi_max_deg))
+    return c1 * mu / (1 + c2 * mu)
+
+
+def tan_phi(mu: float, n: float, exponent: float = N_EXPONENT.value) -> float:
+    """The paper's tan(phi) at friction ``mu`` and size ``n``: eq. (pade) at N = 3000
+    carried to ``n`` by its N^-0.12."""
+    return pade_tan(mu) * (n / PADE_N) ** (-exponent)
+
+
+def tan_phi_precision(mu: float, n: float) -> float:
+    """How far :func:`tan_phi` moves within the printed precision of C1, phi_max and the
+    exponent (added in quadrature): the paper's own uncertainty at this mu and n."""
+    base = tan_phi(mu, n)
+    d_c1 = pade_tan(mu, C1.value + C1.precision) - pade_tan(mu)
+    d_pm = pade_tan(mu, phi_max_deg=PHI_MAX_DEG.value + PHI_MAX_DEG.precision) - pade_tan(mu)
+    scale = (n / PADE_N) ** (-N_EXPONENT.value)
+    d_x = tan_phi(mu, n, N_EXPONENT.value + N_EXPONENT.precision) - base
+    return math.sqrt((d_c1 * scale) ** 2 + (d_pm * scale) ** 2 + d_x**2)
