@@ -18,6 +18,7 @@ import numpy as np
 from ensemble_fakes import synthetic_pile
 
 from taichipile import recording as rec
+from taichipile.analysis.basepressure import window_dip
 from taichipile.analysis.synthetic import lattice_triangle
 from taichipile.ensemble import Campaign
 from taichipile.ensemble.index import Index
@@ -87,6 +88,7 @@ def designed_measures(pile):
     prof = np.where(xf <= x_max, shape - dip + 0.01 * rng.normal(size=len(xf)), 0.0)
     m["base_pressure_folded"] = prof
     m["base_pressure"] = np.concatenate([prof[:0:-1], prof])
+    m["dip_window"] = window_dip(xf, prof, x_max)  # the pile's dip, from its profile
     L = 3.0 * np.sqrt(m["grid/roughness_n"])
     m["roughness_L"] = L
     m["roughness_W"] = 0.3 * L ** alpha_of(mu) * (1 + NOISE * rng.normal(size=len(L)))

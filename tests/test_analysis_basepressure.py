@@ -173,22 +173,41 @@ def _bp(per_pile, x_max=20.0):
     )
 
 
-def test_dip_depth_against_its_error_bar():
-    # folded profiles (centre, 4, 8, 12) of three piles
-    piles = [p[:0:-1] + p for p in ([1.0, 1.2, 1.0], [1.2, 1.1, 1.2], [0.8, 1.0, 0.8])]
-    dip = _bp(piles).dip()
-    centre = np.array([1.0, 1.2, 0.8])
-    peak = np.array([1.2, 1.1, 1.0])  # at x = 4 (x = 8 > x_max / 2 is outside the search)
-    assert dip.depth == pytest.approx(peak.mean() - centre.mean())
-    se = lambda v: v.std(ddof=1) / np.sqrt(3)  # noqa: E731
-    assert dip.err == pytest.approx(np.hypot(se(peak), se(centre)))
+def test_dip_is_paired_per_pile_at_a_window_fixed_in_advance():
+    # folded profiles (centre, 4, 8, 12) of three piles; x_max = 40: window 2..10
+    piles = [
+        p[:0:-1] + p for p in ([1.0, 1.2, 1.0, 0.5], [1.2, 1.1, 1.2, 0.5], [0.8, 1.0, 0.8, 3.0])
+    ]
+    dip = _bp(piles, x_max=40.0).dip()
+    per_pile = np.array([1.1 - 1.0, 1.15 - 1.2, 0.9 - 0.8])  # the x = 12 cell is outside
+    assert dip.depth == pytest.approx(per_pile.mean())
+    assert dip.err == pytest.approx(per_pile.std(ddof=1) / np.sqrt(3))
     assert dip.significance == pytest.approx(dip.depth / dip.err)
-    assert dip.x_peak == 4.0 and not dip.seen()
-    # one pile: the error bar comes from the two sides, none at the centre
-    one = _bp([[0.9, 1.3, 1.0, 1.1, 0.9]]).dip()
-    assert one.depth == pytest.approx(0.2) and np.isnan(one.err)
+    assert dip.centre == pytest.approx(1.0) and dip.peak == pytest.approx(1.0 + dip.depth)
+    assert dip.x_peak == pytest.approx(0.15 * 40) and not dip.seen()
+    # one pile: a depth, but no error bar (one pile is one sample)
+    one = _bp([[0.9, 1.3, 1.0, 1.1, 0.9]], x_max=40.0).dip()
+    assert one.depth == pytest.approx((1.2 + 0.9) / 2 - 1.0) and np.isnan(one.err)
+    assert not one.seen()
     _, pf, ef = _bp([[0.9, 1.3, 1.0, 1.1, 0.9]]).folded()
     assert pf.tolist() == pytest.approx([1.0, 1.2, 0.9]) and ef[1] == pytest.approx(0.1)
+
+
+def test_dip_of_flat_noisy_profiles_is_unbiased():
+    """Flat profiles plus independent noise have no dip: over many small ensembles the
+    fixed window reads none on average, while the largest-cell statistic it replaced
+    reads a positive one (the maximum of noisy cells)."""
+    rng = np.random.default_rng(5)
+    fixed, largest = [], []
+    for _ in range(300):  # ensembles of 8 piles, cells -24..24, x_max = 40
+        bp = _bp(1.0 + rng.normal(scale=0.1, size=(8, 13)), x_max=40.0)
+        fixed.append(bp.dip().depth)
+        xf, pf, _ = bp.folded()
+        largest.append(pf[(xf > 0) & (xf <= 20)].max() - pf[0])
+    fixed, largest = np.array(fixed), np.array(largest)
+    se = lambda v: v.std(ddof=1) / np.sqrt(len(v))  # noqa: E731
+    assert abs(fixed.mean()) < 3 * se(fixed)
+    assert largest.mean() > 5 * se(largest)
 
 
 def _floor_pile(profile, n, mu, seed):

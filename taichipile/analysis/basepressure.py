@@ -43,10 +43,14 @@ Definitions
 * **Folded profile** (for the dip): each pile's profile mirror-averaged,
   ``(p_k + p_-k) / 2``; error bar = standard error over piles, and for a single pile
   the two-sample error ``|p_k - p_-k| / 2`` (NaN at the centre cell).
-* **Dip**: centre ``p_0`` against the peak ``max_{1 <= k, k cell <= x_max / 2}`` of the
-  folded profile: depth = peak - centre, error = both error bars in quadrature,
-  significance = depth / error. The maximum of noisy values is biased upwards;
-  compare significances, not bare depths.
+* **Dip**: per pile, the mean of its folded profile over the cells centred in a window
+  fixed in advance, ``DIP_WINDOW`` = 0.05 to 0.25 x_max (the inner quarter of the
+  half-base, where the paper's dipped profiles have their maxima; at least the first
+  cell beside the centre),
+  minus its centre cell; depth = the mean of that over piles, error = its standard error
+  over piles (the centre and the window of one pile move together: the pairing keeps
+  their covariance), significance = depth / error. A fixed window has no maximum to bias
+  the depth upwards. One pile has no error bar (NaN).
 """
 
 from __future__ import annotations
@@ -68,9 +72,10 @@ GRAINS = ("all", "small", "large")
 
 @dataclass(frozen=True)
 class Dip:
-    """The base-pressure dip: ``depth`` = peak - centre of the folded profile (in units of
-    M g / (2 x_max)), its ``err`` and ``significance`` = depth / err; ``x_peak`` is where
-    the peak is [lambda]."""
+    """The base-pressure dip: ``depth`` = window mean - centre of the folded profile, per
+    pile, averaged over piles (in units of M g / (2 x_max)); ``err`` its standard error
+    over piles, ``significance`` = depth / err; ``centre`` and ``peak`` the mean centre
+    and window values; ``x_peak`` the window's middle [lambda]."""
 
     depth: float
     err: float
@@ -132,29 +137,54 @@ class BasePressure:
             warnings.simplefilter("ignore", RuntimeWarning)
             return self.x[c:], np.nanmean(sym, axis=0), err
 
+    def folded_per_pile(self) -> np.ndarray:
+        """(n, K + 1) each pile's mirror-averaged profile on the cells x >= 0."""
+        c = len(self.x) // 2
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a cell missing on both sides
+            return np.nanmean(np.stack([self.per_pile[:, c:], self.per_pile[:, c::-1]]), axis=0)
+
     def dip(self) -> Dip:
         """The dip under the apex against its error bar (see the module docstring)."""
-        xf, pf, ef = self.folded()
-        return folded_dip(xf, pf, ef, float(np.mean(self.x_max)))
+        xf = self.x[len(self.x) // 2 :]
+        sym = self.folded_per_pile()
+        depths = np.array([window_dip(xf, row, xm) for row, xm in zip(sym, self.x_max)])
+        return paired_dip(depths, sym[:, 0], float(np.mean(self.x_max)))
 
 
-def folded_dip(x: np.ndarray, p: np.ndarray, err: np.ndarray, x_max: float) -> Dip:
-    """The dip of a folded profile (``x`` >= 0 cell centres, ``p`` pressure, ``err`` its
-    error bars; NaN cells are missing): the peak over 0 < x <= x_max / 2 minus the centre,
-    the two error bars in quadrature."""
-    inner = (x > 0) & (x <= 0.5 * x_max) & np.isfinite(p)
+DIP_WINDOW = (0.05, 0.25)  # fractions of x_max, fixed in advance
+
+
+def window_dip(x: np.ndarray, p: np.ndarray, x_max: float) -> float:
+    """One folded profile's dip (``x`` >= 0 cell centres from 0, ``p`` its pressure; NaN
+    cells are missing): the mean over the cells centred in DIP_WINDOW x ``x_max`` (on a
+    pile too narrow for that, the first cell beside the centre) minus the centre cell."""
+    lo, hi = DIP_WINDOW
+    first = x[1] if len(x) > 1 else np.inf
+    inner = (x > 0) & (x >= min(lo * x_max, first)) & (x <= max(hi * x_max, first))
+    inner &= np.isfinite(p)
     if not inner.any() or not np.isfinite(p[0]):
-        return Dip(np.nan, np.nan, np.nan, float(p[0]), np.nan, np.nan)
-    k = int(np.nonzero(inner)[0][np.argmax(p[inner])])
-    depth = float(p[k] - p[0])
-    e = float(np.hypot(err[k], err[0]))
+        return float("nan")
+    return float(np.mean(p[inner]) - p[0])
+
+
+def paired_dip(depths: np.ndarray, centres: np.ndarray, x_max: float) -> Dip:
+    """The ensemble dip from per-pile window dips and centre values: their means, and the
+    depth's standard error over piles (NaN for fewer than two)."""
+    d = np.asarray(depths, float)
+    d = d[np.isfinite(d)]
+    centre = float(np.nanmean(centres)) if np.isfinite(centres).any() else float("nan")
+    if len(d) == 0:
+        return Dip(np.nan, np.nan, np.nan, centre, np.nan, np.nan)
+    depth = float(d.mean())
+    err = float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) >= 2 else float("nan")
     return Dip(
         depth=depth,
-        err=e,
-        significance=depth / e if e > 0 else np.nan,
-        centre=float(p[0]),
-        peak=float(p[k]),
-        x_peak=float(x[k]),
+        err=err,
+        significance=depth / err if err > 0 else float("nan"),
+        centre=centre,
+        peak=centre + depth,
+        x_peak=0.5 * sum(DIP_WINDOW) * x_max,
     )
 
 

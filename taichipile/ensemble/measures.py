@@ -36,7 +36,10 @@ What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y
   floor grains of the pile proper per cell (mean of the two mirror cells); scalar
   ``centre_small``: the fraction of the centre cell's floor grains that are small (NaN
   when it holds none); ``floor_size_bias``: ``an.floor_size_bias`` (small floor grains'
-  mean footprint pressure over the large ones', off the centre cell);
+  mean footprint pressure over the large ones', off the centre cell); ``dip_window``,
+  ``dip_window_cellsum``, ``dip_window_small``: the pile's own dip of each folded
+  profile (``an.basepressure.window_dip``: the mean over the fixed window 0.05-0.25 x_max
+  minus the centre), whose mean and standard error over piles are the ensemble dip;
 * ``stress`` (ny, ncol, 4): ``an.plaquette_stress`` on the floor-anchored grid
   (``grid/stress_x`` column centres, ``grid/stress_y`` row centres above the floor), in
   the paper's frame, components (s_xx, s_xz, s_zx, s_zz), with covariances;
@@ -59,11 +62,12 @@ import math
 import numpy as np
 
 from .. import analysis as an
+from ..analysis.basepressure import window_dip
 from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
 
-MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-5"
+MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-6"
 BASE_CELL = 4.0  # an.base_pressure's default cell
 PLAQUETTE = an.SIDE  # 2.4
 SCALARS = (
@@ -171,6 +175,10 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
     if counts[K] > 0:
         centre_small = float(bs.counts[0, len(bs.x) // 2] / counts[K]) if bs is not None else 0.0
 
+    x_folded = BASE_CELL * np.arange(0, K + 1, dtype=float)
+    cellsum_folded = fold(on_grid(bp_sum.per_pile[0]))
+    x_max = float(bp.x_max[0])
+
     # plaquette stress on the fixed floor-anchored grid, paper frame
     grid = stress_grid(p)
     need = an.Grid.covering(pile, PLAQUETTE)
@@ -215,11 +223,14 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
         "n": float(pile.n),
         "centre_small": centre_small,
         "floor_size_bias": an.floor_size_bias(pile),
+        "dip_window": window_dip(x_folded, base_folded, x_max),
+        "dip_window_cellsum": window_dip(x_folded, cellsum_folded, x_max),
+        "dip_window_small": window_dip(x_folded, small_folded, x_max),
         "base_pressure": base,
         "grid/base_x": BASE_CELL * np.arange(-K, K + 1, dtype=float),
         "base_pressure_folded": base_folded,
-        "grid/base_x_folded": BASE_CELL * np.arange(0, K + 1, dtype=float),
-        "base_pressure_cellsum_folded": fold(on_grid(bp_sum.per_pile[0])),
+        "grid/base_x_folded": x_folded,
+        "base_pressure_cellsum_folded": cellsum_folded,
         "floor_counts_folded": fold(counts),
         "base_pressure_small_folded": small_folded,
         "stress": sigma,

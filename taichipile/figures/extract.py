@@ -40,7 +40,7 @@ import numpy as np
 from .. import analysis as an
 from .. import theory as th
 from ..analysis._util import weighted_linear_fit
-from ..analysis.basepressure import folded_dip
+from ..analysis.basepressure import DIP_WINDOW
 from ..ensemble.aggregate import PointSummary, Summary
 
 #: growth states with fewer grains are left out of the roughness fits (too few surface
@@ -412,10 +412,10 @@ def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:
 
 # --------------------------------------------------------------------------- base pressure
 def dip(point: Point, method: str = "footprint") -> an.Dip:
-    """The dip of the folded ensemble profile, exactly as ``an.BasePressure.dip``: depth =
-    peak over 0 < x <= x_max/2 minus the centre, error bars in quadrature. ``method``:
-    the pressure of ``an.base_pressure`` ('cell_sum' for the comparison, 'small' for the
-    size-matched profile of the small floor grains)."""
+    """The ensemble dip, exactly as ``an.BasePressure.dip``: the mean over piles of each
+    pile's window dip (0.05-0.25 x_max minus the centre) and its standard error over piles.
+    ``method``: the pressure of ``an.base_pressure`` ('cell_sum' for the comparison,
+    'small' for the size-matched profile of the small floor grains)."""
     key = ("dip", method)
     if key in point.cache:
         return point.cache[key]
@@ -428,7 +428,21 @@ def _dip(point: Point, method: str) -> an.Dip:
         bp = point.summary.base_pressure(folded=True, method=method)
     except KeyError:
         raise Unavailable(f"the summary of {point.label()} has no {method} profile") from None
-    return folded_dip(bp["x"], bp["p"], bp["err"], float(point.summary.mean("x_max")))
+    name = {"footprint": "dip_window", "cell_sum": "dip_window_cellsum"}.get(
+        method, f"dip_window_{method}"
+    )
+    s = point.summary
+    try:
+        depth, err, count = float(s.mean(name)), float(s.sem(name)), int(s.count(name))
+    except KeyError:
+        raise Unavailable(f"the summary of {point.label()} has no {name}") from None
+    if count < 2:
+        err = float("nan")
+    centre = float(bp["p"][0])
+    x_mid = 0.5 * sum(DIP_WINDOW) * float(s.mean("x_max"))
+    return an.Dip(
+        depth, err, depth / err if err > 0 else float("nan"), centre, centre + depth, x_mid
+    )
 
 
 @dataclass(frozen=True, eq=False)

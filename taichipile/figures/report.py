@@ -367,8 +367,9 @@ def comparisons(data: Data) -> Comparison:
                     f"base-pressure dip at mu = {mu:g}, N = {n}",
                     _paper_dip(mu, n),
                     meas,
-                    f"peak - centre of the folded profile [M g/(2 x_max)], peak at x = "
-                    f"{d.x_peak:.3g}; {data.standard[(mu, n)].n_piles} piles",
+                    f"per pile: mean of 0.05-0.25 x_max minus the centre [M g/(2 x_max)], "
+                    f"window around x = {d.x_peak:.3g}; mean and standard error over "
+                    f"{data.standard[(mu, n)].n_piles} piles",
                     ("dip seen" if seen else "no significant dip"),
                     d.depth,
                     d.err,
@@ -534,7 +535,7 @@ def _floor_row(rows: list[Row], facts: dict, data: Data, point: ex.Point, where:
                 f"size-matched dip at {where} (small floor grains only)",
                 "-",
                 _dip_text(dm),
-                f"footprint pressure of the small floor grains; peak at x = {dm.x_peak:.3g}; "
+                f"footprint pressure of the small floor grains; window around x = {dm.x_peak:.3g}; "
                 f"the centre grain is small in {100 * fc.centre_small:.0f}% of the piles",
                 "dip seen" if dm.seen(ex.DIP_THRESHOLD) else "no significant dip",
                 dm.depth,
