@@ -261,3 +261,16 @@ def test_psi_curves_and_fits_run_on_an_ensemble(ensemble):
     assert np.isfinite([fit.alpha, fit.alpha_err]).all()
     s = an.scaled_curves(f, "xz", heights=[f.z[0]])
     assert s.row[0] == 0
+
+
+def test_bulk_and_bottom_rows_apart():
+    """Fits of the bulk leave the floor row out; the bottom function is that row alone."""
+    from taichipile.analysis.stress import Curves
+
+    S = np.tile(np.linspace(0, 1, 5), (3, 1))
+    value = np.array([[0.2] * 5, [0.8] * 5, [0.7] * 5])  # row 0 (floor) at 0.2
+    c = Curves("psi", np.array([9.0, 6.0, 3.0]), np.array([0, 1, 2]), S, value, 0 * S + 0.01, 4)
+    bulk, bottom = c.bulk(1), c.bottom(1)
+    assert bulk.row.tolist() == [1, 2] and bottom.row.tolist() == [0]
+    assert np.all(bulk.points()[1] >= 0.7) and np.all(bottom.points()[1] == 0.2)
+    assert len(bulk.points()[0]) + len(bottom.points()[0]) == len(c.points()[0])

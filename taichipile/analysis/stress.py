@@ -480,6 +480,34 @@ class Curves:
     err: np.ndarray
     n_piles: int
 
+    def bulk(self, bottom_rows: int = 1) -> Curves:
+        """These curves without the ``bottom_rows`` plaquette rows next to the floor (row
+        indices below it): the floor row carries the bottom function (Psi ~ 0.2-0.3), not
+        the bulk's, and its small error bars would dominate any pooled fit."""
+        keep = self.row >= bottom_rows
+        return Curves(
+            self.name,
+            self.z[keep],
+            self.row[keep],
+            self.S[keep],
+            self.value[keep],
+            self.err[keep],
+            self.n_piles,
+        )
+
+    def bottom(self, bottom_rows: int = 1) -> Curves:
+        """Only the ``bottom_rows`` rows next to the floor (the bottom function)."""
+        keep = self.row < bottom_rows
+        return Curves(
+            self.name,
+            self.z[keep],
+            self.row[keep],
+            self.S[keep],
+            self.value[keep],
+            self.err[keep],
+            self.n_piles,
+        )
+
     def points(self, s_min: float = 0.0, s_max: float = np.inf):
         """Pooled finite (S, value, err) with s_min <= S <= s_max."""
         S, v, e = self.S.ravel(), self.value.ravel(), self.err.ravel()

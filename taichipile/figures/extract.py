@@ -50,6 +50,7 @@ ROUGHNESS_MIN_N = 50
 DIP_THRESHOLD = 2.0
 #: the rows along the floor whose Psi maximum is read for S_m (0 = next to the floor)
 S_M_ROWS = (0, 1, 2)
+BOTTOM_ROWS = 1  # plaquette rows next to the floor kept out of the bulk's fits
 
 
 class Unavailable(ValueError):
@@ -652,9 +653,10 @@ class PsiAnalysis:
     series: an.SeriesFit | None
     s_m: dict[int, an.PsiMaximum]
     collapse: an.Collapse | None
-    surface: Value | None  # mean folded Psi over 0.8 < S <= 1 (rows z >= 2 plaquettes)
-    points: tuple[np.ndarray, np.ndarray, np.ndarray]  # folded (S, Psi, err), S > 0
+    surface: Value | None  # mean folded Psi over 0.8 < S <= 1 (bulk rows, z >= 2 plaquettes)
+    points: tuple[np.ndarray, np.ndarray, np.ndarray]  # bulk folded (S, Psi, err), S > 0
     why: dict[str, str]
+    bottom: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # the floor row's
 
 
 def psi_analysis(point: Point, s_max_series: float = 0.6) -> PsiAnalysis:
@@ -669,7 +671,10 @@ def _psi_analysis(point: Point, s_max_series: float) -> PsiAnalysis:
     folded = stress_field(point, folded=True)
     why: dict[str, str] = {}
     tanh = series = coll = surface = None
-    curves = an.psi_curves(folded)
+    # the bulk without the floor row (the bottom function, read on its own below)
+    all_rows = an.psi_curves(folded)
+    curves = all_rows.bulk(BOTTOM_ROWS)
+    bottom = all_rows.bottom(BOTTOM_ROWS).points(s_min=1e-12, s_max=1.0)
     S, v, e = curves.points(s_min=1e-12, s_max=1.0)
     good = np.isfinite(e) & (e > 0)
     if good.sum() >= 4:  # fit the plaquettes with an error bar (weighted)
@@ -706,7 +711,7 @@ def _psi_analysis(point: Point, s_max_series: float) -> PsiAnalysis:
         surface = Value(mean, err, point.label(), point.n_piles)
     else:
         why["surface"] = f"{int(near.sum())} plaquettes with 0.8 < S <= 1"
-    return PsiAnalysis(point, folded.phi, tanh, series, s_m, coll, surface, (S, v, e), why)
+    return PsiAnalysis(point, folded.phi, tanh, series, s_m, coll, surface, (S, v, e), why, bottom)
 
 
 def area_per_grain(point: Point) -> float:
