@@ -39,16 +39,45 @@ def test_a_weak_floor_contact_limits_the_chain():
     assert an.chain_threshold(pile, top_depth=0.5).value == pytest.approx(2.5)
 
 
-def test_bifurcations_and_their_length():
-    # a star: C has strong contacts to A, E and D, and D-E is strong too
-    pile = network([5, 4, 6, 4, 4], [5, 6])
-    ct = an.chain_threshold(pile, top_depth=0.5)
-    assert ct.value == pytest.approx(4.0)
+def _split(branch_forces, trunk=4.0, background=0.5):
+    """A chain T -> M that splits at M into M -> L and M -> R, in a weak background of
+    grains W beside M (contacts M-W at the same heights carry ``background``)."""
+    x = np.array(
+        [[0, 7.0], [0, 5.0], [-1.2, 3.4], [1.2, 3.4], [-1.2, 1.0], [1.2, 1.0]]
+        + [[-2.4, 5.0], [2.4, 5.0], [-2.4, 3.4], [2.4, 3.4]]
+    )
+    pairs = [(0, 1), (1, 2), (1, 3), (2, 4), (3, 5), (1, 6), (1, 7), (2, 8), (3, 9)]
+    mags = [trunk, *branch_forces, *branch_forces, *[background] * 4]
+    f = np.column_stack([np.zeros(len(pairs)), -np.asarray(mags, float)])
+    n = len(x)
+    contacts = syn._contacts(x, np.ones(n), pairs, f)
+    floor = syn._floor(x, np.ones(n), [4, 5], np.array([[0, 2.0], [0, 2.0]]))
+    return syn.make_pile(x, 1.0, 1.0, contacts, floor, n=n, g=1.0)
+
+
+def test_a_bifurcation_is_a_chain_splitting():
+    split = _split((2.0, 2.0))
+    assert an.bifurcations(split).tolist() == [False, True] + [False] * 8  # M only
+    # one branch as weak as the background: the chain bends, it does not split
+    assert not an.bifurcations(_split((2.0, 0.5))).any()
+    # the chain contacts are those above their band's mean (trunk and branches)
+    assert an.chain_contacts(split)[:5].all() and not an.chain_contacts(split)[5:].any()
+
+
+def test_bifurcations_are_rare_on_a_grown_pile():
+    """Most grains of a grown pile have three contacts in the spanning network; few of
+    them are chain splits (on a perfect lattice, by contrast, every grain splits its load
+    in two: a lattice transmits along two directions, not in chains)."""
+    from pathlib import Path
+
+    import taichipile as tp
+
+    pile = tp.load(Path(__file__).resolve().parents[1] / "recordings" / "reference_n300_mu1.h5")
+    ct = an.chain_threshold(pile)
     degree = np.bincount(np.r_[pile.contacts.i[ct.strong], pile.contacts.j[ct.strong]])
-    assert degree.tolist() == [1, 1, 3, 3, 2]
-    assert ct.n_bifurcations == 2  # C and D
-    assert ct.area == pytest.approx(5.0 * 2 + 0.5 * 5.0 * 2)  # hull of the centres
-    assert ct.density == pytest.approx(2 / 15)
+    assert ct.n_bifurcations == an.bifurcations(pile).sum()
+    assert 0 < ct.n_bifurcations < 0.5 * np.sum(degree >= 3)
+    assert ct.density == pytest.approx(ct.n_bifurcations / ct.area)
     assert ct.xi_b == pytest.approx(1 / (ct.density * 1.0))
 
 

@@ -22,7 +22,7 @@ from .basepressure import (
     critical_size,
     floor_size_bias,
 )
-from .chains import ChainThreshold, chain_threshold, spans
+from .chains import ChainThreshold, bifurcations, chain_contacts, chain_threshold, spans
 from .fits import REJECT_P, FitQuality, fit_quality
 from .repose import (
     PadeFit,
@@ -72,6 +72,8 @@ from .stress import (
 )
 
 __all__ = [
+    "bifurcations",
+    "chain_contacts",
     "FitQuality",
     "REJECT_P",
     "fit_quality",

@@ -15,9 +15,14 @@ Definitions
   bottleneck (maximin) force of the best floor-to-top path; it is found by bisection on
   the sorted forces. In units of m g it is of order the weight carried just below the
   apex, since every spanning chain passes there.
-* **Bifurcation point**: a grain with at least 3 strong grain-grain contacts (the floor
-  is a boundary, not a branch). Density ``n`` = bifurcation points per unit area of the
-  pile (the convex hull of the pile proper's centres), and
+* **Bifurcation point**: a grain where a force chain splits on its way down: it has at
+  least one *chain* contact with a grain above it and at least two with grains below it
+  (the floor is a boundary, not a branch). A chain contact carries more than the mean
+  force of the contacts at its height (contact midpoints in bands ``CHAIN_BAND`` thick):
+  forces grow with depth, so "strong" is relative to the local load, and a grain merely
+  touching three loaded neighbours is not a split (with the spanning threshold alone,
+  most grains of a grown pile had three strong contacts). Density ``n`` = bifurcation
+  points per unit area of the pile (the convex hull of the pile proper's centres), and
   ``xi_b = 1 / (n lambda)`` with lambda the small radius (section "New Length Scales").
 """
 
@@ -84,6 +89,39 @@ def _spans(n, ci, cj, fc, fi, ff, top, threshold) -> bool:
     return bool(lab[floor_node] == lab[top_node])
 
 
+CHAIN_BAND = 4.0  # [lambda]: height bands for the local mean contact force
+
+
+def chain_contacts(pile: Pile, forces: np.ndarray | None = None) -> np.ndarray:
+    """(K,) bool: contacts carrying more than the mean force of the contacts whose
+    midpoints lie in the same height band (``CHAIN_BAND`` thick)."""
+    c = pile.contacts
+    if len(c) == 0:
+        return np.zeros(0, bool)
+    f = np.linalg.norm(c.force, axis=1) if forces is None else np.asarray(forces, float)
+    band = np.floor(0.5 * (pile.x[c.i, 1] + pile.x[c.j, 1]) / CHAIN_BAND).astype(np.int64)
+    band -= band.min()
+    total = np.bincount(band, weights=f)
+    count = np.bincount(band)
+    return f > (total / np.maximum(count, 1))[band]
+
+
+def bifurcations(pile: Pile, forces: np.ndarray | None = None) -> np.ndarray:
+    """(N,) bool: grains where a chain splits going down (one chain contact or more with
+    a grain above, two or more with grains below; see the module docstring)."""
+    c = pile.contacts
+    chain = chain_contacts(pile, forces)
+    up = np.zeros(pile.n, np.int64)
+    down = np.zeros(pile.n, np.int64)
+    i, j = c.i[chain], c.j[chain]
+    j_above = pile.x[j, 1] > pile.x[i, 1]
+    np.add.at(up, i[j_above], 1)  # i's partner j is above it
+    np.add.at(down, j[j_above], 1)  # ... and i is below j
+    np.add.at(down, i[~j_above], 1)
+    np.add.at(up, j[~j_above], 1)
+    return (up >= 1) & (down >= 2)
+
+
 def chain_threshold(pile: Pile, top_depth: float | None = None) -> ChainThreshold:
     """The largest force threshold at which the strong network spans the pile.
 
@@ -116,8 +154,7 @@ def chain_threshold(pile: Pile, top_depth: float | None = None) -> ChainThreshol
             hi = mid - 1
     f_star = float(levels[lo])
     strong = fc >= f_star
-    degree = np.bincount(np.concatenate([c.i[strong], c.j[strong]]), minlength=pile.n)
-    n_bif = int(np.sum(degree >= 3))
+    n_bif = int(bifurcations(pile, fc).sum())
     pts = pile.x[keep]
     try:
         area = float(ConvexHull(pts).volume) if len(pts) >= 3 else 0.0
