@@ -250,6 +250,19 @@ def test_psi_maximum_of_a_known_profile(ensemble):
     g = dataclasses.replace(f, psi=np.where(S >= 0, bump, -bump), coverage=np.ones_like(S))
     m = an.psi_maximum(g, row=0)
     assert m.S_m == pytest.approx(0.7, abs=1e-9) and m.psi_max == pytest.approx(0.5)
+    # its error from the points' error bars: a Monte Carlo of the same three points agrees
+    e = np.full_like(S, 0.0005)  # small enough for first-order propagation
+    g = dataclasses.replace(g, psi_err=e)
+    m = an.psi_maximum(g, row=0)
+    c = g.grid.nx
+    Sr, vr = g.S[0, c:], g.psi[0, c:]
+    k = int(np.nanargmax(np.where(Sr > 0, vr, np.nan)))
+    rng = np.random.default_rng(1)
+    draws = vr[k - 1 : k + 2] + rng.normal(scale=0.0005, size=(4000, 3))
+    shift = 0.5 * (draws[:, 0] - draws[:, 2]) / (draws[:, 0] - 2 * draws[:, 1] + draws[:, 2])
+    dS = float(np.median(np.diff(Sr[Sr > 0])))
+    assert m.err == pytest.approx(np.std(shift * dS), rel=0.15)
+    assert m.resolution == pytest.approx(0.5 * dS)
 
 
 def test_psi_curves_and_fits_run_on_an_ensemble(ensemble):

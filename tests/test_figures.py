@@ -330,3 +330,17 @@ def test_verdicts_compare_at_the_measured_n_and_reject_failed_fits(synthetic):
 
     direct = th.fit_pade(pr.table.mu, pr.table.tan, pr.table.tan_err)
     assert pr.fit.C1_err == pytest.approx(direct.C1_err)
+
+
+@pytest.mark.parametrize("scale", tf.scale_names())
+def test_sizes_never_share_seeds(scale):
+    """A pile of N with seed s is the first part of the pile of 2N with seed s: an N sweep
+    on shared seeds would be correlated, so every scale gives each N its own seeds."""
+    seeds_of: dict[int, set[int]] = {}
+    for t in tf.campaign(scale).tasks():
+        seeds_of.setdefault(t.params.growth.n, set()).add(t.params.growth.seed)
+    sizes = sorted(seeds_of)
+    for a in sizes:
+        for b in sizes:
+            if a < b:
+                assert not seeds_of[a] & seeds_of[b], (scale, a, b)

@@ -733,13 +733,16 @@ def fit_psi_series(data, s_max: float = 0.6) -> SeriesFit:
 
 @dataclass(frozen=True)
 class PsiMaximum:
-    """Where Psi(S, z) peaks along one row: ``S_m`` with ``err`` (half the S spacing, or
-    the parabola's position error when larger), ``psi_max`` the peak value, ``z``."""
+    """Where Psi(S, z) peaks along one row: ``S_m``; ``err`` its statistical error (the
+    error bars of the three points the parabola goes through, over independent piles,
+    propagated to its vertex; NaN without error bars or without a parabola);
+    ``resolution`` half the S spacing; ``psi_max`` the peak value; ``z``."""
 
     S_m: float
     err: float
     psi_max: float
     z: float
+    resolution: float = float("nan")
 
 
 def psi_maximum(field: StressField, row: int = 0, min_coverage: float = 0.5) -> PsiMaximum:
@@ -755,15 +758,34 @@ def psi_maximum(field: StressField, row: int = 0, min_coverage: float = 0.5) -> 
     idx = np.nonzero(ok)[0]
     k = idx[int(np.argmax(v[idx]))]
     dS = float(np.median(np.diff(S[idx])))
-    Sm, pm = float(S[k]), float(v[k])
+    Sm, pm, err = float(S[k]), float(v[k]), float("nan")
     if k - 1 in idx and k + 1 in idx:
-        y0, y1, y2 = v[k - 1], v[k], v[k + 1]
-        den = y0 - 2 * y1 + y2
-        if den < 0:
-            shift = 0.5 * (y0 - y2) / den
-            Sm = float(S[k] + shift * dS)
-            pm = float(y1 - 0.25 * (y0 - y2) * shift)
-    return PsiMaximum(S_m=Sm, err=0.5 * dS, psi_max=pm, z=float(f.z[row]))
+        y = v[k - 1 : k + 2]
+        if y[0] - 2 * y[1] + y[2] < 0:
+            Sm = float(S[k] + _vertex_shift(y) * dS)
+            pm = float(y[1] - 0.25 * (y[0] - y[2]) * _vertex_shift(y))
+            e = f.psi_err[row, c:][k - 1 : k + 2]
+            if np.all(np.isfinite(e)):
+                err = _vertex_error(y, e) * dS
+    return PsiMaximum(S_m=Sm, err=err, psi_max=pm, z=float(f.z[row]), resolution=0.5 * dS)
+
+
+def _vertex_shift(y: np.ndarray) -> float:
+    """Vertex of the parabola through (-1, y0), (0, y1), (1, y2), in units of the step."""
+    return float(0.5 * (y[0] - y[2]) / (y[0] - 2 * y[1] + y[2]))
+
+
+def _vertex_error(y: np.ndarray, e: np.ndarray) -> float:
+    """The vertex's standard error from independent errors ``e`` of the three values
+    (first-order propagation, derivatives by central differences)."""
+    grad = np.empty(3)
+    for q in range(3):
+        h = 1e-6 * max(abs(y[q]), 1e-3)
+        up, dn = y.copy(), y.copy()
+        up[q] += h
+        dn[q] -= h
+        grad[q] = (_vertex_shift(up) - _vertex_shift(dn)) / (2 * h)
+    return float(np.sqrt(np.sum((grad * e) ** 2)))
 
 
 __all__ = [

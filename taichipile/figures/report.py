@@ -9,6 +9,7 @@ the two differ by less than twice the combined uncertainty.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -295,6 +296,12 @@ def comparisons(data: Data) -> Comparison:
     # S_m
     if pa is not None and pa.s_m:
         pt1 = pa.point
+        # the statistical error over piles; half the S spacing only where there is none
+        s_m = {
+            r: m if np.isfinite(m.err) else dataclasses.replace(m, err=m.resolution)
+            for r, m in pa.s_m.items()
+        }
+        pa = dataclasses.replace(pa, s_m=s_m)
         m0 = pa.s_m.get(0) or next(iter(pa.s_m.values()))
         row0 = 0 if 0 in pa.s_m else next(iter(pa.s_m))
         sm_th = th.S_m(pt1.n, pa.phi)

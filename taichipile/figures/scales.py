@@ -14,6 +14,11 @@ mu_f study reuses the plain mu = 1 point for mu_f = 2 mu = 2).
 
 The figures do not depend on these exact grids: :mod:`.extract` finds the mu sweep, the N
 sweeps, the mu_f study and the single piles in whatever summary it is given.
+
+Seeds are disjoint between sizes: the seeds of size N start at ``N * SEED_STRIDE``
+(:func:`campaign_dict` splits each grid by N). A pile of N = 500 with seed s is exactly the
+first half of the pile of N = 1000 with seed s, so shared seeds would correlate the points
+of an N sweep and understate the error of every exponent fitted against N.
 """
 
 from __future__ import annotations
@@ -80,11 +85,28 @@ def scale_names() -> tuple[str, ...]:
     return tuple(SCALES)
 
 
+SEED_STRIDE = 1000  # seeds of size N: N * SEED_STRIDE, N * SEED_STRIDE + 1, ...
+
+
+def _split_by_n(grid: dict[str, Any]) -> list[dict[str, Any]]:
+    """One grid per N, each with its own seed range (see the module docstring)."""
+    out = []
+    for n in grid["n"]:
+        g = copy.deepcopy(grid)
+        g["n"] = [n]
+        g["seed_start"] = int(n) * SEED_STRIDE
+        out.append(g)
+    return out
+
+
 def campaign_dict(scale: str) -> dict[str, Any]:
-    """The campaign of a scale as the dict Campaign.from_dict takes (a copy)."""
+    """The campaign of a scale as the dict Campaign.from_dict takes (a copy), every grid
+    split by N onto disjoint seeds."""
     if scale not in SCALES:
         raise ValueError(f"unknown scale {scale!r}; scales: {', '.join(SCALES)}")
-    return copy.deepcopy(SCALES[scale])
+    d = copy.deepcopy(SCALES[scale])
+    d["grid"] = [g for grid in d["grid"] for g in _split_by_n(grid)]
+    return d
 
 
 def campaign(scale: str) -> Campaign:
