@@ -103,6 +103,22 @@ def _states(pile: Pile):
         yield pile.n, lambda: pile.x
 
 
+ALPHA_MIN_N = 50  # states with fewer grains are too small for a surface width
+
+
+def alpha_of_states(n: np.ndarray, L: np.ndarray, W: np.ndarray, min_n: int = ALPHA_MIN_N) -> float:
+    """One pile's roughness exponent: the slope of log W against log L over its growth
+    states with at least ``min_n`` grains (unweighted: one pile has no error bars); NaN
+    with fewer than MIN_SIZES usable states. The mean and standard error of this over
+    piles is the ensemble's alpha with an error from independent samples (the states of
+    one pile grow from each other and are not)."""
+    n, L, W = (np.asarray(a, float) for a in (n, L, W))
+    ok = np.isfinite(L) & np.isfinite(W) & (L > 0) & (W > 0) & (n >= min_n)
+    if ok.sum() < MIN_SIZES:
+        return float("nan")
+    return float(np.polyfit(np.log(L[ok]), np.log(W[ok]), 1)[0])
+
+
 def roughness(piles: Pile | Iterable[Pile], min_n: int = 0) -> Roughness:
     """W(L) over the growth snapshots (and final states) of one pile or a list of piles,
     and the exponent alpha of W ~ L^alpha (eq. kpz). States with fewer than ``min_n``

@@ -48,7 +48,8 @@ What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y
   where the plaquette centre lies inside the pile's fitted triangle;
 * ``roughness_W``, ``roughness_L`` on the growth states n = snapshot_every,
   2 snapshot_every, ..., N (``grid/roughness_n``): ``an.surface_width`` of each
-  snapshot; NaN for states too small for a triangle fit.
+  snapshot; NaN for states too small for a triangle fit; scalar ``roughness_alpha``: the
+  pile's own exponent over those states (``analysis.roughness.alpha_of_states``);
 
 The grids are sized from the parameters alone (N, the radii and a slope estimate from
 the paper's Pade law, at least 0.3 for the height, with a wide margin); a pile reaching
@@ -63,6 +64,7 @@ import numpy as np
 
 from .. import analysis as an
 from ..analysis.basepressure import window_dip
+from ..analysis.roughness import alpha_of_states
 from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
@@ -238,6 +240,7 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
         "stress_coverage": coverage,
         "grid/stress_x": grid.x_centres,
         "grid/stress_y": grid.y_centres,
+        "roughness_alpha": alpha_of_states(states, L, W),
         "roughness_W": W,
         "roughness_L": L,
         "grid/roughness_n": states.astype(float),

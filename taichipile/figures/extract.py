@@ -41,11 +41,12 @@ from .. import analysis as an
 from .. import theory as th
 from ..analysis._util import weighted_linear_fit
 from ..analysis.basepressure import DIP_WINDOW
+from ..analysis.roughness import ALPHA_MIN_N
 from ..ensemble.aggregate import PointSummary, Summary
 
 #: growth states with fewer grains are left out of the roughness fits (too few surface
 #: points for a meaningful width)
-ROUGHNESS_MIN_N = 50
+ROUGHNESS_MIN_N = ALPHA_MIN_N  # one rule for the pooled fit and the per-pile exponents
 #: a dip is "seen" when it is deeper than this many error bars (an.critical_size's default)
 DIP_THRESHOLD = 2.0
 #: the rows along the floor whose Psi maximum is read for S_m (0 = next to the floor)
@@ -376,6 +377,9 @@ class RoughnessFit:
     amplitude: float
     chi2_dof: float
     min_n: int
+    alpha_piles: float = float("nan")  # mean over piles of each pile's own alpha
+    alpha_piles_err: float = float("nan")  # its standard error over piles
+    n_alpha_piles: int = 0
 
     @property
     def quality(self) -> an.FitQuality:
@@ -394,9 +398,16 @@ def roughness_fit(point: Point, min_n: int = ROUGHNESS_MIN_N) -> RoughnessFit:
     basis = np.column_stack([np.ones(len(L)), np.log(L)])
     c, cov, chi2 = weighted_linear_fit(basis, np.log(W), lerr)
     err = float(math.sqrt(cov[1, 1]))
+    s = point.summary
+    try:
+        per = (float(s.mean("roughness_alpha")), float(s.sem("roughness_alpha")))
+        k = int(s.count("roughness_alpha"))
+    except KeyError:  # a summary made before the per-pile exponent was measured
+        per, k = (float("nan"), float("nan")), 0
     return RoughnessFit(
-        point, n, L, W, We, float(c[1]), err, float(math.exp(c[0])), float(chi2), min_n
-    )
+        point, n, L, W, We, float(c[1]), err, float(math.exp(c[0])), float(chi2), min_n,
+        per[0], per[1] if k >= 2 else float("nan"), k,
+    )  # fmt: skip
 
 
 def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:

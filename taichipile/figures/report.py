@@ -265,17 +265,31 @@ def comparisons(data: Data) -> Comparison:
                     else (None, None)
                 )
             )
+            states = (
+                f"{len(rf.n)} growth states N = {int(rf.n.min())}..{int(rf.n.max())} "
+                f"(L = {rf.L.min():.0f}..{rf.L.max():.0f})"
+            )
+            if np.isfinite(rf.alpha_piles_err):  # each pile's own alpha: independent samples
+                a, e = rf.alpha_piles, rf.alpha_piles_err
+                src = (
+                    f"each pile's alpha over its {states}, mean \u00b1 standard error over "
+                    f"{rf.n_alpha_piles} piles; pooled W(L) fit {fmt(rf.alpha, rf.err)} "
+                    f"({rf.quality.text()})"
+                )
+                verdict = _verdict(a, e, pv, ptxt)
+            else:
+                a, e = rf.alpha, rf.err
+                src = f"pooled W(L) over {states}, {rf.point.n_piles} piles; {rf.quality.text()}"
+                verdict = _fit_note(_verdict(a, e, pv, ptxt), rf.quality)
             rows.append(
                 Row(
                     f"roughness exponent alpha at mu = {mu:g}",
                     "\u2248 0.5 (small mu) ... 0.39 (mu = 1)" if pv is None else f"\u2248 {ptxt}",
-                    fmt(rf.alpha, rf.err),
-                    f"W(L) over {len(rf.n)} growth states N = {int(rf.n.min())}..{int(rf.n.max())} "
-                    f"(L = {rf.L.min():.0f}..{rf.L.max():.0f}), {rf.point.n_piles} piles; "
-                    f"chi2/dof = {rf.chi2_dof:.2g}",
-                    _fit_note(_verdict(rf.alpha, rf.err, pv, ptxt), rf.quality),
-                    rf.alpha,
-                    rf.err,
+                    fmt(a, e),
+                    src,
+                    verdict,
+                    a,
+                    e,
                     pv,
                 )
             )
