@@ -39,7 +39,8 @@ class Engine:
 
     The domain is unbounded: the cell grid follows the grains' bounding box.
 
-    Methods: :meth:`add_grain`, :meth:`relax`, :meth:`state`, :meth:`load_state`;
+    Methods: :meth:`add_grain`, :meth:`relax`, :meth:`state`, :meth:`positions`,
+    :meth:`load_state`;
     for tests and diagnostics also :meth:`displace`, :meth:`forces`, :meth:`energy`.
     """
 
@@ -261,6 +262,7 @@ class Engine:
             stop_reason=_STOP[st],
             seconds=time.perf_counter() - t0,
             rebuilds=int(out[8]),
+            touching=int(out[12]),
         )
 
     # ------------------------------------------------------------------ read-out
@@ -294,6 +296,12 @@ class Engine:
         self._eval()
         og = self._out[2].to_numpy()[: self._n]
         return og[:, 3:5].copy(), og[:, 5].copy()
+
+    def positions(self) -> np.ndarray:
+        """Grain centres (n, 2), the same values as ``state().x`` at a fraction of its
+        cost: one read-back, no force evaluation (what the next insertion needs)."""
+        L = self._L
+        return self._G.to_numpy()[: self._n][:, [L.C_X, L.C_Y]]
 
     def _ist_np(self) -> np.ndarray:
         return self._ist.to_numpy()

@@ -22,31 +22,41 @@ F2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
 I1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
 I2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 I3 = ti.types.ndarray(dtype=ti.i32, ndim=3)
-OUT = ti.types.vector(12, ti.f64)
+OUT = ti.types.vector(13, ti.f64)
 T = ti.template()
 
 
 @ti.kernel
 def set_grain(G: F2, GI: I2, ctl: F1, i: ti.i32, px: ti.f64, py: ti.f64, r: ti.f64, m: ti.f64):
-    for c in range(G.shape[1]):
-        G[i, c] = 0.0
-    for c in range(GI.shape[1]):
-        GI[i, c] = 0
-    G[i, L.C_X] = px
-    G[i, L.C_Y] = py
-    G[i, L.C_RAD] = r
-    G[i, L.C_MASS] = m
-    G[i, L.C_IM] = 1.0 / m
-    G[i, L.C_II] = 1.0 / (0.5 * m * r * r)
-    G[i, L.C_IR] = 1.0 / r
-    ctl[L.P_CELL] = ti.max(ctl[L.P_CELL], 2.0 * r + ctl[L.P_SKIN])
+    # serialized: a parallel loop would wake the thread pool (~60 us) for 30 stores
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        for c in range(G.shape[1]):
+            G[i, c] = 0.0
+        for c in range(GI.shape[1]):
+            GI[i, c] = 0
+        G[i, L.C_X] = px
+        G[i, L.C_Y] = py
+        G[i, L.C_RAD] = r
+        G[i, L.C_MASS] = m
+        G[i, L.C_IM] = 1.0 / m
+        G[i, L.C_II] = 1.0 / (0.5 * m * r * r)
+        G[i, L.C_IR] = 1.0 / r
+        ctl[L.P_CELL] = ti.max(ctl[L.P_CELL], 2.0 * r + ctl[L.P_SKIN])
 
 
 @ti.func
 def finish(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, status: T):
-    """End of a relaxation (serial): energy; floor='fixed' freezes grains on the floor."""
+    """End of a relaxation (serial): energy and touching pairs; floor='fixed' freezes
+    grains on the floor."""
     if status != L.ST_RUNNING and status <= L.ST_DTMIN:
         ctl[L.S_ENERGY] = L.energy(G, GI, PI, PT, ctl, ist, n)
+        b = ti.cast(ist[L.I_BUF], ti.i32)
+        touching = 0
+        for k in range(ti.cast(ist[L.I_NPAIR], ti.i32)):
+            if PI[b, k, 2] != 0:
+                touching += 1
+        ist[L.I_TOUCHING] = touching
         if status == L.ST_CONVERGED and ctl[L.P_FIXFLOOR] > 0.5:
             c = 0
             for i in range(n):
@@ -76,6 +86,7 @@ def report(ctl: T, ist: T, status: T) -> OUT:
         ist[L.I_NEED],
         ist[L.I_FIXED_NEW],
         ctl[L.S_DT],
+        ist[L.I_TOUCHING],
     )
 
 
@@ -344,7 +355,7 @@ def fire_run(
     semi-implicit Euler move with a per-iteration cap ``dmax`` on |dx| and r|dtheta|.
 
     Returns (status, iterations, max_force, max_torque, slips, made, broken,
-    L.energy, rebuilds, need, newly_fixed, dt).
+    L.energy, rebuilds, need, newly_fixed, dt, touching).
     """
     status = L.ST_RUNNING
     g = ctl[L.P_G]

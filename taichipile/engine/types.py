@@ -28,6 +28,7 @@ class RelaxReport:
             uphill steps) or "dt_min" (FIRE: n_neg_max uphill steps at dt_min).
         seconds: wall time of the call.
         rebuilds: neighbour-list rebuilds (>= 1: always one at the start).
+        touching: touching grain pairs at the end (the pairs :meth:`Engine.state` lists).
     """
 
     iterations: int
@@ -41,6 +42,7 @@ class RelaxReport:
     stop_reason: str
     seconds: float
     rebuilds: int
+    touching: int = 0
 
 
 @dataclass
