@@ -197,9 +197,13 @@ def main(argv: list[str] | None = None) -> int:
                     params, recording=out, resume=args.resume, arch=args.arch, callback=view
                 )
     except (KeyboardInterrupt, Terminated):
+        # the checkpoint is on disk; a repeated Ctrl-C must not cut the message short
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         console.print(
             f"interrupted: every finished grain is in {out}; "
-            f"continue with: python apps/grow.py --out {out} --resume"
+            f"continue with: python apps/grow.py --out {out} --resume",
+            soft_wrap=True,  # one line, whatever the terminal's width
         )
         return 130
     except RecordingError as e:

@@ -11,9 +11,11 @@ pile is relaxed until force and torque vanish on every grain to the tolerance.
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +27,15 @@ from .pile import LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
 
 @dataclass(frozen=True)
 class GrainEvent:
-    """Sent to the progress callback after each grain's relaxation."""
+    """Sent to the progress callback after each grain's relaxation.
+
+    ``positions()`` gives the centres (n, 2) and radii (n,) after this grain: cheap (the
+    growth reads them back anyway) and valid at any time. ``pile()`` gives the whole
+    :class:`Pile` so far (angles, contacts, floor, log, snapshots); it reads the full
+    state back from the engine, which costs about as much as a short relaxation, so the
+    growth builds it only when asked, and only during the callback for this grain (it
+    raises ``RuntimeError`` once the growth has moved on).
+    """
 
     index: int  # 0-based index of the grain just relaxed
     n_done: int
@@ -34,6 +44,13 @@ class GrainEvent:
     contacts: int  # touching grain pairs after the relaxation
     elapsed: float  # seconds since this (possibly resumed) run started
     positions: Callable[[], tuple[np.ndarray, np.ndarray]]  # () -> (x (n,2), radius (n,))
+    _pile: Callable[[], Pile] | None = field(default=None, repr=False, compare=False)
+
+    def pile(self) -> Pile:
+        """The whole pile after this grain (built on demand; see the class docstring)."""
+        if self._pile is None:
+            raise RuntimeError("this GrainEvent carries no pile")
+        return self._pile()
 
 
 def grain_sizes(params: Params, rng: np.random.Generator, k: int) -> tuple[float, float]:
@@ -111,6 +128,165 @@ def pile_from_state(
     )
 
 
+@dataclass(frozen=True)
+class _Record:
+    """The last finished grain: what a checkpoint of it holds besides the engine's state.
+
+    The loop publishes a new one with a single assignment once every part of the grain
+    is in place (log row, snapshot frame, random state), so a checkpoint never mixes two
+    grains: it writes the first ``n_done`` log rows and ``n_frames`` frames.
+    """
+
+    n_done: int
+    x: np.ndarray  # (n_done, 2) centres, read back after the relaxation
+    rng_state: dict  # the random state right after this grain
+    n_frames: int
+
+
+class _HeldSignals:
+    """Holds SIGINT and SIGTERM from the start of the growth loop to its end.
+
+    A signal only sets ``pending``; the loop acts on it at the next grain boundary, where
+    the engine holds a finished grain: it checkpoints that grain, then runs the handler
+    that was installed before (SIGINT's default raises KeyboardInterrupt; apps/grow.py
+    turns SIGTERM into an exception). So no signal lands between the parts of a grain's
+    record, and a second one (a double Ctrl-C) cannot interrupt the checkpoint's write.
+    Only the main thread receives signals and may install handlers: elsewhere this
+    does nothing.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.pending: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _HeldSignals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                old = signal.getsignal(sig)
+                if old is not None:  # None: a handler not set from Python, left alone
+                    self._old[sig] = signal.signal(sig, self._hold)
+        return self
+
+    def _hold(self, signum: int, frame: Any) -> None:
+        if self.pending is None:  # one stop asked; a repeat while it is served is dropped
+            self.pending = signum
+
+    def __exit__(self, *exc: Any) -> None:
+        self._restore()
+
+    def _restore(self) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old = {}
+
+    def deliver(self) -> None:
+        """Restore the previous handlers and run the one of the held signal, if any."""
+        if self.pending is None:
+            return
+        sig, self.pending = self.pending, None
+        old = self._old.get(sig)
+        self._restore()
+        if old == signal.SIG_IGN:
+            return
+        if callable(old):
+            old(sig, None)  # signal.default_int_handler raises KeyboardInterrupt
+        elif sig == signal.SIGINT:
+            raise KeyboardInterrupt
+        else:
+            signal.raise_signal(sig)  # SIG_DFL: the default action, now that it is back
+
+
+class _Run:
+    """One growth's state on the Python side: the engine, the random generator, the log,
+    the snapshot frames, the radii, and the record of the last finished grain."""
+
+    def __init__(self, params: Params, engine: Any, recording: str | Path | None):
+        self.params = params
+        self.engine = engine
+        self.recording = recording
+        self.rng = np.random.default_rng(params.growth.seed)
+        self.log = _Log()
+        self.frames: list[np.ndarray] = []
+        self.radii = np.zeros(params.growth.n)  # every grain's radius, set at its insertion
+        self.done = _Record(0, np.zeros((0, 2)), self.rng.bit_generator.state, 0)
+        self.written = -1  # n_done of the checkpoint on disk
+
+    def resume_from(self, cp: Any) -> None:
+        """Continue from a checkpoint (a :class:`recording.Checkpoint`)."""
+        p = cp.pile
+        self.engine.load_state(p)
+        self.rng.bit_generator.state = cp.rng_state
+        self.log = _Log(p.log)
+        self.frames = [p.snapshots.positions(k) for k in range(len(p.snapshots))]
+        self.radii[: p.n] = p.radius
+        self.done = _Record(p.n, self.engine.positions(), cp.rng_state, len(self.frames))
+        self.written = p.n
+
+    def step(self, k: int) -> Any:
+        """Insert grain k, relax, and publish its record; returns the RelaxReport."""
+        gp = self.params.growth
+        radius, mass = grain_sizes(self.params, self.rng, k)
+        if k == 0:
+            x, y = 0.0, radius
+        else:
+            x = float(self.rng.uniform(-gp.noise, gp.noise))
+            y = insertion_height(x, radius, self.done.x, self.radii[:k], gp.clearance)
+        self.radii[k] = radius
+        self.engine.add_grain(x, y, radius, mass)
+        t0 = time.perf_counter()
+        report = self.engine.relax()
+        self.log.append(report, time.perf_counter() - t0)
+        positions = self.engine.positions()  # all the next insertion needs
+        if (k + 1) % gp.snapshot_every == 0 or k + 1 == gp.n:
+            self.frames.append(positions)
+        # one assignment publishes the whole grain (see _Record)
+        self.done = _Record(k + 1, positions, self.rng.bit_generator.state, len(self.frames))
+        return report
+
+    def pile(self, r: _Record | None = None) -> Pile:
+        """The full pile at record r (default: the last); the engine must still hold it."""
+        r = self.done if r is None else r
+        if self.engine.n != r.n_done:
+            raise RuntimeError(f"the engine has moved on from grain {r.n_done}")
+        log_rows = {k: v[: r.n_done] for k, v in self.log.arrays().items()}
+        state = self.engine.state()
+        return pile_from_state(self.params, state, log_rows, self.frames[: r.n_frames])
+
+    def checkpoint(self, complete: bool = False) -> Pile | None:
+        """Write the last finished grain to the recording (unless already there)."""
+        from . import recording as rec
+
+        r = self.done
+        if self.recording is None or (r.n_done == self.written and not complete):
+            return None
+        pile = self.pile(r)
+        frames = self.frames[: r.n_frames]
+        rec.write_recording(self.recording, pile, frames, rng_state=r.rng_state, complete=complete)
+        self.written = r.n_done
+        return pile
+
+    def event(self, k: int, report: Any, elapsed: float) -> GrainEvent:
+        """The callback's event for the grain just recorded; its pile() is lazy."""
+        r = self.done
+        cache: list[Pile] = []
+
+        def pile() -> Pile:
+            if self.done is not r:
+                raise RuntimeError("GrainEvent.pile() is only available during its callback")
+            if not cache:
+                cache.append(self.pile(r))
+            return cache[0]
+
+        def positions() -> tuple[np.ndarray, np.ndarray]:
+            return r.x.copy(), self.radii[: r.n_done].copy()
+
+        return GrainEvent(
+            k, r.n_done, self.params.growth.n, report, report.touching, elapsed, positions, pile
+        )
+
+
 def grow(
     params: Params | None = None,
     *,
@@ -130,8 +306,12 @@ def grow(
         A full :class:`Params`, and/or flat overrides by name (``n=500, mu=0.1``).
     recording
         HDF5 path. Written atomically every ``checkpoint_every`` grains (or
-        ``checkpoint_seconds``), on Ctrl-C or an error (keeping every finished grain),
-        and at the end.
+        ``checkpoint_seconds``), at the end, and on the way out of an interruption:
+        SIGINT (Ctrl-C) or SIGTERM, when grow runs on the main thread, are held until the
+        grain being relaxed is finished, which is then checkpointed before the signal's
+        previous handler runs (KeyboardInterrupt by default); an exception of the
+        callback keeps every finished grain; an error inside a relaxation keeps the last
+        checkpoint.
     resume
         Continue from the checkpoint in ``recording``; the result is bit-identical to an
         uninterrupted run. The stored parameters must match the requested ones.
@@ -153,12 +333,8 @@ def grow(
             f"recording={str(recording)!r} exists: pass resume=True to continue "
             "it or overwrite=True to replace it"
         )
-    rng = np.random.default_rng(gp.seed)
-    log = _Log()
-    frames: list[np.ndarray] = []
     init(arch=arch)
-    engine = Engine(params.model, params.relax, capacity=gp.n)
-
+    run = _Run(params, Engine(params.model, params.relax, capacity=gp.n), recording)
     if resume:
         if recording is None:
             raise ValueError("resume=True needs a recording path to resume from")
@@ -170,69 +346,36 @@ def grow(
             )
         if cp.complete:
             return cp.pile
-        engine.load_state(cp.pile)
-        rng.bit_generator.state = cp.rng_state
-        log = _Log(cp.pile.log)
-        frames = [cp.pile.snapshots.positions(k) for k in range(len(cp.pile.snapshots))]
-
-    state = engine.state()  # the last finished (static) state
-    rng_done = rng.bit_generator.state  # the random state right after it
-
-    def snapshot_pile() -> Pile:
-        return pile_from_state(params, state, log.arrays(), frames)
-
-    def checkpoint() -> None:
-        if recording is not None:
-            rec.write_recording(
-                recording, snapshot_pile(), frames, rng_state=rng_done, complete=False
-            )
+        run.resume_from(cp)
 
     start = time.perf_counter()
     last_checkpoint = start
-    try:
-        for k in range(len(state.radius), gp.n):
-            radius, mass = grain_sizes(params, rng, k)
-            if k == 0:
-                x, y = 0.0, radius
-            else:
-                x = float(rng.uniform(-gp.noise, gp.noise))
-                y = insertion_height(x, radius, state.x, state.radius, gp.clearance)
-            engine.add_grain(x, y, radius, mass)
-            t0 = time.perf_counter()
-            report = engine.relax()
-            log.append(report, time.perf_counter() - t0)
-            state = engine.state()
-            rng_done = rng.bit_generator.state
-            n_done = k + 1
-            if n_done % gp.snapshot_every == 0 or n_done == gp.n:
-                frames.append(np.array(state.x, dtype=float))
-            if callback is not None:
-                callback(
-                    GrainEvent(
-                        k,
-                        n_done,
-                        gp.n,
-                        report,
-                        len(state.contacts.i),
-                        time.perf_counter() - start,
-                        lambda st=state: (st.x, st.radius),
-                    )
-                )
-            now = time.perf_counter()
-            if n_done < gp.n and (
-                n_done % gp.checkpoint_every == 0 or now - last_checkpoint > checkpoint_seconds
-            ):
-                checkpoint()
-                last_checkpoint = now
-    except BaseException:
-        # Ctrl-C, SIGTERM (the app turns it into an exception) or an engine error: keep
-        # every grain that had finished relaxing (a grain added but not yet relaxed is
-        # dropped: the checkpoint is the last finished state and the random state after it).
-        if len(state.radius) > 0:
-            checkpoint()
-        raise
-    pile = snapshot_pile()
+    with _HeldSignals() as held:
+        try:
+            for k in range(run.done.n_done, gp.n):
+                report = run.step(k)
+                if callback is not None:
+                    callback(run.event(k, report, time.perf_counter() - start))
+                now = time.perf_counter()
+                if k + 1 < gp.n:
+                    if (
+                        (k + 1) % gp.checkpoint_every == 0
+                        or now - last_checkpoint > checkpoint_seconds
+                        or held.pending is not None
+                    ):
+                        run.checkpoint()
+                        last_checkpoint = now
+                    held.deliver()  # a held SIGINT/SIGTERM stops here, its grain on disk
+            pile = run.checkpoint(complete=True) if recording is not None else run.pile()
+        except BaseException:
+            # Ctrl-C, SIGTERM, an error of the callback or of the engine: keep every grain
+            # that had finished, when the engine still holds it (an error inside a
+            # relaxation leaves the last checkpoint: the grains since are regrown on
+            # resume, bit for bit).
+            if run.done.n_done > 0 and run.engine.n == run.done.n_done:
+                run.checkpoint()
+            raise
+        held.deliver()  # held during the final write: the caller still asked to stop
     if recording is not None:
-        rec.write_recording(recording, pile, frames, rng_state=rng_done, complete=True)
         pile.source = Path(recording)
     return pile

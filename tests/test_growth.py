@@ -117,3 +117,31 @@ def test_killed_run_keeps_its_checkpoint_and_resumes(tmp_path):
     )
     assert done.returncode == 2 and "differ" in done.stderr  # other n: refused, kept
     assert tp.load(out).n == kept.n
+
+
+def test_grain_event_pile_is_the_pile_so_far_and_only_during_its_callback(small_pile):
+    events, piles = [], {}
+
+    def keep(ev):
+        events.append(ev)
+        if ev.n_done in (1, 17, SMALL["n"]):
+            piles[ev.n_done] = ev.pile()
+            assert ev.pile() is piles[ev.n_done]  # built once per event
+        # the touching pairs the engine counts are the contacts of the full state
+        assert ev.contacts == len(ev.pile().contacts.i)
+
+    final = tp.grow(**SMALL, callback=keep)
+    last = piles[SMALL["n"]]
+    for name in ("x", "theta", "radius", "mass", "fixed"):
+        np.testing.assert_array_equal(getattr(last, name), getattr(final, name))
+        np.testing.assert_array_equal(getattr(final, name), getattr(small_pile, name))
+    np.testing.assert_array_equal(last.contacts.force, final.contacts.force)
+    np.testing.assert_array_equal(last.log["iterations"], final.log["iterations"])
+    mid = piles[17]
+    assert mid.n == 17 and len(mid.log["iterations"]) == 17 and len(mid.snapshots) == 0
+    assert len(last.snapshots) == 1  # snapshot_every = 50: the final frame only
+    np.testing.assert_array_equal(mid.x, events[16].positions()[0])
+    np.testing.assert_array_equal(mid.radius, events[16].positions()[1])
+    with pytest.raises(RuntimeError, match="callback"):
+        events[16].pile()  # the growth has moved on: no stale or wrong pile
+    np.testing.assert_array_equal(events[16].positions()[0], mid.x)  # positions stay valid

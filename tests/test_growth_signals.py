@@ -1,0 +1,146 @@
+"""Ctrl-C and SIGTERM at any moment of a growth: every checkpoint is one consistent grain
+(log rows == grains == n_done, snapshots to match) and resuming from it gives the
+uninterrupted recording bit for bit (issue 14)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+import taichipile as tp
+
+ROOT = Path(__file__).resolve().parents[1]
+KW = {"n": 160, "mu": 1.0, "seed": 2, "checkpoint_every": 7, "snapshot_every": 5}
+
+# Grows KW into argv[1], resuming after every KeyboardInterrupt, and prints what each
+# checkpoint holds. Only tp.grow runs with the default SIGINT handler: the checks run
+# with SIGINT ignored (a signal that lands there is lost, which the test allows).
+CHILD = """
+import json, os, signal, sys
+import h5py
+import taichipile as tp
+from taichipile.engine import init
+from taichipile.pile import LOG_FIELDS
+
+path, kw = sys.argv[1], json.loads(sys.argv[2])
+init(arch="cpu")
+tp.grow(n=3)  # compile the kernels before any signal can land in Taichi
+print("ready", flush=True)
+while True:
+    try:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        tp.grow(**kw, recording=path, resume=os.path.exists(path))
+        break
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        seen = {"file": os.path.exists(path)}
+        if seen["file"]:
+            with h5py.File(path, "r") as h5:
+                seen["n_done"] = int(h5.attrs["n_done"])
+                seen["positions"] = len(h5["state/position"])
+                seen["radii"] = len(h5["particles/grains/radius"])
+                seen["rows"] = sorted({len(h5["observables/growth"][f]) for f in LOG_FIELDS})
+                seen["steps"] = h5["particles/grains/position/step"][()].tolist()
+        print(json.dumps(seen), flush=True)
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+print("done", flush=True)
+"""
+
+
+def _datasets(path: Path) -> dict[str, np.ndarray]:
+    out = {}
+    with h5py.File(path, "r") as h5:
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and not name.endswith("growth/seconds"):
+                out[name] = obj[()]
+
+        h5.visititems(visit)
+        out["@rng"] = h5["state"].attrs["rng_state"]
+        out["@complete"] = h5.attrs["complete"]
+    return out
+
+
+def assert_same_recording(a: Path, b: Path) -> None:
+    """Bit-identical arrays (everything but the wall-clock seconds of each relaxation)."""
+    da, db = _datasets(a), _datasets(b)
+    assert sorted(da) == sorted(db)
+    for k in da:
+        np.testing.assert_array_equal(da[k], db[k], err_msg=k)
+
+
+def assert_consistent(seen: dict, snapshot_every: int) -> None:
+    n = seen["n_done"]
+    assert seen["positions"] == seen["radii"] == n and seen["rows"] == [n], seen
+    assert seen["steps"] == list(range(snapshot_every, n + 1, snapshot_every)), seen
+
+
+def test_sigint_at_random_moments_keeps_one_consistent_grain_and_resumes_exactly(tmp_path):
+    path, ref = tmp_path / "i.h5", tmp_path / "ref.h5"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(path), json.dumps(KW)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        for line in proc.stdout:  # Taichi's banner, then ready
+            if line.strip() == "ready":
+                break
+        else:
+            raise AssertionError(proc.stderr.read()[-2000:])
+        delays = np.random.default_rng(14).uniform(0.01, 0.2, size=40)
+        for d in delays:  # at most 40 signals, each at another moment of the growth
+            time.sleep(d)
+            if proc.poll() is not None:
+                break
+            os.kill(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=180)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err[-2000:]
+    lines = out.split()
+    assert lines[-1] == "done", err[-2000:]
+    checks = [json.loads(s) for s in out.splitlines() if s.startswith("{")]
+    # the first signal comes within 0.2 s of "ready": far sooner than 160 grains grow
+    assert len(checks) >= 1
+
+    for seen in checks:
+        if seen["file"]:  # no file: the signal came before the first checkpoint
+            assert_consistent(seen, KW["snapshot_every"])
+    tp.grow(**KW, recording=ref)
+    assert_same_recording(path, ref)
+
+
+def test_double_ctrl_c_exits_130_with_one_line_and_a_consistent_checkpoint(tmp_path):
+    out = tmp_path / "d.h5"
+    cmd = [sys.executable, str(ROOT / "apps/grow.py"), "--n", "400", "--quiet", "--no-render"]
+    cmd += ["--checkpoint-every", "3", "--snapshot-every", "4", "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline and not out.exists() and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.03)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    text = [s for s in (stdout + stderr).decode().splitlines() if not s.startswith("[Taichi]")]
+    assert proc.returncode == 130, text
+    assert len(text) == 1 and text[0].startswith("interrupted") and "Traceback" not in text[0]
+    with h5py.File(out, "r") as h5:
+        from taichipile.pile import LOG_FIELDS
+
+        seen = {
+            "n_done": int(h5.attrs["n_done"]),
+            "positions": len(h5["state/position"]),
+            "radii": len(h5["particles/grains/radius"]),
+            "rows": sorted({len(h5["observables/growth"][f]) for f in LOG_FIELDS}),
+            "steps": h5["particles/grains/position/step"][()].tolist(),
+        }
+    assert 3 <= seen["n_done"] < 400
+    assert_consistent(seen, 4)
