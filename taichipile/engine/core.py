@@ -16,12 +16,10 @@ import numpy as np
 from ..params import GrainModel, Relaxation
 from ..pile import Contacts, FloorContacts
 from . import backend
-from .types import EngineState, RelaxReport
+from .types import EngineState, RelaxReport, Status
 
 MAX_CELLS = 50_000_000  # cell-list hard limit (a grain flung ~1e7 lambda away)
 MAX_PAIRS = 2**31 - 1
-
-_STOP = {1: "converged", 2: "max_iter", 3: "stalled", 4: "dt_min"}
 
 
 class EngineError(RuntimeError):
@@ -243,26 +241,32 @@ class Engine:
         while True:
             out = run(*self._arrays(), n, batch, fresh)
             fresh = 0
-            st = int(out[0])
+            st = int(out[L.O_STATUS])
             if st == L.ST_RUNNING:
                 continue
-            if self._handle(st, int(out[9])):
+            if self._handle(st, int(out[L.O_NEED])):
                 continue
             break
         self._stale = False
+        return self._report(out, time.perf_counter() - t0)
+
+    def _report(self, out, seconds: float) -> RelaxReport:
+        """Decode a stopped relaxation kernel's return vector (slots ``laws.O_*``)."""
+        L = self._L
+        status = Status(int(out[L.O_STATUS]))
         return RelaxReport(
-            iterations=int(out[1]),
-            max_force=float(out[2]),
-            max_torque=float(out[3]),
-            slips=int(out[4]),
-            contacts_made=int(out[5]),
-            contacts_broken=int(out[6]),
-            energy=float(out[7]),
-            converged=st == L.ST_CONVERGED,
-            stop_reason=_STOP[st],
-            seconds=time.perf_counter() - t0,
-            rebuilds=int(out[8]),
-            touching=int(out[12]),
+            iterations=int(out[L.O_ITER]),
+            max_force=float(out[L.O_FMAX]),
+            max_torque=float(out[L.O_TMAX]),
+            slips=int(out[L.O_SLIPS]),
+            contacts_made=int(out[L.O_MADE]),
+            contacts_broken=int(out[L.O_BROKEN]),
+            energy=float(out[L.O_ENERGY]),
+            converged=status == Status.CONVERGED,
+            stop_reason=status.stop_reason,
+            seconds=seconds,
+            rebuilds=int(out[L.O_REBUILDS]),
+            touching=int(out[L.O_TOUCHING]),
         )
 
     # ------------------------------------------------------------------ read-out

@@ -22,7 +22,7 @@ F2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
 I1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
 I2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 I3 = ti.types.ndarray(dtype=ti.i32, ndim=3)
-OUT = ti.types.vector(13, ti.f64)
+OUT = ti.types.vector(L.N_OUT, ti.f64)
 T = ti.template()
 
 
@@ -73,21 +73,58 @@ def finish(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, status: T):
 
 @ti.func
 def report(ctl: T, ist: T, status: T) -> OUT:
-    return OUT(
-        status,
-        ist[L.I_ITER],
-        ctl[L.S_FMAX],
-        ctl[L.S_TMAX],
-        ist[L.I_SLIPS],
-        ist[L.I_MADE],
-        ist[L.I_BROKEN],
-        ctl[L.S_ENERGY],
-        ist[L.I_REBUILDS],
-        ist[L.I_NEED],
-        ist[L.I_FIXED_NEW],
-        ctl[L.S_DT],
-        ist[L.I_TOUCHING],
-    )
+    """The kernel's return vector, slot by slot (``L.O_*``)."""
+    out = OUT(0.0)
+    out[L.O_STATUS] = status
+    out[L.O_ITER] = ist[L.I_ITER]
+    out[L.O_FMAX] = ctl[L.S_FMAX]
+    out[L.O_TMAX] = ctl[L.S_TMAX]
+    out[L.O_SLIPS] = ist[L.I_SLIPS]
+    out[L.O_MADE] = ist[L.I_MADE]
+    out[L.O_BROKEN] = ist[L.I_BROKEN]
+    out[L.O_ENERGY] = ctl[L.S_ENERGY]
+    out[L.O_REBUILDS] = ist[L.I_REBUILDS]
+    out[L.O_NEED] = ist[L.I_NEED]
+    out[L.O_FIXED_NEW] = ist[L.I_FIXED_NEW]
+    out[L.O_DT] = ctl[L.S_DT]
+    out[L.O_TOUCHING] = ist[L.I_TOUCHING]
+    return out
+
+
+@ti.func
+def zero_motion(G: T, i: T):
+    """Grain i at rest with no pending increment (every relaxation starts so)."""
+    G[i, L.C_VX] = 0.0
+    G[i, L.C_VY] = 0.0
+    G[i, L.C_OM] = 0.0
+    G[i, L.C_DX] = 0.0
+    G[i, L.C_DY] = 0.0
+    G[i, L.C_DTH] = 0.0
+
+
+@ti.func
+def reset_counters(ctl: T, ist: T):
+    """A relaxation's bookkeeping from zero, a rebuild pending (the pair buffers persist)."""
+    ctl[L.S_FMAX] = 0.0
+    ctl[L.S_TMAX] = 0.0
+    for k in range(L.N_IST):
+        if k != L.I_BUF and k != L.I_NPAIR and k != L.I_NBUILT:
+            ist[k] = 0
+    ist[L.I_PENDING] = 1
+
+
+@ti.func
+def grain_residual(G: T, i: T) -> ti.types.vector(3, ti.f64):
+    """(|F|^2/m^2, tau^2/(m r)^2, |F|^2 + (tau/r)^2) of grain i: its two residuals
+    squared (times g^2) and its share of the generalised |F|^2."""
+    imass = G[i, L.C_IM]
+    ir = G[i, L.C_IR]
+    fx = G[i, L.C_FX]
+    fy = G[i, L.C_FY]
+    tq = G[i, L.C_TQ]
+    f2 = fx * fx + fy * fy
+    t2 = tq * tq * ir * ir
+    return ti.types.vector(3, ti.f64)(f2 * imass * imass, t2 * imass * imass, f2 + t2)
 
 
 @ti.func
@@ -98,17 +135,48 @@ def residuals(G: T, GI: T, ctl: T, n: T) -> ti.types.vector(3, ti.f64):
     ff = 0.0
     for i in range(n):
         if GI[i, L.J_FIXED] == 0:
-            imass = G[i, L.C_IM]
-            ir = G[i, L.C_IR]
-            fx = G[i, L.C_FX]
-            fy = G[i, L.C_FY]
-            tq = G[i, L.C_TQ]
-            f2 = fx * fx + fy * fy
-            t2 = tq * tq * ir * ir
-            fmax2 = ti.max(fmax2, f2 * imass * imass)
-            tmax2 = ti.max(tmax2, t2 * imass * imass)
-            ff += f2 + t2
+            res = grain_residual(G, i)
+            fmax2 = ti.max(fmax2, res[0])
+            tmax2 = ti.max(tmax2, res[1])
+            ff += res[2]
     return ti.types.vector(3, ti.f64)(fmax2, tmax2, ff)
+
+
+@ti.func
+def publish_residuals(ctl: T, fmax2: T, tmax2: T, g: T):
+    """|F|/(m g) and |tau|/(m g r), the maxima a relaxation reports."""
+    ig = 1.0 / g
+    ctl[L.S_FMAX] = ti.sqrt(fmax2) * ig
+    ctl[L.S_TMAX] = ti.sqrt(tmax2) * ig
+
+
+@ti.func
+def converged(fmax2: T, tmax2: T, lim2: T) -> ti.i32:
+    """The stop test: both squared residuals below (tol g)^2."""
+    return fmax2 < lim2 and tmax2 < lim2
+
+
+@ti.func
+def two_largest(m: T, e2: T) -> ti.types.vector(2, ti.f64):
+    """The two largest of (m[0] >= m[1]) and e2: squared displacements since a rebuild."""
+    out = m
+    if e2 > m[1]:
+        if e2 > m[0]:
+            out = ti.types.vector(2, ti.f64)(e2, m[0])
+        else:
+            out = ti.types.vector(2, ti.f64)(m[0], e2)
+    return out
+
+
+@ti.func
+def set_base(G: T, i: T):
+    """CG: grain i's current point becomes the line search's base (no increment left)."""
+    G[i, L.C_X0] = G[i, L.C_X]
+    G[i, L.C_Y0] = G[i, L.C_Y]
+    G[i, L.C_TH0] = G[i, L.C_TH]
+    G[i, L.C_DX] = 0.0
+    G[i, L.C_DY] = 0.0
+    G[i, L.C_DTH] = 0.0
 
 
 @ti.func
@@ -121,9 +189,9 @@ def cg_eval(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, alpha: T, commit: t
     cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
     for i in range(n):
         if GI[i, L.J_FIXED] == 0:
-            ddx = alpha * G[i, L.C_VX]
-            ddy = alpha * G[i, L.C_VY]
-            ddt = alpha * G[i, L.C_OM] * G[i, L.C_IR]
+            ddx = alpha * G[i, L.C_DIRX]
+            ddy = alpha * G[i, L.C_DIRY]
+            ddt = alpha * G[i, L.C_DIRU] * G[i, L.C_IR]
             G[i, L.C_X] = G[i, L.C_X0] + ddx
             G[i, L.C_Y] = G[i, L.C_Y0] + ddy
             G[i, L.C_TH] = G[i, L.C_TH0] + ddt
@@ -137,19 +205,14 @@ def cg_eval(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, alpha: T, commit: t
         ist[L.I_MADE] += cnt[1]
         ist[L.I_BROKEN] += cnt[2]
         for i in range(n):
-            G[i, L.C_X0] = G[i, L.C_X]
-            G[i, L.C_Y0] = G[i, L.C_Y]
-            G[i, L.C_TH0] = G[i, L.C_TH]
-            G[i, L.C_DX] = 0.0
-            G[i, L.C_DY] = 0.0
-            G[i, L.C_DTH] = 0.0
+            set_base(G, i)
     gd = 0.0
     for i in range(n):
         if GI[i, L.J_FIXED] == 0:
             gd += (
-                G[i, L.C_FX] * G[i, L.C_VX]
-                + G[i, L.C_FY] * G[i, L.C_VY]
-                + G[i, L.C_TQ] * G[i, L.C_IR] * G[i, L.C_OM]
+                G[i, L.C_FX] * G[i, L.C_DIRX]
+                + G[i, L.C_FY] * G[i, L.C_DIRY]
+                + G[i, L.C_TQ] * G[i, L.C_IR] * G[i, L.C_DIRU]
             )
     return gd
 
@@ -189,26 +252,15 @@ def cg_run(
     lstol = ctl[L.P_CG_LSTOL]
     lsmax = ti.cast(ctl[L.P_CG_LSMAX], ti.i32)
     margin = ctl[L.P_SKIN] - 2.0 * dmax
+    lim2 = tol2 * g * g  # (tol g)^2, in this solver's own order of rounding
     ti.loop_config(serialize=True)
     for step in range(steps):
         if step == 0 and fresh == 1:
             for i in range(n):
-                G[i, L.C_X0] = G[i, L.C_X]
-                G[i, L.C_Y0] = G[i, L.C_Y]
-                G[i, L.C_TH0] = G[i, L.C_TH]
-                G[i, L.C_DX] = 0.0
-                G[i, L.C_DY] = 0.0
-                G[i, L.C_DTH] = 0.0
-                G[i, L.C_VX] = 0.0
-                G[i, L.C_VY] = 0.0
-                G[i, L.C_OM] = 0.0
+                set_base(G, i)
+                zero_motion(G, i)  # the direction too: it lives in the velocity columns
             ctl[L.S_ALPHA] = 1.0
-            ctl[L.S_FMAX] = 0.0
-            ctl[L.S_TMAX] = 0.0
-            for k in range(L.N_IST):
-                if k != L.I_BUF and k != L.I_NPAIR and k != L.I_NBUILT:
-                    ist[k] = 0
-            ist[L.I_PENDING] = 1
+            reset_counters(ctl, ist)
             ist[L.I_NEEDEVAL] = 1
             ist[L.I_RESTART] = 1
         if ist[L.I_PENDING] == 1:
@@ -220,14 +272,12 @@ def cg_run(
             ist[L.I_ITER] += 1
             ist[L.I_NEEDEVAL] = 0
         res = residuals(G, GI, ctl, n)
-        ig = 1.0 / g
-        ctl[L.S_FMAX] = ti.sqrt(res[0]) * ig
-        ctl[L.S_TMAX] = ti.sqrt(res[1]) * ig
+        publish_residuals(ctl, res[0], res[1], g)
         ff = res[2]
         if not (ff < 1e300):
             status = L.ST_NAN
             break
-        if res[0] < tol2 * g * g and res[1] < tol2 * g * g:
+        if converged(res[0], res[1], lim2):
             status = L.ST_CONVERGED
             break
         if ist[L.I_ITER] >= maxit:
@@ -251,25 +301,29 @@ def cg_run(
         for i in range(n):
             if GI[i, L.J_FIXED] == 0:
                 fu = G[i, L.C_TQ] * G[i, L.C_IR]
-                G[i, L.C_VX] = G[i, L.C_FX] + beta * G[i, L.C_VX]
-                G[i, L.C_VY] = G[i, L.C_FY] + beta * G[i, L.C_VY]
-                G[i, L.C_OM] = fu + beta * G[i, L.C_OM]
-                gd0 += G[i, L.C_FX] * G[i, L.C_VX] + G[i, L.C_FY] * G[i, L.C_VY] + fu * G[i, L.C_OM]
+                G[i, L.C_DIRX] = G[i, L.C_FX] + beta * G[i, L.C_DIRX]
+                G[i, L.C_DIRY] = G[i, L.C_FY] + beta * G[i, L.C_DIRY]
+                G[i, L.C_DIRU] = fu + beta * G[i, L.C_DIRU]
+                gd0 += (
+                    G[i, L.C_FX] * G[i, L.C_DIRX]
+                    + G[i, L.C_FY] * G[i, L.C_DIRY]
+                    + fu * G[i, L.C_DIRU]
+                )
         if gd0 <= 0.0:
             gd0 = 0.0
             for i in range(n):
                 if GI[i, L.J_FIXED] == 0:
-                    G[i, L.C_VX] = G[i, L.C_FX]
-                    G[i, L.C_VY] = G[i, L.C_FY]
-                    G[i, L.C_OM] = G[i, L.C_TQ] * G[i, L.C_IR]
+                    G[i, L.C_DIRX] = G[i, L.C_FX]
+                    G[i, L.C_DIRY] = G[i, L.C_FY]
+                    G[i, L.C_DIRU] = G[i, L.C_TQ] * G[i, L.C_IR]
             gd0 = ff
         for i in range(n):
             if GI[i, L.J_FIXED] == 0:
                 G[i, L.C_GX] = G[i, L.C_FX]
                 G[i, L.C_GY] = G[i, L.C_FY]
                 G[i, L.C_GU] = G[i, L.C_TQ] * G[i, L.C_IR]
-                d2 = G[i, L.C_VX] ** 2 + G[i, L.C_VY] ** 2
-                dm = ti.max(dm, ti.max(d2, G[i, L.C_OM] ** 2))
+                d2 = G[i, L.C_DIRX] ** 2 + G[i, L.C_DIRY] ** 2
+                dm = ti.max(dm, ti.max(d2, G[i, L.C_DIRU] ** 2))
         ctl[L.S_GG] = ff
         ist[L.I_RESTART] = 0
         amax = dmax / ti.sqrt(dm)
@@ -309,20 +363,13 @@ def cg_run(
         if ist[L.I_SLIPS] > s0:
             ist[L.I_RESTART] = 1
         ctl[L.S_ALPHA] = ti.max(alpha, 1e-3 * amax)
-        m1 = 0.0
-        m2 = 0.0
+        m = ti.types.vector(2, ti.f64)(0.0, 0.0)
         for i in range(n):
             ex = G[i, L.C_X] - G[i, L.C_RX]
             ey = G[i, L.C_Y] - G[i, L.C_RY]
-            e2 = ex * ex + ey * ey
-            if e2 > m2:
-                if e2 > m1:
-                    m2 = m1
-                    m1 = e2
-                else:
-                    m2 = e2
+            m = two_largest(m, ex * ex + ey * ey)
         # trial points move each grain by at most dmax from the base: rebuild early
-        if ti.sqrt(m1) + ti.sqrt(m2) > margin:
+        if ti.sqrt(m[0]) + ti.sqrt(m[1]) > margin:
             ist[L.I_PENDING] = 1
     ti.loop_config(serialize=True)
     for _ in range(1):
@@ -354,8 +401,7 @@ def fire_run(
     generalised norms |v|^2 = v^2 + (omega r)^2, |F|^2 = F^2 + (tau/r)^2),
     semi-implicit Euler move with a per-iteration cap ``dmax`` on |dx| and r|dtheta|.
 
-    Returns (status, iterations, max_force, max_torque, slips, made, broken,
-    L.energy, rebuilds, need, newly_fixed, dt, touching).
+    Returns the vector of :func:`report` (slots ``L.O_*``).
     """
     status = L.ST_RUNNING
     g = ctl[L.P_G]
@@ -371,25 +417,16 @@ def fire_run(
     nnegmax = ti.cast(ctl[L.P_NNEG], ti.i64)
     maxit = ti.cast(ctl[L.P_MAXIT], ti.i64)
     skin = ctl[L.P_SKIN]
+    lim2 = tol2 * (g * g)  # (tol g)^2, in this solver's own order of rounding
     ti.loop_config(serialize=True)
     for step in range(steps):
         if step == 0 and fresh == 1:
             for i in range(n):
-                G[i, L.C_VX] = 0.0
-                G[i, L.C_VY] = 0.0
-                G[i, L.C_OM] = 0.0
-                G[i, L.C_DX] = 0.0
-                G[i, L.C_DY] = 0.0
-                G[i, L.C_DTH] = 0.0
+                zero_motion(G, i)
             ctl[L.S_DT] = ctl[L.P_DT0]
             ctl[L.S_ALPHA] = alpha0
-            ctl[L.S_FMAX] = 0.0
-            ctl[L.S_TMAX] = 0.0
             ctl[L.S_P] = 0.0
-            for k in range(L.N_IST):
-                if k != L.I_BUF and k != L.I_NPAIR and k != L.I_NBUILT:  # these persist
-                    ist[k] = 0
-            ist[L.I_PENDING] = 1
+            reset_counters(ctl, ist)
             L.floor_pass(G, GI, ctl, ist, n)  # later evaluations: fused into the move
         if ist[L.I_PENDING] == 1:
             status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
@@ -401,31 +438,25 @@ def fire_run(
         power = 0.0
         vv = 0.0
         ff = 0.0
-        for i in range(n):
+        for i in range(n):  # residuals fused with the FIRE power and |v|^2
             if GI[i, L.J_FIXED] == 0:
-                imass = G[i, L.C_IM]
-                ir = G[i, L.C_IR]
+                res = grain_residual(G, i)
+                fmax2 = ti.max(fmax2, res[0])
+                tmax2 = ti.max(tmax2, res[1])
                 fx = G[i, L.C_FX]
                 fy = G[i, L.C_FY]
                 tq = G[i, L.C_TQ]
-                f2 = fx * fx + fy * fy
-                t2 = tq * tq * ir * ir
-                fmax2 = ti.max(fmax2, f2 * imass * imass)
-                tmax2 = ti.max(tmax2, t2 * imass * imass)
                 om = G[i, L.C_OM]
                 power += fx * G[i, L.C_VX] + fy * G[i, L.C_VY] + tq * om
                 vv += G[i, L.C_VX] ** 2 + G[i, L.C_VY] ** 2 + (om * G[i, L.C_RAD]) ** 2
-                ff += f2 + t2
-        ig = 1.0 / g
-        ctl[L.S_FMAX] = ti.sqrt(fmax2) * ig
-        ctl[L.S_TMAX] = ti.sqrt(tmax2) * ig
+                ff += res[2]
+        publish_residuals(ctl, fmax2, tmax2, g)
         ctl[L.S_P] = power
         it = ist[L.I_ITER]
         if not (ff < 1e300 and power == power):
             status = L.ST_NAN
             break
-        gg = g * g
-        if fmax2 < tol2 * gg and tmax2 < tol2 * gg:
+        if converged(fmax2, tmax2, lim2):
             status = L.ST_CONVERGED
             break
         if it >= maxit:
@@ -463,8 +494,7 @@ def fire_run(
         if back == 0 and ff > 0.0:
             c1 = 1.0 - alpha
             c2 = alpha * ti.sqrt(vv / ff)
-        m1 = 0.0  # the two largest squared displacements since the last L.rebuild
-        m2 = 0.0
+        m = ti.types.vector(2, ti.f64)(0.0, 0.0)  # two largest squared moves since rebuild
         cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
         for i in range(n):
             if GI[i, L.J_FIXED] == 0:
@@ -513,13 +543,7 @@ def fire_run(
                 G[i, L.C_OM] = om
                 ex = x - G[i, L.C_RX]
                 ey = y - G[i, L.C_RY]
-                e2 = ex * ex + ey * ey
-                if e2 > m2:
-                    if e2 > m1:
-                        m2 = m1
-                        m1 = e2
-                    else:
-                        m2 = e2
+                m = two_largest(m, ex * ex + ey * ey)
             # start the next evaluation: gravity and floor at the new position
             cnt += L.floor_one(G, GI, ctl, i, True)
         ist[L.I_SLIPS] += cnt[0]
@@ -528,7 +552,7 @@ def fire_run(
         ist[L.I_ITER] = it + 1
         # a pair left out of the list (d > r_i + r_j + skin when it was built) can only
         # touch once two grains together moved more than the skin
-        if ti.sqrt(m1) + ti.sqrt(m2) > skin:
+        if ti.sqrt(m[0]) + ti.sqrt(m[1]) > skin:
             ist[L.I_PENDING] = 1
     ti.loop_config(serialize=True)
     for _ in range(1):

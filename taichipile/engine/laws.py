@@ -52,6 +52,8 @@ grows with the number of ndarray arguments):
 
 import taichi as ti
 
+from .types import Status
+
 vec2 = ti.types.vector(2, ti.f64)
 T = ti.template()
 
@@ -59,9 +61,11 @@ T = ti.template()
 (C_X, C_Y, C_VX, C_VY, C_FX, C_FY, C_DX, C_DY, C_RX, C_RY) = range(10)
 (C_TH, C_OM, C_TQ, C_DTH, C_RAD, C_MASS, C_TF, C_IM, C_II, C_IR) = range(10, 20)
 # CG only: base point of the line search and the previous generalised force
-# (the search direction lives in C_VX, C_VY, C_OM: (d_x, d_y, d_u = r d_theta))
 (C_X0, C_Y0, C_TH0, C_GX, C_GY, C_GU) = range(20, 26)
 NG = 26
+# CG's search direction (d_x, d_y, d_u = r d_theta): CG has no velocities, so it uses
+# their columns (the layout, and so every FIRE loop, stays as it is)
+C_DIRX, C_DIRY, C_DIRU = C_VX, C_VY, C_OM
 # per-grain i32 columns of GI
 J_FIXED, J_TFT, J_CELL, J_CGR = range(4)
 NGI = 4
@@ -81,9 +85,17 @@ I_BUF, I_NPAIR, I_NBUILT, I_PENDING, I_REBUILDS, I_NEED, I_FIXED_NEW = range(7, 
 I_RESTART, I_CGIT, I_NEEDEVAL, I_TOUCHING = range(14, 18)
 N_IST = 18
 
-# status codes
-ST_RUNNING, ST_CONVERGED, ST_MAXIT, ST_STALLED, ST_DTMIN = range(5)
-ST_NEED_CELLS, ST_NEED_PAIRS, ST_LOST, ST_NAN = range(5, 9)
+# status codes, as plain ints for the kernels (Taichi folds them as constants)
+ST_RUNNING, ST_CONVERGED = int(Status.RUNNING), int(Status.CONVERGED)
+ST_MAXIT, ST_STALLED, ST_DTMIN = int(Status.MAX_ITER), int(Status.STALLED), int(Status.DT_MIN)
+ST_NEED_CELLS, ST_NEED_PAIRS = int(Status.NEED_CELLS), int(Status.NEED_PAIRS)
+ST_LOST, ST_NAN = int(Status.LOST), int(Status.NAN)
+
+# slots of the vector a relaxation kernel returns (kernels.report; decoded in
+# core.Engine._report, the one place that reads them)
+O_STATUS, O_ITER, O_FMAX, O_TMAX, O_SLIPS, O_MADE, O_BROKEN, O_ENERGY = range(8)
+O_REBUILDS, O_NEED, O_FIXED_NEW, O_DT, O_TOUCHING = range(8, 13)
+N_OUT = 13
 
 
 @ti.func

@@ -3,12 +3,41 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
 from ..pile import Contacts, FloorContacts
 
-STOP_REASONS = ("converged", "max_iter", "stalled", "dt_min")
+
+class Status(IntEnum):
+    """Where a relaxation kernel stands when it returns: the one source of the kernels'
+    status ints (``laws.ST_*``) and of the names in ``RelaxReport.stop_reason``.
+
+    RUNNING: the batch ended, call again. CONVERGED .. DT_MIN: the relaxation stopped
+    (see :class:`RelaxReport`). NEED_CELLS / NEED_PAIRS: a capacity must grow (Python
+    reallocates and calls again). LOST: a rebuild lost touching contacts. NAN: non-finite
+    or runaway positions or forces.
+    """
+
+    RUNNING = 0
+    CONVERGED = 1
+    MAX_ITER = 2
+    STALLED = 3
+    DT_MIN = 4
+    NEED_CELLS = 5
+    NEED_PAIRS = 6
+    LOST = 7
+    NAN = 8
+
+    @property
+    def stop_reason(self) -> str:
+        """The name a stopped relaxation reports (``"converged"``, ``"max_iter"``, ...)."""
+        return self.name.lower()
+
+
+STOPPED = (Status.CONVERGED, Status.MAX_ITER, Status.STALLED, Status.DT_MIN)
+STOP_REASONS = tuple(s.stop_reason for s in STOPPED)
 
 
 @dataclass(frozen=True)
