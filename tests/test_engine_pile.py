@@ -264,3 +264,16 @@ def test_cg_three_grain_stack(ti_backend):
     assert r.converged and r.iterations > 0
     s = eng.state()
     np.testing.assert_allclose(s.floor.force[0], [0.0, 3 * m.g], atol=3e-4 * m.g)
+
+
+def test_stop_status_names_and_kernel_ints_come_from_one_enum(ti_backend):
+    from taichipile.engine import STOP_REASONS, Engine, laws
+    from taichipile.engine.types import Status
+
+    assert STOP_REASONS == ("converged", "max_iter", "stalled", "dt_min")
+    assert [laws.ST_RUNNING, laws.ST_CONVERGED, laws.ST_MAXIT, laws.ST_STALLED] == [0, 1, 2, 3]
+    assert (laws.ST_DTMIN, laws.ST_NAN) == (Status.DT_MIN, Status.NAN)
+    eng = Engine(GrainModel(), Relaxation(max_iter=3), capacity=4)
+    eng.add_grain(0.0, 5.0, 1.0, 1.0)  # falling: stopped by max_iter
+    rep = eng.relax()
+    assert rep.stop_reason == "max_iter" and not rep.converged and rep.iterations == 3
