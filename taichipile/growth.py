@@ -1,5 +1,6 @@
 """The growth protocol: where each grain goes, relaxing after it, the per-grain log,
-progress callbacks, checkpoints and resume.
+progress callbacks, checkpoints and resume, and holding SIGINT/SIGTERM to grain
+boundaries so that a checkpoint is always one whole grain.
 
 Knows nothing of how progress is shown, nor of HDF5 details (``recording`` owns those).
 
