@@ -156,10 +156,27 @@ def render_images(recording: Path, console) -> list[Path]:
     return out
 
 
+def interrupted_text(out: Path) -> str:
+    """What an interrupted run left, as read back from the recording (only what is true)."""
+    from taichipile.recording import RecordingError, recording_progress
+
+    try:
+        progress = recording_progress(out)
+    except RecordingError as e:
+        return f"interrupted; the recording cannot be read back: {e}"
+    if progress is None:
+        return f"interrupted before the first grain was kept: nothing was written ({out})"
+    return (
+        f"interrupted: the {progress[1]} finished grains are in {out}; "
+        f"continue with: python apps/grow.py --out {out} --resume"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     import taichipile as tp
+    from taichipile.outputs import OutputPathError, check_recording
     from taichipile.recording import RecordingError, read_checkpoint
 
     if args.resume and args.out is None:
@@ -173,6 +190,10 @@ def main(argv: list[str] | None = None) -> int:
 
     console = Console(stderr=True)
     out = args.out or default_out(params)
+    try:  # before anything slow: can the recording be written, and is no run on it?
+        check_recording(out, label=f"--out {out}")
+    except OutputPathError as e:
+        parser.error(str(e))
     if out.exists() and not args.resume:
         parser.error(f"{out} exists: pass --resume to continue it, or another --out")
 
@@ -197,10 +218,7 @@ def main(argv: list[str] | None = None) -> int:
                     params, recording=out, resume=args.resume, arch=args.arch, callback=view
                 )
     except (KeyboardInterrupt, Terminated):
-        console.print(
-            f"interrupted: every finished grain is in {out}; "
-            f"continue with: python apps/grow.py --out {out} --resume"
-        )
+        console.print(interrupted_text(out))
         return 130
     except RecordingError as e:
         parser.error(str(e))

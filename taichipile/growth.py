@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from .outputs import holds_recording
 from .params import Params
 from .pile import LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
 
@@ -111,6 +112,7 @@ def pile_from_state(
     )
 
 
+@holds_recording  # checks where the recording goes and locks it for the run
 def grow(
     params: Params | None = None,
     *,
@@ -142,6 +144,10 @@ def grow(
     overwrite
         Allow a fresh run to replace an existing recording (refused otherwise, so that a
         finished or interrupted pile is never lost by mistake).
+
+    Before any work the recording's folder is checked (made if needed) and
+    ``<recording>.lock`` is locked for the run: a second run on the same recording is
+    refused with :class:`taichipile.outputs.RecordingBusyError`.
     """
     from . import recording as rec
     from .engine import Engine, init

@@ -144,11 +144,15 @@ class Pile:
         np.add.at(f, self.floor.i, self.floor.force)
         return f
 
-    def save(self, path: str | Path) -> Path:
-        """Write the pile as an HDF5 recording (see taichipile.recording)."""
+    def save(self, path: str | Path, overwrite: bool = False) -> Path:
+        """Write the pile as an HDF5 recording (see taichipile.recording).
+
+        An existing file is refused (FileExistsError) unless ``overwrite=True``, so that
+        no recording is replaced by mistake.
+        """
         from .recording import save_pile
 
-        return save_pile(self, path)
+        return save_pile(self, path, overwrite=overwrite)
 
 
 def load(path: str | Path) -> Pile:

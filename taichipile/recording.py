@@ -23,8 +23,10 @@ the snapshot positions until they are asked for.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,6 +41,11 @@ SCHEMA = "taichipile-recording/1"
 
 class RecordingError(ValueError):
     """A file that is missing, truncated or not a taichipile recording."""
+
+
+class RecordingWriteError(RecordingError):
+    """A recording that could not be written where asked; the text says where the pile
+    was kept instead."""
 
 
 @dataclass
@@ -126,23 +133,75 @@ def write_recording(
     rng_state: dict | None = None,
     complete: bool | None = None,
 ) -> Path:
-    """Write (or atomically replace) the recording at ``path``."""
+    """Write (or atomically replace) the recording at ``path``.
+
+    If it cannot be written there (the folder went read-only or away, the disk is full)
+    the pile is written to a file in the system's temporary folder instead and
+    :class:`RecordingWriteError` says where, so that the grains are never lost.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     if frames is None:
         frames = [pile.snapshots.positions(k) for k in range(len(pile.snapshots))]
     if complete is None:
         complete = pile.complete
-    tmp = path.with_name(path.name + ".tmp")
-    with h5py.File(tmp, "w") as h5:
-        _write(h5, pile, frames, rng_state, complete)
-    os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _write_atomically(path, pile, frames, rng_state, complete)
+    except OSError as e:
+        kept = _rescue(path, pile, frames, rng_state, complete)
+        raise RecordingWriteError(
+            f"{path}: the recording could not be written ({_reason(e)}); {kept}"
+        ) from e
     return path
 
 
-def save_pile(pile: Pile, path: str | Path) -> Path:
-    """Write a pile (complete or not) as a recording."""
-    return write_recording(path, pile)
+def _write_atomically(path: Path, pile: Pile, frames, rng_state, complete) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with h5py.File(tmp, "w") as h5:
+            _write(h5, pile, frames, rng_state, complete)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def _reason(e: OSError) -> str:
+    return os.strerror(e.errno) if e.errno else str(e)
+
+
+# recording path -> its rescue file in this process: a run whose checkpoints keep failing
+# replaces one rescue file rather than leaving one per attempt
+_RESCUED: dict[Path, Path] = {}
+
+
+def _rescue(path: Path, pile: Pile, frames, rng_state, complete) -> str:
+    """Write the pile to the temporary folder; the text says where (or that it failed)."""
+    try:
+        spare = _RESCUED.get(path.absolute())
+        if spare is None or not spare.exists():
+            fd, name = tempfile.mkstemp(prefix=f"taichipile-{path.stem}-", suffix=".h5")
+            os.close(fd)
+            spare = _RESCUED[path.absolute()] = Path(name)
+        _write_atomically(spare, pile, frames, rng_state, complete)
+    except OSError as e:
+        return f"the pile ({pile.n} grains) could not be kept elsewhere either ({_reason(e)})"
+    return f"the pile ({pile.n} grains) is kept in {spare}: move it to where it belongs"
+
+
+def save_pile(pile: Pile, path: str | Path, overwrite: bool = False) -> Path:
+    """Write a pile (complete or not) as a recording; an existing file is replaced only
+    with ``overwrite=True``, and never while a run holds it."""
+    from .outputs import RecordingLock
+
+    path = Path(path)
+    with RecordingLock(path, label=f"path={str(path)!r}"):
+        if path.exists() and not overwrite:
+            raise FileExistsError(
+                f"path={str(path)!r} exists: pass overwrite=True to replace it, or another path"
+            )
+        return write_recording(path, pile)
 
 
 def _open(path: Path) -> h5py.File:
@@ -152,10 +211,38 @@ def _open(path: Path) -> h5py.File:
         h5 = h5py.File(path, "r")
     except OSError as e:
         raise RecordingError(f"{path}: not a readable HDF5 file ({e.__class__.__name__})") from e
-    if h5.attrs.get("taichipile_schema") != SCHEMA:
+    schema = h5.attrs.get("taichipile_schema")
+    if not isinstance(schema, str) or schema != SCHEMA:
         h5.close()
         raise RecordingError(f"{path}: not a taichipile recording (no '{SCHEMA}' schema tag)")
     return h5
+
+
+def _attr_bool(h5: h5py.File, path: Path, name: str) -> bool:
+    value = h5.attrs.get(name)
+    if not isinstance(value, bool | np.bool_):
+        raise RecordingError(f"{path}: attribute {name!r} is {value!r}, expected a boolean")
+    return bool(value)
+
+
+def _attr_count(h5: h5py.File, path: Path, name: str) -> int:
+    value = h5.attrs.get(name)
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer) or value < 0:
+        raise RecordingError(f"{path}: attribute {name!r} is {value!r}, expected an integer >= 0")
+    return int(value)
+
+
+def recording_progress(path: str | Path) -> tuple[bool, int] | None:
+    """(complete, grains recorded) from a recording's attributes alone; None when there
+    is no file (RecordingError for one that is not a readable recording)."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    h5 = _open(path)
+    try:
+        return _attr_bool(h5, path, "complete"), _attr_count(h5, path, "n_done")
+    finally:
+        h5.close()
 
 
 def read_checkpoint(path: str | Path) -> Checkpoint:

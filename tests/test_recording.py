@@ -94,6 +94,6 @@ def test_missing_truncated_and_foreign_files(tmp_path):
 def test_write_replaces_atomically(tmp_path):
     path = synthetic_pile(seed=1).save(tmp_path / "r.h5")
     second = synthetic_pile(seed=2)
-    second.save(path)
+    second.save(path, overwrite=True)
     np.testing.assert_array_equal(tp.load(path).x, second.x)
     assert not (tmp_path / "r.h5.tmp").exists()
