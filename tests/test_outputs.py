@@ -2,6 +2,7 @@
 stuck), unusable paths refused before any work, a failed final write keeps the pile,
 and saving never replaces a recording by mistake."""
 
+import importlib.util
 import os
 import re
 import shutil
@@ -153,3 +154,36 @@ def test_save_refuses_an_existing_recording_unless_overwrite(tmp_path):
     assert tp.load(path).n == 3  # untouched
     second.save(path, overwrite=True)
     assert tp.load(path).n == 4
+
+
+def grow_app():
+    spec = importlib.util.spec_from_file_location("grow_app", ROOT / "apps/grow.py")
+    app = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(app)
+    return app
+
+
+def test_interrupted_grow_app_says_what_its_recording_really_holds(tmp_path, monkeypatch, capsys):
+    app, real_grow = grow_app(), tp.grow
+    argv = ["--quiet", "--no-render", "--n", "20", "--seed", "1"]
+
+    def before_any_grain(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(tp, "grow", before_any_grain)
+    assert app.main(argv + ["--out", str(tmp_path / "a.h5")]) == 130
+    said = capsys.readouterr().err
+    assert "nothing was written" in said and "every finished grain" not in said
+    assert not (tmp_path / "a.h5").exists()
+
+    def after_seven(*args, **kwargs):
+        def stop(ev):
+            if ev.n_done == 7:
+                raise KeyboardInterrupt
+
+        return real_grow(*args, callback=stop, **kwargs)
+
+    monkeypatch.setattr(tp, "grow", after_seven)
+    assert app.main(argv + ["--out", str(tmp_path / "b.h5")]) == 130
+    said = " ".join(capsys.readouterr().err.split())
+    assert "the 7 finished grains are in" in said and tp.load(tmp_path / "b.h5").n == 7
