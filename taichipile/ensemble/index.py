@@ -21,7 +21,7 @@ import os
 import time
 from collections import Counter
 from dataclasses import asdict, dataclass, field, fields
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 import h5py
@@ -80,6 +80,51 @@ def recording_state(path: Path) -> tuple[str, int | None]:
     return ("complete" if complete else "partial"), n
 
 
+def _read_index(path: Path) -> dict[str, Any]:
+    """The index's JSON, its top level checked (ValueError naming what is wrong)."""
+    data = json.loads(path.read_text())  # RecursionError for absurd nesting
+    if not isinstance(data, dict):
+        raise ValueError(f"a JSON object expected, found a {type(data).__name__}")
+    if data.get("schema") != SCHEMA:
+        raise ValueError(f"schema {data.get('schema')!r}, expected {SCHEMA!r}")
+    data.setdefault("campaign", {})
+    data.setdefault("created", 0)
+    data.setdefault("updated", 0)
+    if not isinstance(data["campaign"], dict) or not isinstance(data["tasks"], list):
+        raise ValueError("'campaign' must be an object and 'tasks' a list")
+    return data
+
+
+# the fields every task entry must have, with their JSON types
+_TASK_TYPES = {
+    "name": (str, "a string"),
+    "point": (str, "a string"),
+    "seed": (int, "an integer"),
+    "overrides": (dict, "an object"),
+    "recording": (str, "a string"),
+}
+
+
+def _task_record(t: Any) -> TaskRecord:
+    """One task entry, refused unless it is well-typed and its recording stays inside
+    the campaign directory (an edited path must never make a run write elsewhere)."""
+    if not isinstance(t, dict):
+        raise ValueError(f"a task must be a JSON object, found {t!r:.60}")
+    for name, (kind, words) in _TASK_TYPES.items():
+        if not isinstance(t.get(name), kind) or isinstance(t.get(name), bool):
+            raise ValueError(f"task {t.get('name')!r}: {name!r} must be {words}")
+    rel = PurePosixPath(t["recording"])
+    if rel.is_absolute() or ".." in rel.parts or not rel.parts:
+        raise ValueError(
+            f"task {t['name']!r}: recording {t['recording']!r} leaves the campaign "
+            "directory; allowed: a relative path inside it, such as 'piles/NAME.h5'"
+        )
+    if t.get("status", "pending") not in STATUSES:
+        raise ValueError(f"task {t['name']!r}: status {t.get('status')!r} is not one of {STATUSES}")
+    known = {f.name for f in fields(TaskRecord)}
+    return TaskRecord(**{k: v for k, v in t.items() if k in known})
+
+
 @dataclass
 class Index:
     """The index of a campaign directory (``DIR/index.json``)."""
@@ -105,19 +150,11 @@ class Index:
         if not path.exists():
             raise CampaignDirError(f"{root}: not a campaign directory (no index.json)")
         try:
-            data = json.loads(path.read_text())
-            if data.get("schema") != SCHEMA:
-                raise ValueError(f"schema {data.get('schema')!r}, expected {SCHEMA!r}")
-            known = {f.name for f in fields(TaskRecord)}
-            tasks = {
-                t["name"]: TaskRecord(**{k: v for k, v in t.items() if k in known})
-                for t in data["tasks"]
-            }
-        except (OSError, ValueError, KeyError, TypeError) as e:
+            data = _read_index(path)
+            tasks = {t.name: t for t in map(_task_record, data["tasks"])}
+        except (OSError, ValueError, KeyError, TypeError, RecursionError) as e:
             raise CampaignDirError(f"{path}: unreadable campaign index ({e})") from e
-        return cls(
-            root, data.get("campaign", {}), tasks, data.get("created", 0), data.get("updated", 0)
-        )
+        return cls(root, data["campaign"], tasks, data["created"], data["updated"])
 
     @classmethod
     def open(cls, root: str | Path, campaign: Campaign | None) -> Index:
