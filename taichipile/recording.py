@@ -17,18 +17,23 @@ Layout (shaped after H5MD 1.1 where it fits; ``taichipile_schema`` names the ver
     /state attrs: rng_state (json of the numpy bit generator state after grain n_done)
 
 Every write goes to a temporary file that replaces the recording atomically, so a run
-killed at any moment leaves the previous checkpoint readable. Reading never touches
-the snapshot positions until they are asked for.
+killed at any moment leaves the previous checkpoint readable; a write that fails keeps
+the pile in the temporary folder and says where. Reading checks every piece against the
+file's own counts before using it (a RecordingError otherwise) and never touches the
+snapshot positions until they are asked for (each is checked then).
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, NoReturn
 
 import h5py
 import numpy as np
@@ -218,17 +223,24 @@ def _open(path: Path) -> h5py.File:
     return h5
 
 
+def _shown(value: Any) -> str:
+    """repr of an attribute's value as a user wrote it (300.0, not np.float64(300.0))."""
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
+
 def _attr_bool(h5: h5py.File, path: Path, name: str) -> bool:
     value = h5.attrs.get(name)
     if not isinstance(value, bool | np.bool_):
-        raise RecordingError(f"{path}: attribute {name!r} is {value!r}, expected a boolean")
+        raise RecordingError(f"{path}: attribute {name!r} is {_shown(value)}, expected a boolean")
     return bool(value)
 
 
 def _attr_count(h5: h5py.File, path: Path, name: str) -> int:
     value = h5.attrs.get(name)
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer) or value < 0:
-        raise RecordingError(f"{path}: attribute {name!r} is {value!r}, expected an integer >= 0")
+        raise RecordingError(
+            f"{path}: attribute {name!r} is {_shown(value)}, expected an integer >= 0"
+        )
     return int(value)
 
 
@@ -246,52 +258,236 @@ def recording_progress(path: str | Path) -> tuple[bool, int] | None:
 
 
 def read_checkpoint(path: str | Path) -> Checkpoint:
-    """Read a recording into a Pile plus the random state stored with it."""
+    """Read a recording into a Pile plus the random state stored with it.
+
+    Every piece is checked before it is used (see :class:`_Reader`): a file that is
+    not exactly what :func:`write_recording` writes is a :class:`RecordingError`
+    naming the file and the problem, never a half-read pile.
+    """
     path = Path(path)
     h5 = _open(path)
     try:
-        params = Params.from_json(h5["parameters"].attrs["json"])
-        versions = json.loads(h5["parameters"].attrs["versions"])
-        g = h5["particles/grains"]
-        st = h5["state"]
-        c, f = st["contacts"], st["floor"]
-        contacts = Contacts(
-            c["i"][()], c["j"][()], c["overlap"][()], c["spring"][()], c["force"][()]
-        )
-        floor = FloorContacts(f["i"][()], f["overlap"][()], f["spring"][()], f["force"][()])
-        log = {name: h5["observables/growth"][name][()] for name in LOG_FIELDS}
-        if log["stop_reason"].dtype.kind == "S":
-            log["stop_reason"] = np.char.decode(log["stop_reason"], "ascii")
-        steps = g["position/step"][()]
-        rng_json = st.attrs["rng_state"]
-        pile = Pile(
-            params=params,
-            x=st["position"][()],
-            theta=st["theta"][()],
-            radius=g["radius"][()],
-            mass=g["mass"][()],
-            contacts=contacts,
-            floor=floor,
-            fixed=st["fixed"][()].astype(bool),
-            log=log,
-            snapshots=Snapshots(steps, _snapshot_loader(path, steps)),
-            versions=versions,
-            source=path,
-        )
-        complete = bool(h5.attrs["complete"])
-    except (KeyError, ValueError, OSError) as e:
+        return _Reader(h5, path).checkpoint()
+    except RecordingError:
+        raise
+    except (KeyError, ValueError, TypeError, OSError, RecursionError) as e:
         raise RecordingError(f"{path}: truncated or malformed recording ({e})") from e
     finally:
         h5.close()
-    return Checkpoint(
-        pile=pile, rng_state=json.loads(rng_json) if rng_json else {}, complete=complete
-    )
+
+
+# dtype kinds allowed for each sort of dataset, and their words in errors
+_FLOAT, _INT, _BOOL = "f", "iu", "b"
+_KIND_WORDS = {_FLOAT: "floats", _INT: "integers", _BOOL: "booleans"}
+# no deflate stream expands more than about 1032:1, so a compressed dataset declaring
+# more than this per stored byte holds fill values, not data
+_MAX_RATIO = 1100
+_INT_PARAMS = {
+    (group, f.name)
+    for group in ("model", "growth", "relax")
+    for f in dataclasses.fields(getattr(Params(), group))
+    if f.type in ("int", int)
+}
+
+
+class _Reader:
+    """Reads one open recording, checking each piece against the file's own counts
+    (n_done, the contact and snapshot counts) before reading it, so that a hostile
+    file costs no more memory than a real one of its size. Vectorised numpy only."""
+
+    def __init__(self, h5: h5py.File, path: Path):
+        self.h5, self.path = h5, path
+        self._ids: dict[str, h5py.h5d.DatasetID] = {}
+
+    def fail(self, what: str) -> NoReturn:
+        raise RecordingError(f"{self.path}: {what}")
+
+    def checkpoint(self) -> Checkpoint:
+        complete = _attr_bool(self.h5, self.path, "complete")
+        n = _attr_count(self.h5, self.path, "n_done")
+        params = self.params()
+        if n > params.growth.n or (complete and n != params.growth.n):
+            self.fail(
+                f"n_done={n} (complete={complete}) does not fit its parameters' n={params.growth.n}"
+            )
+        g = "particles/grains"
+        radius = self.positive(f"{g}/radius", n)
+        mass = self.positive(f"{g}/mass", n)
+        steps = self.steps(n)
+        pile = Pile(
+            params=params,
+            x=self.finite("state/position", (n, 2)),
+            theta=self.finite("state/theta", (n,)),
+            radius=radius,
+            mass=mass,
+            contacts=self.contacts(n),
+            floor=self.floor(n),
+            fixed=self.dataset("state/fixed", (n,), _BOOL),
+            log=self.log(n),
+            snapshots=Snapshots(steps, _snapshot_loader(self.path, steps)),
+            versions=self.versions(),
+            source=self.path,
+        )
+        return Checkpoint(pile=pile, rng_state=self.rng_state(), complete=complete)
+
+    # ----------------------------------------------------------------- attributes
+    def json_attr(self, where: str, name: str) -> Any:
+        text = self.h5[where].attrs.get(name)
+        if isinstance(text, bytes):
+            text = text.decode("utf-8", "replace")
+        if not isinstance(text, str):
+            self.fail(f"/{where} attribute {name!r} is {type(text).__name__}, not JSON text")
+        try:
+            return json.loads(text)
+        except RecursionError:
+            self.fail(f"/{where} attribute {name!r} is JSON nested too deeply")
+        except ValueError as e:
+            self.fail(f"/{where} attribute {name!r} is not valid JSON ({e})")
+
+    def params(self) -> Params:
+        data = self.json_attr("parameters", "json")
+        if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+            self.fail("its parameters are not a JSON object of parameter groups")
+        for group, name in _INT_PARAMS:
+            value = data.get(group, {}).get(name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+                self.fail(f"parameter {name}={value!r} is stored as a non-integer")
+        try:
+            return Params.from_json(json.dumps(data))
+        except (ValueError, TypeError) as e:
+            self.fail(f"its parameters are invalid ({e})")
+
+    def versions(self) -> dict[str, str]:
+        data = self.json_attr("parameters", "versions")
+        if not isinstance(data, dict) or not all(isinstance(v, str) for v in data.values()):
+            self.fail("/parameters attribute 'versions' is not a JSON object of strings")
+        return data
+
+    def rng_state(self) -> dict:
+        if not self.h5["state"].attrs.get("rng_state"):
+            return {}  # a pile saved outside a growth carries none
+        state = self.json_attr("state", "rng_state")
+        try:
+            np.random.PCG64().state = state  # the generator growth uses
+        except (TypeError, ValueError, KeyError, OverflowError):
+            self.fail("/state attribute 'rng_state' is not a numpy PCG64 state")
+        return state
+
+    # ----------------------------------------------------------------- datasets
+    def _id(self, name: str) -> h5py.h5d.DatasetID:
+        # h5py's low-level handles: the high-level wrappers cost more than the checks
+        if name not in self._ids:
+            try:
+                self._ids[name] = h5py.h5d.open(self.h5.id, name.encode())
+            except (KeyError, ValueError, TypeError):
+                self.fail(f"/{name} is missing or not a dataset")
+        return self._ids[name]
+
+    def declared(self, name: str, shape: tuple[int, ...], kinds: str) -> h5py.h5d.DatasetID:
+        """The dataset, its shape, dtype and stored size checked, nothing read."""
+        ds = self._id(name)
+        if ds.shape != shape:
+            self.fail(f"/{name} has shape {ds.shape}, expected {shape}")
+        if ds.dtype.kind not in kinds:
+            words = _KIND_WORDS.get(kinds, f"dtype kinds {kinds!r}")
+            self.fail(f"/{name} holds {ds.dtype}, expected {words}")
+        declared, stored = math.prod(shape) * ds.dtype.itemsize, ds.get_storage_size()
+        filtered = ds.get_create_plist().get_nfilters() > 0
+        if (stored * _MAX_RATIO + 4096 if filtered else stored) < declared:
+            self.fail(f"/{name} declares {declared} bytes but the file stores {stored}")
+        return ds
+
+    def dataset(self, name: str, shape: tuple[int, ...], kinds: str) -> np.ndarray:
+        ds = self.declared(name, shape, kinds)
+        values = np.empty(shape, dtype=ds.dtype)
+        if values.size:
+            ds.read(h5py.h5s.ALL, h5py.h5s.ALL, values)
+        return values
+
+    def length(self, name: str) -> int:
+        shape = self._id(name).shape
+        if len(shape) != 1:
+            self.fail(f"/{name} has shape {shape}, expected one dimension")
+        return shape[0]
+
+    def finite(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
+        values = self.dataset(name, shape, _FLOAT)
+        if not np.isfinite(values).all():
+            self.fail(f"/{name} holds NaN or infinite values")
+        return values
+
+    def positive(self, name: str, n: int) -> np.ndarray:
+        values = self.finite(name, (n,))
+        if n and values.min() <= 0:
+            self.fail(f"/{name} holds values <= 0 (the smallest is {values.min()!r})")
+        return values
+
+    def indices(self, name: str, k: int, n: int) -> np.ndarray:
+        i = self.dataset(name, (k,), _INT)
+        if k and (i.min() < 0 or i.max() >= n):
+            self.fail(f"/{name} holds grain indices outside 0..{n - 1}")
+        return i.astype(np.int64)
+
+    def contacts(self, n: int) -> Contacts:
+        c = "state/contacts"
+        k = self.length(f"{c}/i")
+        i, j = self.indices(f"{c}/i", k, n), self.indices(f"{c}/j", k, n)
+        if not (i < j).all():
+            self.fail(f"/{c} lists a pair with i >= j (each pair is stored once, i < j)")
+        return Contacts(
+            i,
+            j,
+            self.finite(f"{c}/overlap", (k,)),
+            self.finite(f"{c}/spring", (k,)),
+            self.finite(f"{c}/force", (k, 2)),
+        )
+
+    def floor(self, n: int) -> FloorContacts:
+        f = "state/floor"
+        k = self.length(f"{f}/i")
+        return FloorContacts(
+            self.indices(f"{f}/i", k, n),
+            self.finite(f"{f}/overlap", (k,)),
+            self.finite(f"{f}/spring", (k,)),
+            self.finite(f"{f}/force", (k, 2)),
+        )
+
+    def log(self, n: int) -> dict[str, np.ndarray]:
+        # diagnostics of each relaxation: NaN is a value a diverged relaxation may log
+        kinds = {"converged": _BOOL, "stop_reason": "SU" + _INT + _FLOAT}
+        log = {
+            name: self.dataset(f"observables/growth/{name}", (n,), kinds.get(name, "biuf"))
+            for name in LOG_FIELDS
+        }
+        if log["stop_reason"].dtype.kind == "S":
+            log["stop_reason"] = np.char.decode(log["stop_reason"], "ascii")
+        return log
+
+    def steps(self, n: int) -> np.ndarray:
+        where = "particles/grains/position"
+        s = self.length(f"{where}/step")
+        steps = self.dataset(f"{where}/step", (s,), _INT).astype(np.int64)
+        if s and (steps.min() < 0 or steps.max() > n):
+            self.fail(f"/{where}/step holds grain counts outside 0..{n}")
+        self.declared(f"{where}/value", (s, n, 2), _FLOAT)  # read one snapshot at a time
+        return steps
 
 
 def _snapshot_loader(path: Path, steps: np.ndarray):
     def load(k: int) -> np.ndarray:
-        with h5py.File(path, "r") as h5:
-            return h5["particles/grains/position/value"][k, : steps[k]]
+        try:
+            with h5py.File(path, "r") as h5:
+                frame = h5["particles/grains/position/value"][k]
+        except (OSError, KeyError, ValueError, IndexError) as e:
+            raise RecordingError(f"{path}: snapshot {k} cannot be read ({e})") from e
+        # the writer keeps the grains present finite and pads the rest with NaN
+        present, padding = frame[: steps[k]], frame[steps[k] :]
+        if not np.isfinite(present).all() or not np.isnan(padding).all():
+            raise RecordingError(
+                f"{path}: snapshot {k} is not a recorded one (its {steps[k]} grains must be "
+                "finite and the rows after them NaN)"
+            )
+        return present
 
     return load
 

@@ -3,17 +3,25 @@ half-read: hostile recordings (edited from a real one with h5py), campaign index
 summaries; an aggregation reports and skips a bad pile instead of averaging it in."""
 
 import json
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import h5py
+import numpy as np
 import pytest
 
+import taichipile as tp
 from taichipile.ensemble.campaign import Campaign
 from taichipile.ensemble.index import CampaignDirError, Index
+from taichipile.recording import RecordingError
 
 ROOT = Path(__file__).resolve().parents[1]
 ENSEMBLE = [sys.executable, str(ROOT / "apps/ensemble.py")]
+GROW = [sys.executable, str(ROOT / "apps/grow.py")]
+RENDER = [sys.executable, str(ROOT / "apps/render.py")]
 
 
 def one_line_exit_2(r: subprocess.CompletedProcess, *words: str) -> None:
@@ -86,3 +94,143 @@ def test_index_task_of_wrong_types_is_refused(tmp_path):
         timeout=300,
     )
     one_line_exit_2(r, str(index), "'seed'")
+
+
+# --------------------------------------------------------------------------- recordings
+REFERENCE = ROOT / "recordings/reference_n300_mu1.h5"
+
+
+def hostile(tmp_path: Path, edit, name: str = "hostile.h5") -> Path:
+    """A copy of the committed reference recording, edited in place with h5py."""
+    path = tmp_path / name
+    shutil.copyfile(REFERENCE, path)
+    with h5py.File(path, "r+") as h5:
+        edit(h5)
+    return path
+
+
+def set_params(**changes):
+    def edit(h5):
+        data = json.loads(h5["parameters"].attrs["json"])
+        for k, v in changes.items():
+            group = next(g for g in data if k in data[g])
+            data[group][k] = v
+        h5["parameters"].attrs["json"] = json.dumps(data)
+
+    return edit
+
+
+def replace(name, data=None, **kwargs):
+    def edit(h5):
+        del h5[name]
+        h5.create_dataset(name, data=data, **kwargs)
+
+    return edit
+
+
+def set_attr(where, name, value):
+    def edit(h5):
+        h5[where].attrs[name] = value
+
+    return edit
+
+
+def set_values(name, index, value):
+    def edit(h5):
+        h5[name][index] = value
+
+    return edit
+
+
+def both(*edits):
+    def edit(h5):
+        for e in edits:
+            e(h5)
+
+    return edit
+
+
+HOSTILE = {
+    "params-not-groups": (set_attr("parameters", "json", '{"growth": 5}'), "parameter groups"),
+    "params-list": (set_attr("parameters", "json", "[]"), "parameter groups"),
+    "params-deep": (set_attr("parameters", "json", "[" * 100000 + "]" * 100000), "too deeply"),
+    "params-bad-json": (set_attr("parameters", "json", "{'n': 1"), "not valid JSON"),
+    "params-wrong-type": (set_params(mu="1"), "parameters are invalid"),
+    "n-as-float": (
+        both(set_params(n=305.0), set_attr("/", "complete", False)),
+        "n=305.0 is stored as a non-integer",
+    ),
+    "n_done-as-float": (set_attr("/", "n_done", 300.0), "'n_done' is 300.0"),
+    "complete-as-text": (set_attr("/", "complete", "yes"), "'complete' is 'yes'"),
+    "versions-list": (set_attr("parameters", "versions", "[1]"), "'versions'"),
+    "rng-state-foreign": (set_attr("state", "rng_state", '{"state": 5}'), "PCG64 state"),
+    "schema-array": (set_attr("/", "taichipile_schema", np.arange(3)), "not a taichipile"),
+    "n_done-beyond-n": (set_attr("/", "n_done", 301), "does not fit"),
+    "huge-declared-radius": (
+        both(
+            set_params(n=10_000_000),
+            set_attr("/", "n_done", 10_000_000),
+            set_attr("/", "complete", False),
+            replace("particles/grains/radius", shape=(10_000_000,), dtype=float),
+        ),
+        "declares 80000000 bytes but the file stores 0",
+    ),
+    "huge-declared-contacts": (
+        replace("state/contacts/i", shape=(10**12,), dtype=np.int64, chunks=(1000,)),
+        "/state/contacts/i declares 8000000000000 bytes",
+    ),
+    "radius-shape": (replace("particles/grains/radius", data=np.ones(299)), "shape (299,)"),
+    "position-ints": (replace("state/position", data=np.ones((300, 2), int)), "expected floats"),
+    "contact-j-out-of-range": (set_values("state/contacts/j", 0, 300), "outside 0..299"),
+    "floor-i-negative": (set_values("state/floor/i", 0, -1), "outside 0..299"),
+    "contact-i-not-below-j": (set_values("state/contacts/i", 0, 299), "i >= j"),
+    "negative-radius": (set_values("particles/grains/radius", 5, -1.0), "values <= 0"),
+    "nan-position": (set_values("state/position", (3, 1), np.nan), "NaN or infinite"),
+    "inf-force": (set_values("state/contacts/force", (0, 0), np.inf), "NaN or infinite"),
+    "step-beyond-n": (set_values("particles/grains/position/step", 0, 301), "outside 0..300"),
+    "log-short": (replace("observables/growth/energy", data=np.zeros(3)), "energy has shape"),
+    "missing-dataset": (lambda h5: h5.__delitem__("state/theta"), "/state/theta is missing"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE))
+def test_hostile_recording_refused_naming_file_and_problem(tmp_path, case):
+    edit, why = HOSTILE[case]
+    path = hostile(tmp_path, edit)
+    with pytest.raises(RecordingError, match=re.escape(why)) as err:
+        tp.load(path)
+    assert str(err.value).startswith(f"{path}: ") and "\n" not in str(err.value)
+
+
+def test_zero_filled_snapshots_are_refused_when_read(tmp_path):
+    path = hostile(tmp_path, set_values("particles/grains/position/value", slice(None), 0.0))
+    pile = tp.load(path)  # the final state is sound; snapshots are read when asked for
+    with pytest.raises(RecordingError, match=f"{path}: snapshot 0 is not a recorded one"):
+        pile.snapshots.positions(0)
+
+
+def test_valid_recording_loads_as_before():
+    pile = tp.load(REFERENCE)
+    assert pile.complete and pile.n == 300 and pile.contacts.i.dtype == np.int64
+    for k in range(len(pile.snapshots)):
+        assert len(pile.snapshots.positions(k)) == pile.snapshots.n[k]
+
+
+def test_programs_refuse_hostile_recordings_in_one_line(tmp_path):
+    resumable = hostile(tmp_path, HOSTILE["n-as-float"][0], "n305.h5")
+    r = subprocess.run(
+        [*GROW, "--quiet", "--no-render", "--out", str(resumable), "--resume"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    one_line_exit_2(r, str(resumable), "n=305.0")
+    negative = hostile(tmp_path, HOSTILE["negative-radius"][0], "negative.h5")
+    r = subprocess.run(
+        [*RENDER, str(negative), "--scene", "pile", "--out", str(tmp_path / "x.png")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    one_line_exit_2(r, str(negative), "values <= 0")
+    assert not (tmp_path / "x.png").exists()
