@@ -24,6 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from taichipile.ensemble.aggregate import SummaryError  # noqa: E402
 from taichipile.ensemble.campaign import Campaign, CampaignError  # noqa: E402
 from taichipile.ensemble.index import CampaignDirError, CampaignLock, Index  # noqa: E402
 
@@ -260,6 +261,13 @@ def _load_measures(spec: str, parser):
 
 
 def cmd_aggregate(args, parser) -> int:
+    try:
+        return _aggregate(args, parser)
+    except SummaryError as e:  # a damaged summary: one line naming it, nothing replaced
+        parser.error(str(e))
+
+
+def _aggregate(args, parser) -> int:
     from taichipile.ensemble.aggregate import Summary, aggregate
 
     try:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import taichipile as tp
+from taichipile import ensemble as ens
 from taichipile.ensemble.campaign import Campaign
 from taichipile.ensemble.index import CampaignDirError, Index
 from taichipile.recording import RecordingError
@@ -234,3 +235,59 @@ def test_programs_refuse_hostile_recordings_in_one_line(tmp_path):
     )
     one_line_exit_2(r, str(negative), "values <= 0")
     assert not (tmp_path / "x.png").exists()
+
+
+# --------------------------------------------------------------------------- aggregation
+def reference_campaign(root: Path) -> tuple[Path, str]:
+    """A one-pile campaign whose pile is the committed reference (same parameters)."""
+    idx = Index.open(root, Campaign.from_cli(["mu=1", "n=300"], seeds=1))
+    idx.save()
+    ((name, task),) = idx.tasks.items()
+    assert task.task.params == tp.load(REFERENCE).params
+    (root / "piles").mkdir()
+    return root / task.recording, name
+
+
+@pytest.mark.parametrize(
+    "edit, why",
+    [
+        (set_values("particles/grains/radius", slice(None), -0.5), "values <= 0"),
+        (set_values("particles/grains/position/value", slice(None), 0.0), "not a recorded one"),
+    ],
+    ids=["negative-radii", "zero-filled-snapshots"],
+)
+def test_aggregation_reports_and_skips_a_hostile_pile(tmp_path, edit, why):
+    recording, name = reference_campaign(tmp_path / "c")
+    hostile(recording.parent, edit, recording.name)
+    rep = ens.aggregate(tmp_path / "c")
+    assert rep.added == [] and why in rep.skipped[name] and recording.name in rep.skipped[name]
+    assert ens.Summary(rep.summary).points == []  # nothing averaged in
+    shutil.copyfile(REFERENCE, recording)  # the real pile is added next time
+    rep = ens.aggregate(tmp_path / "c")
+    assert rep.added == [name] and not rep.skipped
+
+
+def test_malformed_summary_is_one_error_naming_it_and_is_not_replaced(tmp_path):
+    recording, name = reference_campaign(tmp_path / "c")
+    shutil.copyfile(REFERENCE, recording)
+    summary = ens.aggregate(tmp_path / "c").summary
+    with h5py.File(summary, "r+") as h5:  # ours (schema, measures), its point damaged
+        point = next(iter(h5["points"]))
+        h5[f"points/{point}"].attrs["keys"] = "{not json"
+    before = summary.read_bytes()
+    with pytest.raises(ens.SummaryError, match=f"{summary}: malformed summary.*--rebuild"):
+        ens.aggregate(tmp_path / "c")
+    with pytest.raises(ens.SummaryError, match=f"{summary}: malformed summary"):
+        ens.Summary(summary)
+    assert summary.read_bytes() == before
+    r = subprocess.run(
+        [*ENSEMBLE, "aggregate", str(tmp_path / "c"), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    one_line_exit_2(r, str(summary), "malformed summary")
+    assert ens.aggregate(tmp_path / "c", rebuild=True).added == [name]
+    summary.write_text("not HDF5")
+    with pytest.raises(ens.SummaryError, match=f"{summary}: malformed summary"):
+        ens.Summary(summary)

@@ -18,7 +18,7 @@ Importing this package imports neither dask nor Taichi.
 from __future__ import annotations
 
 from .accumulate import Accumulator
-from .aggregate import AggregateReport, PointSummary, Summary, aggregate
+from .aggregate import AggregateReport, PointSummary, Summary, SummaryError, aggregate
 from .campaign import Campaign, CampaignError, Task, known_parameters, point_name, task_name
 from .index import CampaignDirError, CampaignLock, Index, TaskRecord, recording_state
 from .measures import MEASURES_ID, MeasureError, pile_measures
@@ -39,6 +39,7 @@ __all__ = [
     "RunResult",
     "SchedulerUnreachable",
     "Summary",
+    "SummaryError",
     "Task",
     "TaskRecord",
     "aggregate",

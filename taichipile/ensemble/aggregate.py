@@ -52,6 +52,28 @@ from .measures import MEASURES_ID, MeasureError, pile_measures
 
 SCHEMA = "taichipile-summary/1"
 MeasureFn = Callable[[Any], dict[str, Any]]
+# what reading a damaged summary can raise (h5py, json, missing groups, wrong types)
+_READ_ERRORS = (OSError, KeyError, ValueError, TypeError, AttributeError, RecursionError)
+
+
+class SummaryError(ValueError):
+    """A summary file that is not a readable taichipile summary."""
+
+
+def _malformed(path: Path, e: BaseException, hint: str = "") -> SummaryError:
+    return SummaryError(f"{path}: malformed summary ({' '.join(str(e).split())}){hint}")
+
+
+def _attr_is(h5: h5py.File, name: str, value: str) -> bool:
+    found = h5.attrs.get(name)
+    return isinstance(found, str) and found == value
+
+
+def _json(text: Any, kind: type) -> Any:
+    value = json.loads(text)
+    if not isinstance(value, kind):
+        raise ValueError(f"{kind.__name__} expected in JSON, found {type(value).__name__}")
+    return value
 
 
 @dataclass
@@ -94,7 +116,7 @@ class _Point:
             self.params = str(old.attrs["params"])
             self.acc = Accumulator.load(old["acc"])
             self.grid = {k: v[()] for k, v in old["grid"].items()}
-            self.keys = json.loads(old.attrs["keys"])
+            self.keys = _json(old.attrs["keys"], list)
             for k, v in old["piles"].items():
                 data = v[()]
                 self.piles[k] = [x.decode() if isinstance(x, bytes) else x for x in data.tolist()]
@@ -181,13 +203,15 @@ def aggregate(
     if out.exists() and not rebuild:
         try:
             old = h5py.File(out, "r")
-            if old.attrs.get("schema") != SCHEMA or old.attrs.get("measures") != mid:
+            if not (_attr_is(old, "schema", SCHEMA) and _attr_is(old, "measures", mid)):
                 old.close()
                 old = None
                 rep.rebuilt = True
         except OSError:
             old = None
             rep.rebuilt = True
+    cov = tuple(getattr(fn, "covariant", ()))
+    old_points = _old_points(old, out, cov) if old is not None else {}
     by_point: dict[str, list[str]] = {}
     for name, t in index.tasks.items():
         by_point.setdefault(t.point, []).append(name)
@@ -202,8 +226,7 @@ def aggregate(
             pts = new.create_group("points")
             for point in sorted(by_point):
                 names = sorted(by_point[point])
-                og = old["points"][point] if old is not None and point in old["points"] else None
-                pt = _Point(point, og, tuple(getattr(fn, "covariant", ())))
+                pt = old_points.get(point) or _Point(point, None, cov)
                 done = pt.included
                 for name in names:
                     t = index.tasks[name]
@@ -230,6 +253,18 @@ def aggregate(
         if tmp.exists():
             tmp.unlink()
     return rep
+
+
+def _old_points(old: h5py.File, out: Path, cov: tuple[str, ...]) -> dict[str, _Point]:
+    """Every point of the summary being extended, read before anything is added: one of
+    ours that is damaged is refused (closed), never half-merged."""
+    try:
+        return {name: _Point(name, g, cov) for name, g in old["points"].items()}
+    except _READ_ERRORS as e:
+        old.close()
+        raise _malformed(
+            out, e, "; build it again from the recordings with rebuild=True (--rebuild)"
+        ) from e
 
 
 def _one(path: Path, name: str, seed: int, pt: _Point, fn: MeasureFn, rep) -> str:
@@ -261,9 +296,9 @@ class PointSummary:
 
     def __init__(self, path: Path, name: str, attrs: dict[str, Any], n_piles: int):
         self.path, self.name, self.n_piles = path, name, n_piles
-        self.overrides: dict[str, Any] = json.loads(attrs["overrides"])
+        self.overrides: dict[str, Any] = _json(attrs["overrides"], dict)
         self.params = Params.from_json(attrs["params"])
-        self.keys: list[str] = json.loads(attrs["keys"])
+        self.keys: list[str] = _json(attrs["keys"], list)
 
     def __repr__(self) -> str:
         return f"PointSummary({self.name!r}, {self.n_piles} piles)"
@@ -416,13 +451,23 @@ class Summary:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
+        if not self.path.is_file():
+            raise SummaryError(f"{self.path}: no such summary file")
+        try:
+            self._read()
+        except SummaryError:
+            raise
+        except _READ_ERRORS as e:
+            raise _malformed(self.path, e) from e
+
+    def _read(self) -> None:
         with h5py.File(self.path, "r") as h5:
             if h5.attrs.get("schema") != SCHEMA:
-                raise ValueError(f"{self.path}: not a taichipile summary ({SCHEMA})")
+                raise SummaryError(f"{self.path}: not a taichipile summary ({SCHEMA})")
             self.measures = str(h5.attrs["measures"])
-            self.campaign = json.loads(h5.attrs["campaign"])
+            self.campaign = _json(h5.attrs["campaign"], dict)
             self.updated = float(h5.attrs["updated"])
-            self.skipped: dict[str, str] = json.loads(h5.attrs.get("skipped", "{}"))
+            self.skipped: dict[str, str] = _json(h5.attrs.get("skipped", "{}"), dict)
             self.points = [
                 PointSummary(self.path, k, dict(g.attrs), len(g["piles/name"]))
                 for k, g in h5["points"].items()

@@ -24,8 +24,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-import h5py
-
+from ..recording import RecordingError, recording_progress
 from .campaign import Campaign, Task
 
 SCHEMA = "taichipile-campaign/1"
@@ -69,14 +68,13 @@ class TaskRecord:
 
 def recording_state(path: Path) -> tuple[str, int | None]:
     """('missing' | 'partial' | 'complete' | 'unreadable', grains) from the file's attrs only."""
-    if not path.exists():
-        return "missing", None
     try:
-        with h5py.File(path, "r") as h5:
-            complete = bool(h5.attrs.get("complete", False))
-            n = int(h5.attrs.get("n_done", 0))
-    except (OSError, ValueError, KeyError):
+        progress = recording_progress(path)
+    except RecordingError:  # not HDF5, not ours, or attributes of the wrong types
         return "unreadable", None
+    if progress is None:
+        return "missing", None
+    complete, n = progress
     return ("complete" if complete else "partial"), n
 
 

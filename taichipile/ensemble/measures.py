@@ -195,9 +195,10 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
         n = int(snaps.n[s])
         if n not in where:
             continue
+        frame = snaps.positions(s)  # outside the try: a bad snapshot skips the pile
         try:
-            sw = an.surface_width(snaps.positions(s), pile.radius[:n])
-        except ValueError:
+            sw = an.surface_width(frame, pile.radius[:n])
+        except ValueError:  # a state too small for a triangle fit
             continue
         W[where[n]], L[where[n]] = sw.W, sw.L
 
