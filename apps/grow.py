@@ -152,6 +152,9 @@ def render_images(recording: Path, console) -> list[Path]:
         except ValueError as e:  # e.g. a pile too small for a triangle fit
             console.print(f"skipped the {scene} image: {e}")
             continue
+        except OSError as e:  # the recording is written: an image is not worth a traceback
+            console.print(f"could not write the {scene} image {path}: {e.strerror or e}")
+            continue
         out.append(path)
     return out
 

@@ -187,3 +187,12 @@ def test_interrupted_grow_app_says_what_its_recording_really_holds(tmp_path, mon
     assert app.main(argv + ["--out", str(tmp_path / "b.h5")]) == 130
     said = " ".join(capsys.readouterr().err.split())
     assert "the 7 finished grains are in" in said and tp.load(tmp_path / "b.h5").n == 7
+
+
+def test_grow_app_keeps_going_when_an_image_cannot_be_written(tmp_path, capsys):
+    out = tmp_path / "img.h5"
+    (tmp_path / "img_pile.png").mkdir()  # where the pile image should go: a folder
+    assert grow_app().main(["--quiet", "--n", "20", "--seed", "1", "--out", str(out)]) == 0
+    said = " ".join(capsys.readouterr().err.split())
+    assert f"could not write the pile image {tmp_path / 'img_pile.png'}" in said
+    assert tp.load(out).complete and (tmp_path / "img_chains.png").is_file()
