@@ -49,10 +49,10 @@ def holder(tmp_path):
 
 def test_second_grow_run_on_one_out_is_refused_and_kill_9_leaves_no_stuck_lock(tmp_path):
     out = tmp_path / "one.h5"
-    cmd = GROW + ["--n", "400", "--checkpoint-every", "5", "--out", str(out)]
+    cmd = GROW + ["--n", "2000", "--checkpoint-every", "5", "--out", str(out)]
     first = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
-        wait_for(Path(str(out) + ".lock"))  # the first run holds its recording
+        wait_for(out)  # its first checkpoint: the first run is growing, holding the lock
         second = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert second.returncode == 2, second.stderr
         lines = second.stderr.strip().splitlines()
