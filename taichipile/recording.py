@@ -278,7 +278,14 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
 
 # dtype kinds allowed for each sort of dataset, and their words in errors
 _FLOAT, _INT, _BOOL = "f", "iu", "b"
-_KIND_WORDS = {_FLOAT: "floats", _INT: "integers", _BOOL: "booleans"}
+_TEXT_OR_NUMBER = "SUbiuf"
+_KIND_WORDS = {
+    _FLOAT: "floats",
+    _INT: "integers",
+    _BOOL: "booleans",
+    "biuf": "numbers",
+    _TEXT_OR_NUMBER: "text or numbers",
+}
 # no deflate stream expands more than about 1032:1, so a compressed dataset declaring
 # more than this per stored byte holds fill values, not data
 _MAX_RATIO = 1100
@@ -419,7 +426,7 @@ class _Reader:
     def positive(self, name: str, n: int) -> np.ndarray:
         values = self.finite(name, (n,))
         if n and values.min() <= 0:
-            self.fail(f"/{name} holds values <= 0 (the smallest is {values.min()!r})")
+            self.fail(f"/{name} holds values <= 0 (the smallest is {float(values.min())!r})")
         return values
 
     def indices(self, name: str, k: int, n: int) -> np.ndarray:
@@ -454,7 +461,7 @@ class _Reader:
 
     def log(self, n: int) -> dict[str, np.ndarray]:
         # diagnostics of each relaxation: NaN is a value a diverged relaxation may log
-        kinds = {"converged": _BOOL, "stop_reason": "SU" + _INT + _FLOAT}
+        kinds = {"converged": _BOOL, "stop_reason": _TEXT_OR_NUMBER}
         log = {
             name: self.dataset(f"observables/growth/{name}", (n,), kinds.get(name, "biuf"))
             for name in LOG_FIELDS
