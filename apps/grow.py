@@ -152,14 +152,34 @@ def render_images(recording: Path, console) -> list[Path]:
         except ValueError as e:  # e.g. a pile too small for a triangle fit
             console.print(f"skipped the {scene} image: {e}")
             continue
+        except OSError as e:  # the recording is written: an image is not worth a traceback
+            console.print(f"could not write the {scene} image {path}: {e.strerror or e}")
+            continue
         out.append(path)
     return out
+
+
+def interrupted_text(out: Path) -> str:
+    """What an interrupted run left, as read back from the recording (only what is true)."""
+    from taichipile.recording import RecordingError, recording_progress
+
+    try:
+        progress = recording_progress(out)
+    except RecordingError as e:
+        return f"interrupted; the recording cannot be read back: {e}"
+    if progress is None:
+        return f"interrupted before the first grain was kept: nothing was written ({out})"
+    return (
+        f"interrupted: the {progress[1]} finished grains are in {out}; "
+        f"continue with: python apps/grow.py --out {out} --resume"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     import taichipile as tp
+    from taichipile.outputs import OutputPathError, check_recording
     from taichipile.recording import RecordingError, read_checkpoint
 
     if args.resume and args.out is None:
@@ -173,6 +193,10 @@ def main(argv: list[str] | None = None) -> int:
 
     console = Console(stderr=True)
     out = args.out or default_out(params)
+    try:  # before anything slow: can the recording be written, and is no run on it?
+        check_recording(out, label=f"--out {out}")
+    except OutputPathError as e:
+        parser.error(str(e))
     if out.exists() and not args.resume:
         parser.error(f"{out} exists: pass --resume to continue it, or another --out")
 
@@ -200,11 +224,7 @@ def main(argv: list[str] | None = None) -> int:
         # the checkpoint is on disk; a repeated Ctrl-C must not cut the message short
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        console.print(
-            f"interrupted: every finished grain is in {out}; "
-            f"continue with: python apps/grow.py --out {out} --resume",
-            soft_wrap=True,  # one line, whatever the terminal's width
-        )
+        console.print(interrupted_text(out), soft_wrap=True)  # one line, any terminal width
         return 130
     except RecordingError as e:
         parser.error(str(e))

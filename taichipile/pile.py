@@ -261,11 +261,15 @@ class Pile:
             fig = style.figure(*fitted_size(scene, [self]))
         return draw_scene(scene, [self], fig, **options)
 
-    def save(self, path: str | Path) -> Path:
-        """Write the pile as an HDF5 recording (see taichipile.recording)."""
+    def save(self, path: str | Path, overwrite: bool = False) -> Path:
+        """Write the pile as an HDF5 recording (see taichipile.recording).
+
+        An existing file is refused (FileExistsError) unless ``overwrite=True``, so that
+        no recording is replaced by mistake.
+        """
         from .recording import save_pile
 
-        return save_pile(self, path)
+        return save_pile(self, path, overwrite=overwrite)
 
 
 def load(path: str | Path) -> Pile:
