@@ -1,0 +1,109 @@
+"""The explorer's command line: ``main(argv) -> int``.
+
+    python apps/explore.py recordings/a.h5 [recordings/b.h5 ...]   # recordings
+    python apps/explore.py --grow --n 300 --mu 0.1 [--out rec.h5]   # live growth
+    python apps/explore.py --watch recordings/a.h5                  # follow a grow run
+
+Every growth parameter is an option (``--help``). Errors (a missing or corrupt
+recording, a port in use, bad growth parameters, Bokeh not installed) are one line on
+stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..params import Params, describe
+
+DEFAULT_PORT = 5006  # also server.DEFAULT_PORT; here so that --help needs no Bokeh
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2, no traceback
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser(prog: str = "explore") -> argparse.ArgumentParser:
+    p = _OneLineParser(prog=prog, description="The interactive explorer (a local web page).")
+    p.add_argument("recordings", nargs="*", type=Path, metavar="RECORDING")
+    p.add_argument("--grow", action="store_true", help="grow a pile beside the page")
+    p.add_argument("--watch", type=Path, metavar="RECORDING", help="follow a grow run")
+    p.add_argument("--out", type=Path, help="--grow: recording path (default recordings/...)")
+    p.add_argument("--resume", action="store_true", help="--grow: continue the run in --out")
+    p.add_argument("--delay", type=float, default=0.0, help="--grow: seconds after each grain")
+    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"default {DEFAULT_PORT}")
+    p.add_argument(
+        "--address",
+        default="127.0.0.1",
+        help="interface to bind (default 127.0.0.1 only; reach it through an SSH tunnel)",
+    )
+    p.add_argument("--show", action="store_true", help="open the page in a browser")
+    growth = p.add_argument_group("growth parameters (with --grow)")
+    for _group, name, default, doc in describe():
+        kind = str if isinstance(default, str) else float
+        if isinstance(default, int) and not isinstance(default, bool):
+            kind = int
+        growth.add_argument(
+            "--" + name.replace("_", "-"), dest=name, type=kind, default=None, help=doc
+        )
+    return p
+
+
+def growth_params(args: argparse.Namespace) -> dict:
+    return {n: getattr(args, n) for _, n, _, _ in describe() if getattr(args, n) is not None}
+
+
+def default_out(params: Params) -> Path:
+    """The recording path apps/grow.py would choose, marked as the explorer's."""
+    m, g = params.model, params.growth
+    return Path("recordings") / f"explore_n{g.n}_mu{m.mu:g}_{m.floor}_s{g.seed}.h5"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    given = growth_params(args)
+    modes = sum([bool(args.recordings), args.grow, args.watch is not None])
+    if modes != 1:
+        parser.error("give recordings, or --grow, or --watch RECORDING (exactly one)")
+    if given and not args.grow:
+        parser.error(f"growth parameters ({', '.join('--' + k for k in given)}) need --grow")
+    if not 0 < args.port < 65536:
+        parser.error(f"--port {args.port}: must be in 1..65535")
+    if args.delay < 0:
+        parser.error(f"--delay {args.delay}: must be >= 0")
+    try:
+        from . import require_bokeh
+
+        require_bokeh()
+        from ..recording import RecordingError, read_checkpoint
+        from .server import ExploreError, serve
+    except ImportError as e:
+        parser.error(str(e))
+    try:
+        params = None
+        if args.grow:
+            base = read_checkpoint(args.out).pile.params if args.resume and args.out else None
+            params = base.replace(**given) if base is not None else Params.from_kwargs(**given)
+        serve(
+            args.recordings,
+            grow=params,
+            out=args.out or (default_out(params) if params is not None else None),
+            resume=args.resume,
+            arch=args.arch,
+            delay=args.delay,
+            watch=args.watch,
+            port=args.port,
+            address=args.address,
+            open_browser=args.show,
+        )
+    except (ExploreError, RecordingError, ValueError) as e:
+        parser.error(" ".join(str(e).split()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

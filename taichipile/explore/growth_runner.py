@@ -1,0 +1,213 @@
+"""A growth in a thread beside the page: pause, resume, step one grain, speed, stop.
+
+Owns only the thread and the latest state. The page never waits on the growth and the
+growth never waits on the page: after each grain the callback replaces one slot with the
+newest state (so updates coalesce; a slow page skips states, never falls behind) and
+appends one row to the per-grain log. The recording is written and checkpointed by
+:func:`taichipile.grow` itself; stopping raises from the callback, which makes ``grow``
+checkpoint every finished grain before it returns.
+
+No Bokeh here, and nothing of the engine beyond the public GrainEvent.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis import fit_triangle
+from ..analysis._util import is_large
+from ..params import Params
+from ..pile import Pile
+
+LOG_COLUMNS = ("grain", "iterations", "residual", "slips", "tan_phi")
+
+
+class StopGrowth(Exception):
+    """Raised from the growth callback to end ``grow`` (after its checkpoint)."""
+
+
+def _pile_of(event: Any, params: Params) -> Pile:
+    """The current pile of a GrainEvent.
+
+    Uses the event's public lazy accessor ``event.pile()`` where the engine provides it
+    (forces included); otherwise builds a positions-only Pile from ``event.positions()``,
+    which every GrainEvent carries. The one place that knows how to read an event.
+    """
+    if callable(getattr(event, "pile", None)):
+        return event.pile()
+    x, radius = event.positions()
+    return Pile.from_arrays(np.array(x, dtype=float), np.array(radius, dtype=float), params=params)
+
+
+def tan_phi(pile: Pile) -> float:
+    """tan of the angle of repose of the triangle fit; NaN for a pile too small for it."""
+    try:
+        return float(fit_triangle(pile.x, pile.radius).tan)
+    except ValueError:
+        return float("nan")
+
+
+@dataclass(frozen=True)
+class LiveState:
+    """The newest state the growth has published."""
+
+    version: int = 0  # grows by one per published grain
+    n_done: int = 0
+    n_total: int = 0
+    x: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    large: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    phase: str = "starting"  # starting, running, pausing, paused, finished, stopped, failed
+    error: str = ""
+
+
+class GrowthRunner:
+    """One growth in a daemon thread, controlled from any thread."""
+
+    def __init__(
+        self,
+        params: Params,
+        recording: str | Path,
+        *,
+        resume: bool = False,
+        arch: str = "cpu",
+        delay: float = 0.0,
+        paused: bool = False,
+    ):
+        self.params = params
+        self.recording = Path(recording)
+        self.resume = resume
+        self.arch = arch
+        self._cond = threading.Condition()
+        self._delay = max(0.0, float(delay))
+        self._paused = paused
+        self._steps = 0
+        self._stop = False
+        self._waiting = False
+        self._state = LiveState(n_total=params.growth.n)
+        self._rows: list[tuple[float, ...]] = []
+        self._thread = threading.Thread(target=self._run, name="taichipile-growth", daemon=True)
+
+    # ------------------------------------------------------------------ controls
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def pause(self) -> None:
+        with self._cond:
+            self._paused = True
+            self._cond.notify_all()
+
+    def resume_growth(self) -> None:
+        with self._cond:
+            self._paused, self._steps = False, 0
+            self._cond.notify_all()
+
+    def step(self) -> None:
+        """Let exactly one more grain grow, then hold (only while paused)."""
+        with self._cond:
+            if self._paused:
+                self._steps += 1
+                self._cond.notify_all()
+
+    def set_delay(self, seconds: float) -> None:
+        """Seconds to wait after each grain (0: full speed)."""
+        with self._cond:
+            self._delay = max(0.0, float(seconds))
+            self._cond.notify_all()
+
+    def stop(self, timeout: float = 60.0) -> None:
+        """End the growth after the grain in progress (checkpointed) and wait for it."""
+        with self._cond:
+            self._stop = True
+            self._cond.notify_all()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+    # ------------------------------------------------------------------ reading
+
+    def latest(self) -> LiveState:
+        with self._cond:
+            phase = self._state.phase
+            if phase == "running" and self._paused:
+                phase = "paused" if self._waiting else "pausing"
+            return LiveState(**{**self._state.__dict__, "phase": phase})
+
+    def rows_since(self, k: int) -> dict[str, np.ndarray]:
+        """The per-grain log rows from row k on, as columns of LOG_COLUMNS."""
+        with self._cond:
+            rows = self._rows[k:]
+        arr = np.array(rows, dtype=float).reshape(-1, len(LOG_COLUMNS))
+        return {name: arr[:, c] for c, name in enumerate(LOG_COLUMNS)}
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    # ------------------------------------------------------------------ the thread
+
+    def _set(self, **changes: Any) -> None:
+        self._state = LiveState(**{**self._state.__dict__, **changes})
+
+    def _run(self) -> None:
+        import taichipile as tp
+
+        with self._cond:
+            self._set(phase="running")
+        try:
+            tp.grow(
+                self.params,
+                recording=self.recording,
+                resume=self.resume,
+                callback=self._on_grain,
+                arch=self.arch,
+            )
+        except StopGrowth:
+            with self._cond:
+                self._set(phase="stopped")
+        except Exception as e:  # shown on the page; the thread must not die silently
+            with self._cond:
+                self._set(phase="failed", error=" ".join(str(e).split()) or type(e).__name__)
+        else:
+            with self._cond:
+                self._set(phase="finished")
+
+    def _on_grain(self, event: Any) -> None:
+        pile = _pile_of(event, self.params)
+        report = event.report
+        row = (event.index, report.iterations, report.max_force, report.slips, tan_phi(pile))
+        with self._cond:
+            self._rows.append(row)
+            self._set(
+                version=self._state.version + 1,
+                n_done=event.n_done,
+                x=pile.x,
+                radius=pile.radius,
+                large=is_large(pile),
+            )
+            self._hold()
+            if self._stop:
+                raise StopGrowth()
+
+    def _hold(self) -> None:
+        """Wait (the lock held by the caller) for the delay, while paused, or for a step."""
+        deadline = time.monotonic() + self._delay
+        while not self._stop:
+            if self._paused:
+                if self._steps > 0:
+                    self._steps -= 1
+                    break
+                self._waiting = True
+                self._cond.wait(0.5)
+                continue
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                break
+            self._cond.wait(remaining)
+        self._waiting = False

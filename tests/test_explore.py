@@ -1,0 +1,291 @@
+"""The explorer without a browser: build each page's Bokeh document, set its widgets from
+Python and check the data its plots hold against the Pile and taichipile.analysis; the
+growth thread's pause / step / stop; the command's one-line errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("bokeh")
+
+import taichipile as tp  # noqa: E402
+from taichipile import analysis as an  # noqa: E402
+from taichipile.explore import data  # noqa: E402
+from taichipile.explore.growth_runner import GrowthRunner, _pile_of  # noqa: E402
+from taichipile.explore.live import LiveView  # noqa: E402
+from taichipile.explore.recordings import (  # noqa: E402
+    CHAINS,
+    NO_FORCES,
+    PRESSURE,
+    PSI,
+    PilePanel,
+    RecordingsView,
+)
+from taichipile.explore.watch import WatchView  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "recordings" / "reference_n300_mu1.h5"
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return tp.load(REFERENCE)
+
+
+@pytest.fixture()
+def panel(reference):
+    return PilePanel(reference, REFERENCE.name)
+
+
+def test_slider_at_a_snapshot_shows_that_many_grains(panel, reference):
+    assert panel.slider.end == len(reference.snapshots) - 1  # its last snapshot is final
+    for k, n in enumerate(reference.snapshots.n):
+        panel.slider.value = k
+        assert len(panel.grains.data["x"]) == n
+        np.testing.assert_array_equal(
+            panel.grains.data["x"], reference.snapshots.positions(k)[:, 0]
+        )
+        assert f"{n} grains" in panel.slider.title
+    assert panel.frame.final and np.isfinite(panel.grains.data["pressure"]).all()
+
+
+def test_hover_fields_are_the_grains_id_radius_and_pressure(panel, reference):
+    _, pressure = an.grain_stress(reference)
+    np.testing.assert_array_equal(panel.grains.data["id"], np.arange(reference.n))
+    np.testing.assert_array_equal(panel.grains.data["radius"], reference.radius)
+    np.testing.assert_allclose(
+        panel.grains.data["pressure"], pressure / data.pressure_unit(reference)
+    )
+    panel.scene.active = PRESSURE
+    assert panel.pressure_bar.visible and len(set(panel.grains.data["colour"])) > 10
+
+
+def test_chain_segments_are_the_contacts_above_the_threshold(panel, reference):
+    panel.scene.active = CHAINS
+    f_mg = np.linalg.norm(reference.contacts.force, axis=1) / data.weight_unit(reference)
+    pairs = set(zip(reference.contacts.i.tolist(), reference.contacts.j.tolist()))
+    assert panel.threshold.value == pytest.approx(an.chain_threshold(reference).value_mg)
+    for threshold in (panel.threshold.value, 0.0, 0.5 * panel.threshold.value, 10.0):
+        panel.threshold.value = threshold
+        strong = set(zip(panel.strong.data["i"].tolist(), panel.strong.data["j"].tolist()))
+        weak = set(zip(panel.weak.data["i"].tolist(), panel.weak.data["j"].tolist()))
+        expected = set(
+            zip(
+                reference.contacts.i[f_mg >= threshold].tolist(),
+                reference.contacts.j[f_mg >= threshold].tolist(),
+            )
+        )
+        assert strong == expected and weak == pairs - expected
+        assert len(panel.strong.data["x0"]) == len(expected)
+    np.testing.assert_array_equal(panel.strong.data["x0"], reference.x[panel.strong.data["i"], 0])
+    panel.scene.active = PRESSURE  # chains only in their scene
+    assert len(panel.strong.data["x0"]) == 0 and len(panel.weak.data["x0"]) == 0
+
+
+def test_selected_grain_forces_sum_to_its_net_force(panel, reference):
+    unit = data.weight_unit(reference)
+    net = reference.net_forces() / unit
+    tol = reference.params.relax.tol
+    top = int(np.argmax(reference.x[:, 1]))
+    for grain in (0, 5, int(reference.floor.i[3]), top, reference.n - 1):
+        panel.grains.selected.indices = [grain]
+        table = panel.contacts.data
+        gf = data.grain_forces(reference, grain)
+        partners = set(reference.contacts.j[reference.contacts.i == grain]) | set(
+            reference.contacts.i[reference.contacts.j == grain]
+        )
+        assert set(table["partner"].tolist()) == {int(p) for p in partners}
+        total = np.array([table["fx"].sum(), table["fy"].sum()]) + gf.floor + gf.weight
+        np.testing.assert_allclose(total, net[grain], atol=1e-12)
+        assert gf.residual < tol, (grain, gf.residual)
+        assert f"grain {grain}" in panel.selection.text and "net force" in panel.selection.text
+        # normal and tangential components are the force in the contact's own frame
+        np.testing.assert_allclose(
+            np.hypot(table["f_n"], table["f_t"]), np.hypot(table["fx"], table["fy"])
+        )
+        assert (table["f_n"] > 0).all()
+        mu = reference.params.model.mu
+        np.testing.assert_allclose(
+            table["mobilisation"], np.abs(table["f_t"]) / (mu * table["f_n"])
+        )
+
+
+def test_a_snapshot_has_no_forces_and_says_so(panel):
+    panel.slider.value = 1
+    panel.scene.active = CHAINS
+    assert len(panel.strong.data["x0"]) == 0 and NO_FORCES in panel.info.text
+    panel.grains.selected.indices = [3]
+    assert len(panel.contacts.data["partner"]) == 0 and NO_FORCES in panel.selection.text
+    assert len(panel.base.data["x"]) == 0
+
+
+def test_psi_directions_on_a_scale_centred_at_y_1(panel, reference):
+    panel.scene.active = PSI
+    sf = an.stress_field([reference])
+    ok = (sf.coverage >= 0.5) & np.isfinite(sf.psi) & np.isfinite(sf.Y)
+    np.testing.assert_allclose(np.sort(panel.psi.data["Y"]), np.sort(sf.Y[ok]))
+    assert (panel.y_mapper.low + panel.y_mapper.high) / 2 == pytest.approx(1.0)
+    assert panel.y_mapper.high >= np.nanmax(sf.Y[ok]) and panel.y_mapper.low <= np.nanmin(sf.Y[ok])
+    assert panel.y_bar.visible and not panel.pressure_bar.visible
+
+
+def test_base_pressure_is_the_analysis_and_linked_to_the_pile(panel, reference):
+    bp = an.base_pressure(reference)
+    np.testing.assert_allclose(panel.base.data["p"], bp.p)
+    np.testing.assert_allclose(panel.base.data["x"], bp.x)
+    assert panel.base_fig.x_range is panel.pile_fig.x_range
+
+
+def test_side_by_side_linked_with_the_parameters_that_differ(reference):
+    other = dataclasses.replace(reference, params=reference.params.replace(mu=0.5, seed=3))
+    view = RecordingsView([reference, other], ["a.h5", "b.h5"])
+    a, b = view.panels
+    assert a.pile_fig.x_range is b.pile_fig.x_range and a.pile_fig.y_range is b.pile_fig.y_range
+    table = view.params.source.data
+    assert sorted(table["parameter"]) == ["mu", "seed"]
+    row = table["parameter"].index("mu")
+    assert (table["pile0"][row], table["pile1"][row]) == ("1.0", "0.5")
+
+
+def test_watch_rereads_a_replaced_recording_and_names_a_bad_one(reference, tmp_path, capsys):
+    path = tmp_path / "watched.h5"
+    small = tp.Pile.from_arrays(reference.x[:40], reference.radius[:40], params=reference.params)
+    small.save(path)
+    view = WatchView(path)
+    assert view.panel is not None and len(view.panel.grains.data["x"]) == 40
+    view.poll()  # unchanged: nothing re-read
+    tmp = tmp_path / ".watched.h5.tmp"
+    reference.save(tmp)
+    os.replace(tmp, path)
+    view.poll()
+    assert len(view.panel.grains.data["x"]) == reference.n and "300 of 300" in view.status.text
+    tmp.write_bytes(b"not a recording")
+    os.replace(tmp, path)
+    view.poll()
+    assert "cannot read the recording" in view.status.text
+    assert len(view.panel.grains.data["x"]) == reference.n  # the last good state stays
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a readable HDF5 file" in err[0]
+
+
+def test_pile_of_uses_the_events_accessor_when_it_has_one(reference):
+    with_accessor = SimpleNamespace(pile=lambda: reference, positions=None)
+    assert _pile_of(with_accessor, reference.params) is reference
+    plain = SimpleNamespace(positions=lambda: (reference.x, reference.radius))
+    pile = _pile_of(plain, reference.params)
+    np.testing.assert_array_equal(pile.x, reference.x)
+    assert pile.params == reference.params
+
+
+def _wait_for(condition, timeout=60.0, what="condition"):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def test_growth_runner_pauses_steps_resumes_and_records(tmp_path):
+    params = tp.Params.from_kwargs(n=12, mu=0.5, snapshot_every=4, checkpoint_every=4)
+    runner = GrowthRunner(params, tmp_path / "live.h5", paused=True)
+    runner.start()
+    try:
+        _wait_for(lambda: runner.latest().phase == "paused", what="the first pause")
+        held = runner.latest().n_done
+        time.sleep(0.3)
+        assert runner.latest().n_done == held == 1
+        runner.step()
+        _wait_for(lambda: runner.latest().n_done == held + 1, what="one step")
+        _wait_for(lambda: runner.latest().phase == "paused", what="the pause after a step")
+        assert runner.latest().n_done == held + 1
+        view = LiveView(runner)
+        assert len(view.grains.data["x"]) == held + 1 and len(view.log.data["grain"]) == held + 1
+        assert "paused" in view.status.text and not view.step.disabled
+        runner.resume_growth()
+        _wait_for(lambda: runner.latest().phase == "finished", what="the end of growth")
+        view.refresh()
+        assert len(view.log.data["grain"]) == 12 and "grains done: 12 of 12" in view.status.text
+    finally:
+        runner.stop()
+    pile = tp.load(tmp_path / "live.h5")
+    assert pile.complete and pile.n == 12
+    np.testing.assert_array_equal(pile.log["iterations"], runner.rows_since(0)["iterations"])
+
+
+def test_stopping_the_growth_keeps_every_finished_grain(tmp_path):
+    params = tp.Params.from_kwargs(n=400, mu=0.5, checkpoint_every=1000)
+    runner = GrowthRunner(params, tmp_path / "stopped.h5", delay=0.05)
+    runner.start()
+    _wait_for(lambda: runner.latest().n_done >= 3, what="three grains")
+    runner.stop()
+    assert not runner.alive and runner.latest().phase == "stopped"
+    pile = tp.load(tmp_path / "stopped.h5")
+    assert 3 <= pile.n == runner.latest().n_done < 400
+
+
+# --------------------------------------------------------------------------- the command
+
+
+def _explore(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "taichipile.explore", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=ROOT,
+    )
+
+
+def _assert_one_line_error(proc: subprocess.CompletedProcess, *words: str) -> None:
+    assert proc.returncode == 2, proc
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+def test_missing_and_corrupt_recordings_are_one_line_errors(tmp_path):
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"\x89HDF garbage")
+    _assert_one_line_error(_explore(str(tmp_path / "missing.h5")), "missing.h5", "no such file")
+    _assert_one_line_error(_explore(str(bad)), "bad.h5", "not a readable HDF5 file")
+    _assert_one_line_error(_explore("--watch", str(bad)), "bad.h5")
+
+
+def test_bad_growth_parameters_and_modes_are_one_line_errors(tmp_path):
+    out = str(tmp_path / "g.h5")
+    _assert_one_line_error(_explore("--grow", "--mu", "-1", "--out", out), "mu")
+    _assert_one_line_error(_explore("--grow", "--n", "many"), "--n")
+    _assert_one_line_error(_explore("--mu", "0.1", str(REFERENCE)), "need --grow")
+    _assert_one_line_error(_explore(), "exactly one")
+    _assert_one_line_error(_explore("--grow", "--out", str(REFERENCE)), "exists")
+    assert not Path(out).exists()
+
+
+def test_a_port_in_use_is_a_one_line_error():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        _assert_one_line_error(_explore("--port", str(port), str(REFERENCE)), str(port), "in use")
+
+
+def test_without_bokeh_the_command_says_how_to_install_it(monkeypatch, capsys):
+    from taichipile.explore import MISSING_BOKEH, cli
+
+    monkeypatch.setitem(sys.modules, "bokeh", None)
+    with pytest.raises(SystemExit) as exit_:
+        cli.main([str(REFERENCE)])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.strip() == f"explore: error: {MISSING_BOKEH}"
