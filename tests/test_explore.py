@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -88,8 +89,12 @@ def test_chain_segments_are_the_contacts_above_the_threshold(panel, reference):
         assert strong == expected and weak == pairs - expected
         assert len(panel.strong.data["x0"]) == len(expected)
     np.testing.assert_array_equal(panel.strong.data["x0"], reference.x[panel.strong.data["i"], 0])
+    ff = np.linalg.norm(reference.floor.force, axis=1) / data.weight_unit(reference)
+    expected_floor = set(reference.floor.i[ff >= panel.threshold.value].tolist())
+    assert set(panel.strong_floor.data["i"].tolist()) == expected_floor
     panel.scene.active = PRESSURE  # chains only in their scene
     assert len(panel.strong.data["x0"]) == 0 and len(panel.weak.data["x0"]) == 0
+    assert len(panel.strong_floor.data["x0"]) == 0
 
 
 def test_selected_grain_forces_sum_to_its_net_force(panel, reference):
@@ -137,6 +142,8 @@ def test_psi_directions_on_a_scale_centred_at_y_1(panel, reference):
     assert (panel.y_mapper.low + panel.y_mapper.high) / 2 == pytest.approx(1.0)
     assert panel.y_mapper.high >= np.nanmax(sf.Y[ok]) and panel.y_mapper.low <= np.nanmin(sf.Y[ok])
     assert panel.y_bar.visible and not panel.pressure_bar.visible
+    palette = panel.y_mapper.palette  # blue below Y = 1, red above
+    assert palette[0].startswith("#05") and palette[-1].startswith("#67")
 
 
 def test_base_pressure_is_the_analysis_and_linked_to_the_pile(panel, reference):
@@ -289,3 +296,45 @@ def test_without_bokeh_the_command_says_how_to_install_it(monkeypatch, capsys):
         cli.main([str(REFERENCE)])
     assert exit_.value.code == 2
     assert capsys.readouterr().err.strip() == f"explore: error: {MISSING_BOKEH}"
+
+
+def test_sigterm_stops_the_live_growth_after_a_checkpoint(tmp_path):
+    out = tmp_path / "live.h5"
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    args = ["--grow", "--n", "400", "--delay", "0.05", "--out", str(out), "--port", str(port)]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "taichipile.explore", *args],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert "growing 400 grains" in proc.stdout.readline()
+        time.sleep(3.0)  # some grains grow (Taichi starts first)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    assert "every finished grain is in" in err
+    pile = tp.load(out)
+    assert 0 < pile.n < 400 and len(pile.log["iterations"]) == pile.n
+
+
+def test_the_explorer_knows_nothing_of_the_engine():
+    import ast
+
+    for path in (ROOT / "taichipile" / "explore").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            for name in names:
+                assert "engine" not in name and not name.startswith("taichi."), (path, name)

@@ -101,6 +101,22 @@ def chain_segments(pile: Pile, threshold_mg: float) -> tuple[dict, dict]:
     return cols(strong), cols(~strong)
 
 
+def floor_chain_segments(pile: Pile, threshold_mg: float) -> dict[str, np.ndarray]:
+    """The floor contacts with |F| >= threshold (in m g), as vertical segments from the
+    floor to the grain's centre (the chains scene's floor links)."""
+    fl = pile.floor
+    f = (np.linalg.norm(fl.force, axis=1) if len(fl) else np.zeros(0)) / weight_unit(pile)
+    keep = f >= threshold_mg
+    return {
+        "x0": pile.x[fl.i[keep], 0],
+        "y0": np.zeros(int(keep.sum())),
+        "x1": pile.x[fl.i[keep], 0],
+        "y1": pile.x[fl.i[keep], 1],
+        "i": fl.i[keep],
+        "force": f[keep],
+    }
+
+
 def spanning_threshold_mg(pile: Pile) -> float | None:
     """The chain threshold f* / (m g) (``an.chain_threshold``), None where the contact
     network does not span the pile."""

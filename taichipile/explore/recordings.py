@@ -41,9 +41,17 @@ from . import data
 SCENES = ("pile: size", "pile: pressure", "force chains", "\u03a8 directions")
 SIZE, PRESSURE, CHAINS, PSI = range(len(SCENES))
 SMALL_COLOUR, LARGE_COLOUR = "#d9b370", "#8c592b"  # the scenes' SMALL/LARGE_COLOUR
-BLUE_TO_RED = tuple(reversed(RdBu11))  # diverging: Y < 1 blue, Y > 1 red
+BLUE_TO_RED = RdBu11  # diverging, Bokeh orders it dark blue to dark red: Y < 1 blue
 PLAY_PERIOD_MS = 600
 PANEL_WIDTH = 620
+SCENE_NOTES = (
+    "grains by size: small light, large dark",
+    "grains coloured by pressure P = trace/2 of the grain's contact stress (an.grain_stress)",
+    "strong contacts |f| \u2265 the threshold in black (width \u221d |f|, floor links "
+    "included), weaker ones in grey",
+    "\u03a8: the major principal axis in each plaquette (an.stress_field), coloured by "
+    "Y = R/(P sin \u03c6): blue below 1, red above",
+)
 NO_FORCES = (
     "this snapshot holds positions only: forces, pressure, chains and \u03a8 are recorded "
     "for the final state (move the slider to the end)"
@@ -80,6 +88,7 @@ class PilePanel:
         )
         self.strong = ColumnDataSource(_empty("x0", "y0", "x1", "y1", "i", "j", "force", "width"))
         self.weak = ColumnDataSource(_empty("x0", "y0", "x1", "y1", "i", "j", "force"))
+        self.strong_floor = ColumnDataSource(_empty("x0", "y0", "x1", "y1", "i", "force", "width"))
         self.psi = ColumnDataSource(_empty("x0", "y0", "x1", "y1", "Y", "psi"))
         self.base = ColumnDataSource(_empty("x", "p"))
         self.contacts = ColumnDataSource(
@@ -172,13 +181,16 @@ class PilePanel:
         self.strong_renderer = fig.segment(
             "x0", "y0", "x1", "y1", source=self.strong, line_color="black", line_width="width"
         )
+        fig.segment(
+            "x0", "y0", "x1", "y1", source=self.strong_floor, line_color="black", line_width="width"
+        )
         self.psi_renderer = fig.segment(
             "x0",
             "y0",
             "x1",
             "y1",
             source=self.psi,
-            line_width=2,
+            line_width=3,
             line_color=linear_cmap("Y", BLUE_TO_RED, 0, 2),
         )
         self.pressure_bar = ColorBar(color_mapper=self.pressure_mapper, title="P / (m g/\u03bb)")
@@ -280,13 +292,13 @@ class PilePanel:
         scene, final = self.scene.active, self.frame.final
         self.grains.data["colour"] = self._colours(self.grains.data)
         self.grains.data = dict(self.grains.data)
-        self.grain_renderer.glyph.fill_alpha = 0.3 if scene in (CHAINS, PSI) else 1.0
+        self.grain_renderer.glyph.fill_alpha = {CHAINS: 0.3, PSI: 0.12}.get(scene, 1.0)
         self.pressure_bar.visible = scene == PRESSURE
         self.y_bar.visible = scene == PSI
         self.threshold.visible = scene == CHAINS
         self.psi.data = self._psi_columns if scene == PSI and final else _empty(*self.psi.data)
         self._show_chains()
-        notes = []
+        notes = [SCENE_NOTES[scene]]
         if not final:
             notes.append(NO_FORCES)
         elif scene == PSI and not len(self._psi_columns["Y"]):
@@ -299,13 +311,19 @@ class PilePanel:
 
     def _show_chains(self) -> None:
         if self.scene.active != CHAINS or not self.frame.final:
-            self.strong.data = _empty(*self.strong.data)
-            self.weak.data = _empty(*self.weak.data)
+            for source in (self.strong, self.weak, self.strong_floor):
+                source.data = _empty(*source.data)
             return
-        strong, weak = data.chain_segments(self.pile, float(self.threshold.value))
-        width = 0.5 + 3.0 * strong["force"] / max(self.fmax, 1e-300)
-        self.strong.data = {**strong, "width": width}
+        threshold = float(self.threshold.value)
+        strong, weak = data.chain_segments(self.pile, threshold)
+        floor = data.floor_chain_segments(self.pile, threshold)
+        self.strong.data = {**strong, "width": self._width(strong["force"])}
+        self.strong_floor.data = {**floor, "width": self._width(floor["force"])}
         self.weak.data = weak
+
+    def _width(self, force_mg: np.ndarray) -> np.ndarray:
+        """Line width proportional to |f|, as in the chains scene."""
+        return 0.5 + 3.0 * force_mg / max(self.fmax, 1e-300)
 
     def _show_selection(self) -> None:
         picked = self.grains.selected.indices
