@@ -22,7 +22,12 @@ pytest.importorskip("bokeh")
 import taichipile as tp  # noqa: E402
 from taichipile import analysis as an  # noqa: E402
 from taichipile.explore import data  # noqa: E402
-from taichipile.explore.growth_runner import GrowthRunner, _pile_of  # noqa: E402
+from taichipile.explore.growth_runner import (  # noqa: E402
+    LOG_COLUMNS,
+    GrowthRunner,
+    LiveState,
+    _pile_of,
+)
 from taichipile.explore.live import LiveView  # noqa: E402
 from taichipile.explore.recordings import (  # noqa: E402
     CHAINS,
@@ -191,7 +196,13 @@ def test_pile_of_uses_the_events_accessor_when_it_has_one(reference):
     plain = SimpleNamespace(positions=lambda: (reference.x, reference.radius))
     pile = _pile_of(plain, reference.params)
     np.testing.assert_array_equal(pile.x, reference.x)
-    assert pile.params == reference.params
+    assert pile.params == reference.params and not data.has_forces(pile)
+
+    def no_pile():
+        raise RuntimeError("this GrainEvent carries no pile")
+
+    empty = SimpleNamespace(pile=no_pile, positions=plain.positions)
+    np.testing.assert_array_equal(_pile_of(empty, reference.params).x, reference.x)
 
 
 def _wait_for(condition, timeout=60.0, what="condition"):
@@ -219,15 +230,50 @@ def test_growth_runner_pauses_steps_resumes_and_records(tmp_path):
         view = LiveView(runner)
         assert len(view.grains.data["x"]) == held + 1 and len(view.log.data["grain"]) == held + 1
         assert "paused" in view.status.text and not view.step.disabled
+        assert view.held is not None and view.held.layout.visible  # the held pile, below
+        assert len(view.held.grains.data["x"]) == held + 1
+        np.testing.assert_array_equal(runner.latest().held.x, runner.latest().x)
         runner.resume_growth()
         _wait_for(lambda: runner.latest().phase == "finished", what="the end of growth")
         view.refresh()
         assert len(view.log.data["grain"]) == 12 and "grains done: 12 of 12" in view.status.text
+        assert not view.held.layout.visible
     finally:
         runner.stop()
     pile = tp.load(tmp_path / "live.h5")
     assert pile.complete and pile.n == 12
     np.testing.assert_array_equal(pile.log["iterations"], runner.rows_since(0)["iterations"])
+
+
+def test_a_held_pile_with_forces_is_inspected_under_the_live_charts(reference):
+    state = LiveState(
+        version=7,
+        n_done=reference.n,
+        n_total=reference.n,
+        x=reference.x,
+        radius=reference.radius,
+        large=reference.radius > 1.2,
+        phase="paused",
+        held=reference,
+        held_at=7,
+    )
+    runner = SimpleNamespace(
+        latest=lambda: state,
+        rows_since=lambda k: {c: np.zeros(0) for c in LOG_COLUMNS},
+        delay=0.0,
+        params=reference.params,
+        recording=Path("live.h5"),
+    )
+    view = LiveView(runner)
+    assert view.held.layout.visible and "click a grain" in view.held_note.text
+    view.held.grains.selected.indices = [5]
+    np.testing.assert_allclose(
+        data.grain_forces(reference, 5).net, reference.net_forces()[5] / data.weight_unit(reference)
+    )
+    assert "net force" in view.held.selection.text
+    state = dataclasses.replace(state, phase="running")
+    view.refresh()
+    assert not view.held.layout.visible
 
 
 def test_stopping_the_growth_keeps_every_finished_grain(tmp_path):

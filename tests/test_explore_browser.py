@@ -200,10 +200,12 @@ def test_live_growth_pause_holds_and_step_adds_one_grain(serve, page, tmp_path):
     wait_text(page, r"grains done: [1-9]\d* of 40; running", timeout_ms=60_000)
     page.get_by_role("button", name=re.compile("pause")).click()
     held = int(re.search(r"done: (\d+)", wait_text(page, r"of 40; paused")).group(1))
+    wait_text(page, rf"the pile where the growth is held \({held} grains\)")
     time.sleep(1.5)  # the growth is held: the count must not move
     assert re.search(rf"done: {held} of 40; paused", text_of(page, r"grains done"))
     page.get_by_role("button", name="step one grain").click()
     wait_text(page, rf"grains done: {held + 1} of 40; paused")
+    wait_text(page, rf"the pile where the growth is held \({held + 1} grains\)")
     time.sleep(1.0)
     assert re.search(rf"done: {held + 1} of 40; paused", text_of(page, r"grains done"))
     page.get_by_role("button", name=re.compile("resume")).click()

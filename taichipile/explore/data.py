@@ -31,16 +31,24 @@ class Frame:
     final: bool
 
 
+def has_forces(pile: Pile) -> bool:
+    """False for a positions-only pile (no contact and no floor force, as
+    ``Pile.from_arrays`` gives without them); a grown pile always has a floor contact."""
+    return len(pile.contacts) > 0 or len(pile.floor) > 0
+
+
 def frames(pile: Pile) -> list[Frame]:
     """The growth snapshots in order, ending with the final state (appended when the last
-    snapshot is not it, e.g. an interrupted run)."""
+    snapshot is not it, e.g. an interrupted run); its forces are known unless the pile
+    holds positions only."""
     out = [
         Frame(int(n), pile.snapshots.positions(k), False) for k, n in enumerate(pile.snapshots.n)
     ]
+    final = Frame(pile.n, pile.x, has_forces(pile))
     if out and out[-1].n == pile.n and np.array_equal(out[-1].x, pile.x):
-        out[-1] = Frame(pile.n, pile.x, True)
+        out[-1] = final
     else:
-        out.append(Frame(pile.n, pile.x, True))
+        out.append(final)
     return out
 
 

@@ -2,16 +2,19 @@
 
 Owns only the thread and the latest state. The page never waits on the growth and the
 growth never waits on the page: after each grain the callback replaces one slot with the
-newest state (so updates coalesce; a slow page skips states, never falls behind) and
-appends one row to the per-grain log. The recording is written and checkpointed by
-:func:`taichipile.grow` itself; stopping raises from the callback, which makes ``grow``
-checkpoint every finished grain before it returns.
+newest positions (so updates coalesce; a slow page skips states, never falls behind) and
+appends one row to the per-grain log. While the growth is held (paused), the whole pile
+at that grain is read once, for the page to inspect. The recording is written and
+checkpointed by :func:`taichipile.grow` itself; stopping raises from the callback, which
+makes ``grow`` checkpoint every finished grain before it returns.
 
 No Bokeh here, and nothing of the engine beyond the public GrainEvent.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -32,17 +35,25 @@ class StopGrowth(Exception):
     """Raised from the growth callback to end ``grow`` (after its checkpoint)."""
 
 
-def _pile_of(event: Any, params: Params) -> Pile:
-    """The current pile of a GrainEvent.
-
-    Uses the event's public lazy accessor ``event.pile()`` where the engine provides it
-    (forces included); otherwise builds a positions-only Pile from ``event.positions()``,
-    which every GrainEvent carries. The one place that knows how to read an event.
-    """
-    if callable(getattr(event, "pile", None)):
-        return event.pile()
+def _positions_pile(event: Any, params: Params) -> Pile:
+    """A positions-only Pile (no forces) from ``event.positions()``, which every
+    GrainEvent carries and which is cheap: what the page shows after every grain."""
     x, radius = event.positions()
     return Pile.from_arrays(np.array(x, dtype=float), np.array(radius, dtype=float), params=params)
+
+
+def _pile_of(event: Any, params: Params) -> Pile:
+    """The whole current pile of a GrainEvent, forces included, where the event has the
+    public lazy accessor ``event.pile()`` (valid only during the callback, and costly:
+    called once per pause, never per grain); otherwise the positions-only pile. The one
+    place that knows how to get the full state out of an event."""
+    accessor = getattr(event, "pile", None)
+    if callable(accessor):
+        try:
+            return accessor()
+        except RuntimeError:  # an event that carries no pile
+            pass
+    return _positions_pile(event, params)
 
 
 def tan_phi(pile: Pile) -> float:
@@ -65,6 +76,8 @@ class LiveState:
     large: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     phase: str = "starting"  # starting, running, pausing, paused, finished, stopped, failed
     error: str = ""
+    held: Pile | None = None  # the whole pile where the growth is held (version held_at)
+    held_at: int = -1
 
 
 class GrowthRunner:
@@ -116,8 +129,12 @@ class GrowthRunner:
                 self._steps += 1
                 self._cond.notify_all()
 
+    @property
+    def delay(self) -> float:
+        """Seconds the growth waits after each grain (0: full speed)."""
+        return self._delay
+
     def set_delay(self, seconds: float) -> None:
-        """Seconds to wait after each grain (0: full speed)."""
         with self._cond:
             self._delay = max(0.0, float(seconds))
             self._cond.notify_all()
@@ -137,7 +154,7 @@ class GrowthRunner:
             phase = self._state.phase
             if phase == "running" and self._paused:
                 phase = "paused" if self._waiting else "pausing"
-            return LiveState(**{**self._state.__dict__, "phase": phase})
+            return dataclasses.replace(self._state, phase=phase)
 
     def rows_since(self, k: int) -> dict[str, np.ndarray]:
         """The per-grain log rows from row k on, as columns of LOG_COLUMNS."""
@@ -153,7 +170,7 @@ class GrowthRunner:
     # ------------------------------------------------------------------ the thread
 
     def _set(self, **changes: Any) -> None:
-        self._state = LiveState(**{**self._state.__dict__, **changes})
+        self._state = dataclasses.replace(self._state, **changes)
 
     def _run(self) -> None:
         import taichipile as tp
@@ -171,15 +188,17 @@ class GrowthRunner:
         except StopGrowth:
             with self._cond:
                 self._set(phase="stopped")
-        except Exception as e:  # shown on the page; the thread must not die silently
+        except Exception as e:  # on the page and in the terminal; never a silent death
+            msg = " ".join(str(e).split()) or type(e).__name__
             with self._cond:
-                self._set(phase="failed", error=" ".join(str(e).split()) or type(e).__name__)
+                self._set(phase="failed", error=msg)
+            print(f"explore: the growth failed: {msg}", file=sys.stderr, flush=True)
         else:
             with self._cond:
                 self._set(phase="finished")
 
     def _on_grain(self, event: Any) -> None:
-        pile = _pile_of(event, self.params)
+        pile = _positions_pile(event, self.params)
         report = event.report
         row = (event.index, report.iterations, report.max_force, report.slips, tan_phi(pile))
         with self._cond:
@@ -191,18 +210,27 @@ class GrowthRunner:
                 radius=pile.radius,
                 large=is_large(pile),
             )
-            self._hold()
+            self._hold(event)
             if self._stop:
                 raise StopGrowth()
 
-    def _hold(self) -> None:
-        """Wait (the lock held by the caller) for the delay, while paused, or for a step."""
+    def _hold(self, event: Any) -> None:
+        """Wait (the caller holds the lock) for the delay, while paused, or for a step;
+        read the whole pile once where the growth is held."""
         deadline = time.monotonic() + self._delay
         while not self._stop:
             if self._paused:
                 if self._steps > 0:
                     self._steps -= 1
                     break
+                if self._state.held_at != self._state.version:
+                    self._cond.release()  # the page keeps reading while the pile is read
+                    try:
+                        held = _pile_of(event, self.params)
+                    finally:
+                        self._cond.acquire()
+                    self._set(held=held, held_at=self._state.version)
+                    continue  # a step or resume may have come meanwhile
                 self._waiting = True
                 self._cond.wait(0.5)
                 continue

@@ -3,7 +3,9 @@
 Every browser session gets its own document reading the one shared
 :class:`~taichipile.explore.growth_runner.GrowthRunner`; a periodic callback takes the
 newest state (coalesced: states published in between are skipped) and streams the new
-log rows. The controls act on the shared growth, so every open page sees them.
+log rows. The controls act on the shared growth, so every open page sees them. Where the
+growth is paused, the whole pile at that grain is shown below in a recordings panel
+(chains, Psi, a clicked grain's forces), as far as the growth's events give forces.
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ from bokeh.layouts import column, gridplot, row
 from bokeh.models import Button, ColumnDataSource, DataRange1d, Div, Slider
 from bokeh.plotting import figure
 
-from .growth_runner import LOG_COLUMNS, GrowthRunner
-from .recordings import LARGE_COLOUR, SMALL_COLOUR
+from . import data
+from .growth_runner import LOG_COLUMNS, GrowthRunner, LiveState
+from .recordings import LARGE_COLOUR, SMALL_COLOUR, PilePanel
 
 REFRESH_MS = 250
 CHARTS = (
@@ -29,9 +32,12 @@ CHARTS = (
 class LiveView:
     """The page of one session; ``refresh`` pulls the newest state from the runner."""
 
-    def __init__(self, runner: GrowthRunner):
+    def __init__(self, runner: GrowthRunner, doc: Document | None = None):
         self.runner = runner
+        self.doc = doc
         self.seen_version = -1
+        self.held: PilePanel | None = None
+        self.held_shown_at = -1
         self.grains = ColumnDataSource({"x": [], "y": [], "radius": [], "colour": []})
         self.log = ColumnDataSource({k: [] for k in LOG_COLUMNS})
         self.status = Div(text="grains done: 0", width=700)
@@ -39,12 +45,13 @@ class LiveView:
         self.resume = Button(label="\u25b6 resume", width=100)
         self.step = Button(label="step one grain", width=130)
         self.delay = Slider(
-            start=0.0, end=2.0, step=0.05, value=runner._delay, title="delay per grain (s)"
+            start=0.0, end=2.0, step=0.05, value=runner.delay, title="delay per grain (s)"
         )
-        self.pause.on_click(lambda: (runner.pause(), self.refresh()))
-        self.resume.on_click(lambda: (runner.resume_growth(), self.refresh()))
-        self.step.on_click(lambda: (runner.step(), self.refresh()))
+        self.pause.on_click(self._on_pause)
+        self.resume.on_click(self._on_resume)
+        self.step.on_click(self._on_step)
         self.delay.on_change("value", lambda _a, _o, new: runner.set_delay(new))
+        self.held_note = Div(width=900)
         m = runner.params
         self.title = Div(
             text=(
@@ -87,7 +94,20 @@ class LiveView:
             row(self.pause, self.resume, self.step, self.delay),
             self.status,
             row(self.pile_fig, gridplot(charts, ncols=2, toolbar_location=None)),
+            self.held_note,
         )
+        self.refresh()
+
+    def _on_pause(self) -> None:
+        self.runner.pause()
+        self.refresh()
+
+    def _on_resume(self) -> None:
+        self.runner.resume_growth()
+        self.refresh()
+
+    def _on_step(self) -> None:
+        self.runner.step()
         self.refresh()
 
     def refresh(self) -> None:
@@ -114,11 +134,39 @@ class LiveView:
         }
         self.status.text = f"grains done: {state.n_done} of {state.n_total}; {words[state.phase]}"
         self.step.disabled = state.phase not in ("paused", "pausing")
+        self._show_held(state)
+
+    def _show_held(self, state: LiveState) -> None:
+        """The whole pile where the growth is held, in a panel under the charts."""
+        held_now = state.phase == "paused" and state.held is not None
+        held_now = held_now and state.held_at == state.version
+        if self.held is not None:
+            self.held.layout.visible = held_now
+        if not held_now:
+            self.held_note.text = ""
+            return
+        if state.held_at != self.held_shown_at:
+            self.held_shown_at = state.held_at
+            label = f"held after grain {state.n_done}"
+            if self.held is None:
+                self.held = PilePanel(state.held, label, self.doc)
+                self.layout.children.append(self.held.layout)
+            else:
+                self.held.label = label
+                self.held.show_pile(state.held)
+        self.held_note.text = (
+            f"<b>the pile where the growth is held</b> ({state.n_done} grains): "
+            + (
+                "click a grain for its forces"
+                if data.has_forces(state.held)
+                else "positions only (this growth's events give no pile with forces)"
+            )
+        )
 
 
 def live_document(doc: Document, runner: GrowthRunner) -> LiveView:
     """Fill ``doc`` with the live-growth page of ``runner``."""
-    view = LiveView(runner)
+    view = LiveView(runner, doc)
     doc.title = "taichipile explore: growing"
     doc.add_root(view.layout)
     doc.add_periodic_callback(view.refresh, REFRESH_MS)

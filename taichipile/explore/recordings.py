@@ -53,8 +53,8 @@ SCENE_NOTES = (
     "Y = R/(P sin \u03c6): blue below 1, red above",
 )
 NO_FORCES = (
-    "this snapshot holds positions only: forces, pressure, chains and \u03a8 are recorded "
-    "for the final state (move the slider to the end)"
+    "positions only here: forces, pressure, chains and \u03a8 are known for the final "
+    "state of a recording (the slider's end), not for its snapshots"
 )
 
 
@@ -290,8 +290,7 @@ class PilePanel:
 
     def _show_scene(self) -> None:
         scene, final = self.scene.active, self.frame.final
-        self.grains.data["colour"] = self._colours(self.grains.data)
-        self.grains.data = dict(self.grains.data)
+        self.grains.data = {**self.grains.data, "colour": self._colours(self.grains.data)}
         self.grain_renderer.glyph.fill_alpha = {CHAINS: 0.3, PSI: 0.12}.get(scene, 1.0)
         self.pressure_bar.visible = scene == PRESSURE
         self.y_bar.visible = scene == PSI
