@@ -323,6 +323,8 @@ def test_bad_growth_parameters_and_modes_are_one_line_errors(tmp_path):
     _assert_one_line_error(_explore("--mu", "0.1", str(REFERENCE)), "need --grow")
     _assert_one_line_error(_explore(), "exactly one")
     _assert_one_line_error(_explore("--grow", "--out", str(REFERENCE)), "exists")
+    _assert_one_line_error(_explore("--grow", "--resume"), "--resume needs")
+    _assert_one_line_error(_explore("--grow", "--resume", "--out", out), "no such file")
     assert not Path(out).exists()
 
 

@@ -11,6 +11,13 @@ starts the server, ``cli`` is the command line. Bokeh is an optional extra
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..params import Params
+
 MISSING_BOKEH = 'the explorer needs Bokeh >= 3.4: pip install -e ".[explore]"'
 
 
@@ -22,12 +29,40 @@ def require_bokeh() -> None:
         raise ImportError(MISSING_BOKEH) from None
 
 
-def serve(*args, **kwargs):
-    """Serve the explorer and block until Ctrl-C; see :func:`taichipile.explore.server.serve`."""
+def serve(
+    recordings: Sequence[str | Path] = (),
+    *,
+    grow: Params | None = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    arch: str = "cpu",
+    delay: float = 0.0,
+    watch: str | Path | None = None,
+    port: int = 5006,
+    address: str = "127.0.0.1",
+    open_browser: bool = False,
+) -> None:
+    """Serve the explorer on ``address:port`` until Ctrl-C, in exactly one mode:
+    ``recordings`` (paths, side by side), ``grow=Params(...)`` into recording ``out``
+    (``resume`` to continue it, ``delay`` seconds per grain) or ``watch=PATH``.
+
+    Raises ``ValueError`` (one line) for a bad recording, parameters or a port in use.
+    """
     require_bokeh()
     from .server import serve as _serve
 
-    return _serve(*args, **kwargs)
+    _serve(
+        recordings,
+        grow=grow,
+        out=out,
+        resume=resume,
+        arch=arch,
+        delay=delay,
+        watch=watch,
+        port=port,
+        address=address,
+        open_browser=open_browser,
+    )
 
 
 __all__ = ["serve", "require_bokeh", "MISSING_BOKEH"]

@@ -71,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("give recordings, or --grow, or --watch RECORDING (exactly one)")
     if given and not args.grow:
         parser.error(f"growth parameters ({', '.join('--' + k for k in given)}) need --grow")
+    if args.resume and (not args.grow or args.out is None):
+        parser.error("--resume needs --grow and --out RECORDING, the run to continue")
     if not 0 < args.port < 65536:
         parser.error(f"--port {args.port}: must be in 1..65535")
     if args.delay < 0:
@@ -86,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         params = None
         if args.grow:
-            base = read_checkpoint(args.out).pile.params if args.resume and args.out else None
+            base = read_checkpoint(args.out).pile.params if args.resume else None
             params = base.replace(**given) if base is not None else Params.from_kwargs(**given)
         serve(
             args.recordings,
