@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from . import validity
 from .params import Params
 from .pile import LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
 
@@ -148,6 +149,7 @@ def grow(
 
     params = params.replace(**kwargs) if params is not None else Params.from_kwargs(**kwargs)
     gp = params.growth
+    validity.check_memory(gp.n)  # before Taichi allocates what the machine does not have
     if recording is not None and not resume and not overwrite and Path(recording).exists():
         raise ValueError(
             f"recording={str(recording)!r} exists: pass resume=True to continue "
@@ -202,6 +204,7 @@ def grow(
             report = engine.relax()
             log.append(report, time.perf_counter() - t0)
             state = engine.state()
+            validity.check_state(state)  # converged is not enough: the law must still hold
             rng_done = rng.bit_generator.state
             n_done = k + 1
             if n_done % gp.snapshot_every == 0 or n_done == gp.n:

@@ -16,8 +16,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 SLIP_RULES = ("retain", "cap")
 FLOOR_READINGS = ("rolling", "gripping", "fixed")
@@ -52,6 +55,24 @@ def _range_text(m: dict[str, Any]) -> str:
     return f"{left}{lo}, {hi}{right}"
 
 
+def _is_int_field(f: dataclasses.Field) -> bool:
+    return f.type in ("int", int)
+
+
+def _coerce(value: Any, integer: bool) -> Any:
+    """A Python int or float from a Python or numpy number; anything else unchanged (and
+    refused by the caller). An integer field takes integers only: 5.0 for ``n`` is refused
+    rather than truncated, since a float there is almost always a computed value that
+    went wrong (n / 2), and JSON written by taichipile stores integers as integers."""
+    if isinstance(value, bool | np.bool_):
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real) and not integer:
+        return float(value)
+    return value
+
+
 def _validate(obj: Any) -> None:
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
@@ -68,9 +89,14 @@ def _validate(obj: Any) -> None:
             continue
         if value is None and meta["optional"]:
             continue
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        integer = _is_int_field(f)
+        value = _coerce(value, integer)
+        if isinstance(value, bool | np.bool_) or not isinstance(
+            value, int if integer else int | float
+        ):
+            kind = "an integer" if integer else "a number"
             raise ValueError(
-                f"{f.name}={value!r} is invalid ({where}): expected a number in {_range_text(meta)}"
+                f"{f.name}={value!r} is invalid ({where}): expected {kind} in {_range_text(meta)}"
             )
         bad = not math.isfinite(value)
         if meta["lo"] is not None:
@@ -82,8 +108,7 @@ def _validate(obj: Any) -> None:
                 f"{f.name}={value!r} is out of range ({where}): allowed range is "
                 f"{_range_text(meta)}"
             )
-        if f.type in ("int", int) and not float(value).is_integer():
-            raise ValueError(f"{f.name}={value!r} is invalid ({where}): expected an integer")
+        object.__setattr__(obj, f.name, value)  # numpy scalars stored as Python numbers
 
 
 @dataclass(frozen=True)
@@ -92,39 +117,70 @@ class GrainModel:
 
     radius_small: float = field(
         default=1.0,
-        metadata=_num(0, lo_open=True, doc="radius of a small grain, lambda (length unit)"),
+        metadata=_num(
+            0,
+            100,
+            lo_open=True,
+            doc="radius of a small grain, lambda (length unit); at most 100 "
+            "(the neighbour grid and every length default are in units of the paper's lambda)",
+        ),
     )
     radius_large: float = field(
-        default=1.4, metadata=_num(0, lo_open=True, doc="radius of a large grain [lambda]")
+        default=1.4,
+        metadata=_num(
+            0,
+            100,
+            lo_open=True,
+            doc="radius of a large grain [lambda]; at most 100 (as radius_small)",
+        ),
     )
     mass_small: float = field(
-        default=1.0, metadata=_num(0, lo_open=True, doc="mass of a small grain (mass unit)")
+        default=1.0,
+        metadata=_num(0, 1e6, lo_open=True, doc="mass of a small grain (mass unit); at most 1e6"),
     )
     mass_large: float = field(
-        default=1.96, metadata=_num(0, lo_open=True, doc="mass of a large grain [m_small]")
+        default=1.96,
+        metadata=_num(0, 1e6, lo_open=True, doc="mass of a large grain [m_small]; at most 1e6"),
     )
     k_n: float = field(
         default=0.1,
-        metadata=_num(0, lo_open=True, doc="normal spring stiffness K_N [force / lambda]"),
+        metadata=_num(
+            0,
+            1e6,
+            lo_open=True,
+            doc="normal spring stiffness K_N [force / lambda]; at most 1e6 (the time step "
+            "follows sqrt(m / K): 1e7 x the paper's K_N costs ~3000x its iterations)",
+        ),
     )
     k_t: float = field(
         default=0.05,
-        metadata=_num(0, doc="tangential spring stiffness K_T between grains [force / lambda]"),
+        metadata=_num(
+            0, 1e6, doc="tangential stiffness K_T between grains [force / lambda]; at most 1e6"
+        ),
     )
-    mu: float = field(default=1.0, metadata=_num(0, doc="grain-grain friction coefficient"))
+    mu: float = field(
+        default=1.0,
+        metadata=_num(
+            0,
+            1e3,
+            doc="grain-grain friction coefficient; at most 1e3 (mu = 100 already never slips)",
+        ),
+    )
     mu_floor: float | None = field(
         default=None,
         metadata=_num(
-            0, doc="grain-floor friction coefficient mu_f; None means 2 mu", optional=True
+            0, hi=1e3, doc="grain-floor friction coefficient mu_f; None means 2 mu", optional=True
         ),
     )
     k_n_floor: float | None = field(
         default=None,
-        metadata=_num(0, lo_open=True, doc="floor normal stiffness; None means K_N", optional=True),
+        metadata=_num(
+            0, 1e6, lo_open=True, doc="floor normal stiffness; None means K_N", optional=True
+        ),
     )
     k_t_floor: float | None = field(
         default=None,
-        metadata=_num(0, doc="floor tangential stiffness; None means 2 K_T", optional=True),
+        metadata=_num(0, 1e6, doc="floor tangential stiffness; None means 2 K_T", optional=True),
     )
     retention: float = field(
         default=0.8,
@@ -152,11 +208,25 @@ class GrainModel:
     )
     g: float = field(
         default=0.001,
-        metadata=_num(0, lo_open=True, doc="gravitational acceleration [lambda / time^2]"),
+        metadata=_num(
+            0,
+            1e3,
+            lo_open=True,
+            doc="gravitational acceleration [lambda / time^2]; at most 1e3, and a grain's "
+            "own weight must press it less than a radius into the floor (m g < r K_N)",
+        ),
     )
 
     def __post_init__(self) -> None:
         _validate(self)
+        from .validity import check_weight  # numbers only: no import cycle
+
+        for label in ("small", "large"):
+            r, m = getattr(self, f"radius_{label}"), getattr(self, f"mass_{label}")
+            springs = {"k_n": self.k_n}
+            if self.k_n_floor is not None:
+                springs["k_n_floor"] = self.k_n_floor
+            check_weight(r, m, self.g, springs, label)
 
     @property
     def mu_f(self) -> float:
@@ -181,11 +251,21 @@ class Growth:
     n: int = field(default=200, metadata=_num(1, 10_000_000, doc="number of grains N"))
     noise: float = field(
         default=0.1,
-        metadata=_num(0, doc="half-width of the uniform noise on the insertion abscissa [lambda]"),
+        metadata=_num(
+            0,
+            1e4,
+            doc="half-width of the uniform noise on the insertion abscissa [lambda]; at most "
+            "1e4 (wider than any pile: beyond it the grains land apart on the floor)",
+        ),
     )
     clearance: float = field(
         default=0.01,
-        metadata=_num(0, doc="gap between a new grain and the pile below it at insertion [lambda]"),
+        metadata=_num(
+            0,
+            10,
+            doc="gap between a new grain and the pile below it at insertion [lambda]; at most "
+            "10 (the grain falls the gap in steps of dmax: 1e6 made no progress in a minute)",
+        ),
     )
     size_order: str = field(
         default="alternate",
@@ -197,11 +277,14 @@ class Growth:
     )
     seed: int = field(default=0, metadata=_num(0, 2**63 - 1, doc="seed of the numpy Generator"))
     snapshot_every: int = field(
-        default=50, metadata=_num(1, doc="grains between position snapshots kept in the recording")
+        default=50,
+        metadata=_num(1, 10_000_000, doc="grains between position snapshots kept in the recording"),
     )
     checkpoint_every: int = field(
         default=50,
-        metadata=_num(1, doc="grains between checkpoints of the full state (resume after a crash)"),
+        metadata=_num(
+            1, 10_000_000, doc="grains between checkpoints of the full state (resume after a crash)"
+        ),
     )
 
     def __post_init__(self) -> None:
@@ -228,12 +311,13 @@ class Relaxation:
     )
     max_iter: int = field(
         default=2_000_000,
-        metadata=_num(1, doc="iteration cap per relaxation (reported as not converged)"),
+        metadata=_num(1, 10**10, doc="iteration cap per relaxation (reported as not converged)"),
     )
     dt: float = field(
         default=0.3,
         metadata=_num(
             0,
+            10,
             lo_open=True,
             doc="initial FIRE time step, in units of the contact time t_c = sqrt(m_min / "
             "k_max) (k_max the stiffest spring; t_c = 3.16 for the paper's model)",
@@ -243,15 +327,17 @@ class Relaxation:
         default=0.57,
         metadata=_num(
             0,
+            10,
             lo_open=True,
             doc="largest FIRE time step [t_c]; measured stability edge of the paper's "
-            "piles: ~0.65 t_c",
+            "piles: ~0.65 t_c (at most 10: far past any stable step)",
         ),
     )
     skin: float = field(
         default=0.4,
         metadata=_num(
             0,
+            100,
             lo_open=True,
             doc="Verlet skin [lambda]: the neighbour list holds pairs closer than r_i + r_j + "
             "skin and is rebuilt once the two largest displacements sum to more than skin",
@@ -267,9 +353,9 @@ class Relaxation:
         ),
     )
     n_delay: int = field(
-        default=20, metadata=_num(0, doc="FIRE 2.0 N_delay: P > 0 steps before dt may grow")
+        default=20, metadata=_num(0, 10**6, doc="FIRE 2.0 N_delay: P > 0 steps before dt may grow")
     )
-    f_inc: float = field(default=1.1, metadata=_num(1, doc="FIRE 2.0 time-step growth factor"))
+    f_inc: float = field(default=1.1, metadata=_num(1, 10, doc="FIRE 2.0 time-step growth factor"))
     f_dec: float = field(
         default=0.5, metadata=_num(0, 1, lo_open=True, hi_open=True, doc="FIRE 2.0 dt cut")
     )
@@ -291,19 +377,20 @@ class Relaxation:
     )
     n_neg_max: int = field(
         default=2000,
-        metadata=_num(1, doc="FIRE: consecutive P <= 0 steps before stopping as 'stalled'"),
+        metadata=_num(1, 10**9, doc="FIRE: consecutive P <= 0 steps before stopping as 'stalled'"),
     )
     slip_eps: float = field(
         default=0.01,
         metadata=_num(
             0,
+            1e6,
             doc="Coulomb test tolerance as a fraction of the force tolerance: a contact slips "
             "when K_T|t| > mu K_N delta + slip_eps * tol * m_small * g",
         ),
     )
     cg_restart: int = field(
         default=50,
-        metadata=_num(1, doc="CG: restart with steepest descent every this many iterations"),
+        metadata=_num(1, 10**6, doc="CG: restart with steepest descent every this many iterations"),
     )
     cg_ls_tol: float = field(
         default=0.1,

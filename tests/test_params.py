@@ -66,3 +66,46 @@ def test_json_with_unknown_field_is_a_clear_error():
     data["relax"]["warp_factor"] = 9
     with pytest.raises(ValueError, match="warp_factor"):
         Params.from_json(json.dumps(data))
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"g": 1e300}, "g"),
+        ({"clearance": 1e308}, "clearance"),
+        ({"noise": 1e308}, "noise"),
+        ({"k_n": 1e7}, "k_n"),
+        ({"radius_large": 1e9}, "radius_large"),
+        ({"n": 5.0}, "n"),
+        ({"seed": 3.0}, "seed"),
+    ],
+)
+def test_unbounded_values_now_have_upper_bounds_and_integers_are_integers(kwargs, name):
+    with pytest.raises(ValueError, match=rf"^{name}=\S+ is (out of range|invalid)"):
+        Params.from_kwargs(**kwargs)
+
+
+def test_numpy_numbers_are_accepted_and_stored_as_python_numbers():
+    import numpy as np
+
+    p = Params.from_kwargs(n=np.int64(7), seed=np.uint32(3), mu=np.float32(0.5))
+    assert p.growth.n == 7 and type(p.growth.n) is int and type(p.growth.seed) is int
+    assert type(p.model.mu) is float and p.model.mu == 0.5
+    assert Params.from_json(p.to_json()) == p  # json.dumps would refuse numpy scalars
+
+
+@pytest.mark.parametrize(
+    "kwargs, first",
+    [
+        ({"k_n": 1e-4}, "k_n"),
+        ({"g": 1.0}, "k_n"),
+        ({"g": 100.0}, "k_n"),
+        ({"k_n_floor": 1e-4}, "k_n_floor"),
+    ],
+)
+def test_a_grain_pressed_beyond_a_radius_by_its_own_weight_is_refused(kwargs, first):
+    from taichipile.validity import ModelValidityError
+
+    with pytest.raises(ModelValidityError, match=rf"^{first}=.*radii deep.*lower g"):
+        Params.from_kwargs(**kwargs)
+    Params.from_kwargs(g=0.05)  # half a radius for one grain: allowed (the state check decides)

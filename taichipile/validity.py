@@ -1,0 +1,125 @@
+"""Where the linear contact model stops describing grains, and what a growth may allocate.
+
+Owns three checks, each on plain numbers or arrays (no engine, no Taichi):
+
+* :func:`check_weight`: from the parameters alone, a grain's own weight must press it less
+  than :data:`MAX_OVERLAP` of its radius into the floor or into a grain below it;
+* :func:`check_overlaps`: after a relaxation, no pair overlaps more than
+  :data:`MAX_OVERLAP` of the smaller radius and no grain sinks that deep into the floor
+  (at 1.0 the smaller centre lies inside the other grain, or the centre at or below the
+  floor: the normal is then ill-defined and the linear law describes nothing physical,
+  yet the solver still reports convergence);
+* :func:`check_memory`: the engine's arrays for n grains against the memory available.
+
+Each raises :class:`ModelValidityError` (a ``ValueError``) naming the parameters to change.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+MAX_OVERLAP = 1.0
+"""Largest overlap accepted, as a fraction of the smaller radius of the contact.
+
+The paper's piles stay far below it (measured: 0.26 at N = 300, 0.37 at N = 1000)."""
+
+ENGINE_BYTES_PER_GRAIN = 1100
+"""Peak memory of the engine per grain of capacity by the end of its first grain (grain,
+pair and output buffers plus their numpy copies; measured: 1.08 kB per grain at N = 1e6,
+and 10.5 GB for N = 1e7)."""
+
+_CHANGE = "lower g or the masses, or raise k_n (and k_n_floor)"
+
+
+class ModelValidityError(ValueError):
+    """The parameters or a relaxed state lie outside what the linear contact law models."""
+
+
+def check_weight(
+    radius: float, mass: float, g: float, springs: dict[str, float], label: str
+) -> None:
+    """Refuse a grain whose own weight alone overlaps it beyond MAX_OVERLAP of its radius
+    against any of ``springs`` (name -> normal stiffness: k_n, k_n_floor)."""
+    for what, k in springs.items():
+        depth = mass * g / k
+        if depth >= MAX_OVERLAP * radius:
+            raise ModelValidityError(
+                f"{what}={k!r} with g={g!r}: a {label} grain's own weight presses it "
+                f"{depth / radius:.3g} radii deep (m g / K = {depth:.3g} lambda; the linear "
+                f"contact law needs less than {MAX_OVERLAP:g} radius): {_CHANGE}"
+            )
+
+
+def check_state(state: Any) -> None:
+    """:func:`check_overlaps` on an engine state (anything with radius, contacts, floor)."""
+    c, f = state.contacts, state.floor
+    check_overlaps(state.radius, c.i, c.j, c.overlap, f.i, f.overlap)
+
+
+def check_overlaps(
+    radius: np.ndarray,
+    pair_i: np.ndarray,
+    pair_j: np.ndarray,
+    pair_overlap: np.ndarray,
+    floor_i: np.ndarray,
+    floor_overlap: np.ndarray,
+    n_grains: int | None = None,
+) -> None:
+    """Refuse a state with an overlap beyond MAX_OVERLAP of the smaller radius.
+
+    ``pair_*``: the touching pairs and their overlaps; ``floor_*``: grains touching the
+    floor and theirs. Costs one pass over the contacts (no allocation per grain)."""
+    n = len(radius) if n_grains is None else n_grains
+    r = np.asarray(radius, dtype=float)
+    if len(pair_overlap):
+        frac = np.asarray(pair_overlap) / np.minimum(r[pair_i], r[pair_j])
+        k = int(np.argmax(frac))
+        if frac[k] > MAX_OVERLAP:
+            _refuse(f"grains {pair_i[k]} and {pair_j[k]} overlap {frac[k]:.3g}", n)
+    if len(floor_overlap):
+        frac = np.asarray(floor_overlap) / r[floor_i]
+        k = int(np.argmax(frac))
+        if frac[k] > MAX_OVERLAP:
+            _refuse(f"grain {floor_i[k]} is pressed {frac[k]:.3g}", n)
+
+
+def _refuse(what: str, n: int) -> None:
+    raise ModelValidityError(
+        f"after grain {n}, {what} radii deep (more than {MAX_OVERLAP:g}: the linear "
+        f"contact law no longer describes the pile, although the relaxation converged): "
+        f"{_CHANGE}, or grow fewer grains (n)"
+    )
+
+
+def engine_bytes(n: int) -> int:
+    """Memory the engine takes for n grains by the end of the first one."""
+    return ENGINE_BYTES_PER_GRAIN * int(n)
+
+
+def available_bytes() -> int | None:
+    """MemAvailable from /proc/meminfo (Linux), else free pages by sysconf, else None."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(n: int, available: int | None = None) -> None:
+    """Refuse n grains whose engine arrays would not fit in the memory available now."""
+    free = available_bytes() if available is None else available
+    need = engine_bytes(n)
+    if free is not None and need > free:
+        raise ModelValidityError(
+            f"n={n!r} needs about {need / 1e9:.1f} GB for the engine's arrays from the "
+            f"first grain on; this machine has {free / 1e9:.1f} GB available: lower n"
+        )
