@@ -11,7 +11,6 @@ Each writes JSON, a markdown table and a PNG under benchmarks/results/.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -28,6 +27,7 @@ sys.path.insert(0, str(ROOT))
 RESULTS = ROOT / "benchmarks" / "results"
 
 import taichipile as tp  # noqa: E402
+from taichipile import cli  # noqa: E402
 
 
 def _save(name: str, rows: list[dict], table: list[str]) -> None:
@@ -336,24 +336,41 @@ def _tan_phi(pile: tp.Pile) -> float:
         return float("nan")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+def build_parser() -> cli.Parser:
+    ap = cli.Parser(prog="bench.py", description=__doc__.split("\n")[0])
     ap.add_argument("what", choices=("tolerance", "scaling", "memory", "lammps"))
-    ap.add_argument("--n", type=int, nargs="+")
-    ap.add_argument("--tol", type=float, nargs="+", default=[1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7])
+    ap.add_argument(
+        "--n",
+        type=cli.number(1, 10_000_000, integer=True),
+        nargs="+",
+        help="grain counts (tolerance: the first only)",
+    )
+    tol = cli.number(0, 1, lo_open=True, hi_open=True)
+    ap.add_argument("--tol", type=tol, nargs="+", default=[1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7])
     ap.add_argument(
         "--cg-tol",
-        type=float,
+        type=tol,
         nargs="+",
         default=[1e-2, 1e-3, 1e-4, 1e-5],
         help="tolerances for CG (slower: the tightest are left to --cg-tol)",
     )
-    ap.add_argument("--solver", nargs="+", default=["fire", "cg"])
-    ap.add_argument("--floor", default=None)
-    ap.add_argument("--limit", type=float, default=3600)
-    ap.add_argument("--iters", type=int, default=20000, help="memory: relaxation iterations")
+    ap.add_argument("--solver", nargs="+", choices=("fire", "cg"), default=["fire", "cg"])
+    ap.add_argument("--floor", choices=("rolling", "gripping", "fixed"), default=None)
+    ap.add_argument(
+        "--limit", type=cli.number(0, 86400, lo_open=True), default=3600, help="seconds per run"
+    )
+    ap.add_argument(
+        "--iters",
+        type=cli.number(1, 10**9, integer=True),
+        default=20000,
+        help="memory: relaxation iterations",
+    )
     ap.add_argument("--lammps-venv", default=str(ROOT.parent / "lammps-venv"))
-    args = ap.parse_args()
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     defaults = {
         "tolerance": [500],
         "scaling": [250, 500, 1000, 2000],
@@ -363,10 +380,15 @@ def main() -> None:
     args.n = args.n or defaults[args.what]
     if args.what == "tolerance":
         args.n = args.n[0]
+    try:
+        cli.output_dir(RESULTS, "results")  # before any growth
+    except cli.UserError as e:
+        build_parser().error(str(e))
     {"tolerance": tolerance, "scaling": scaling, "memory": memory, "lammps": lammps}[args.what](
         args
     )
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(cli.run("bench.py", main))

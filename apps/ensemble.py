@@ -17,31 +17,23 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from taichipile import cli  # noqa: E402
+from taichipile.ensemble.address import SchedulerAddressError, probe  # noqa: E402
 from taichipile.ensemble.campaign import Campaign, CampaignError  # noqa: E402
 from taichipile.ensemble.index import CampaignDirError, CampaignLock, Index  # noqa: E402
 
 STATUSES_SHOWN = ("done", "running", "pending", "failed")
 
 
-class OneLineParser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2, no traceback
-        self.exit(2, f"ensemble.py: error: {message}\n")
-
-
-class Terminated(BaseException):
-    pass
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = OneLineParser(prog="ensemble.py", description=__doc__.split("\n")[0])
-    sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
+    p = cli.Parser(prog="ensemble.py", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=cli.Parser)
     r = sub.add_parser("run", help="run or resume a campaign")
     r.add_argument("campaign", nargs="?", type=Path, help="campaign TOML file")
     r.add_argument("--grid", nargs="+", default=[], metavar="NAME=V1,V2", help="grid axes")
@@ -50,9 +42,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--name", default=None, help="campaign name (with --grid)")
     r.add_argument("--out", type=Path, help="campaign directory (default campaigns/<name>)")
     r.add_argument("--scheduler", help="address of a running dask scheduler (tcp://HOST:8786)")
-    r.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
+    r.add_argument(
+        "--workers",
+        type=cli.number(1, 4096, integer=True),
+        help="LocalCluster workers (default: one per core)",
+    )
     r.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
-    r.add_argument("--connect-timeout", type=float, default=5.0, help="seconds (--scheduler)")
+    r.add_argument(
+        "--connect-timeout",
+        type=cli.number(0, 3600, lo_open=True),
+        default=5.0,
+        help="seconds (--scheduler), (0, 3600]",
+    )
     r.add_argument("--quiet", action="store_true", help="no live view; a few lines at the end")
     s = sub.add_parser("status", help="what the index says")
     s.add_argument("dir", type=Path)
@@ -144,8 +145,13 @@ def cmd_run(args, parser) -> int:
         parser.error(f"--workers={args.workers}: expected an integer >= 1")
     if args.scheduler is not None and args.workers is not None:
         parser.error("--workers applies to the local cluster only, not with --scheduler")
-    if args.connect_timeout <= 0:
-        parser.error(f"--connect-timeout={args.connect_timeout:g}: expected seconds > 0")
+    try:
+        if args.out is not None:  # before the campaign is expanded or anything starts
+            cli.output_dir(args.out)
+        if args.scheduler is not None:
+            probe(args.scheduler, args.connect_timeout)
+    except (cli.UserError, SchedulerAddressError) as e:
+        parser.error(str(e))
     try:
         if args.campaign is not None:
             camp = Campaign.from_toml(args.campaign)
@@ -158,9 +164,11 @@ def cmd_run(args, parser) -> int:
         if camp is not None and args.name:
             camp.name = args.name
         out = args.out or Path("campaigns") / camp.name
+        if args.out is None:
+            cli.output_dir(out)
         if camp is None:
             Index.load(out).stored_campaign()  # readable before anything starts
-    except (CampaignError, CampaignDirError) as e:
+    except (CampaignError, CampaignDirError, cli.UserError) as e:
         parser.error(str(e))
     workers = args.workers
     if workers is None and args.scheduler is None and args.arch != "cpu":
@@ -170,10 +178,7 @@ def cmd_run(args, parser) -> int:
     console = Console(stderr=True)
     view = None if args.quiet else View(f"campaign {camp.name if camp else out.name}")
 
-    def on_term(signum, frame):
-        raise Terminated()
-
-    signal.signal(signal.SIGTERM, on_term)
+    cli.on_sigterm_raise()
     t0 = time.time()
     try:
         kw = dict(
@@ -191,7 +196,7 @@ def cmd_run(args, parser) -> int:
                 res = run_campaign(camp, out, on_update=view.update, **kw)
     except (SchedulerUnreachable, CampaignError, CampaignDirError) as e:
         parser.error(str(e))
-    except (KeyboardInterrupt, Terminated):
+    except (KeyboardInterrupt, cli.Terminated):
         console.print(
             f"interrupted: finished piles and checkpoints are kept in {out}; "
             f"resume with: python apps/ensemble.py run --out {out}"
@@ -264,7 +269,11 @@ def cmd_aggregate(args, parser) -> int:
 
     try:
         Index.load(args.dir)
-    except CampaignDirError as e:
+        if args.summary is not None:
+            cli.output_file(args.summary, "--summary")
+        else:
+            cli.output_dir(args.dir, "DIR")  # DIR/summary.h5 is written there
+    except (CampaignDirError, cli.UserError) as e:
         parser.error(str(e))
     fn = _load_measures(args.measures, parser) if args.measures else None
     mid = args.measures if args.measures else None
@@ -323,4 +332,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.run("ensemble.py", main))

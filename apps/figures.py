@@ -18,41 +18,43 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from taichipile import cli  # noqa: E402
+from taichipile.ensemble.address import SchedulerAddressError, probe  # noqa: E402
 from taichipile.ensemble.campaign import CampaignError  # noqa: E402
 from taichipile.ensemble.index import CampaignDirError, Index  # noqa: E402
 from taichipile.figures import scales  # noqa: E402
 
 
-class OneLineParser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.exit(2, f"figures.py: error: {message}\n")
-
-
-class Terminated(BaseException):
-    pass
-
-
-def _on_term(signum, frame):
-    raise Terminated()
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = OneLineParser(prog="figures.py", description=__doc__.split("\n")[0])
+    p = cli.Parser(prog="figures.py", description=__doc__.split("\n")[0])
     p.add_argument("--scale", choices=scales.scale_names(), default="quick")
     p.add_argument("--campaign", type=Path, help="campaign directory (default campaigns/<scale>)")
     p.add_argument("--out", type=Path, help="figures and report (default docs/figures/<scale>)")
     p.add_argument("--no-grow", action="store_true", help="draw from the campaign as it is")
     p.add_argument("--scheduler", help="address of a running dask scheduler (tcp://HOST:8786)")
-    p.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
-    p.add_argument("--connect-timeout", type=float, default=5.0, help="seconds (--scheduler)")
-    p.add_argument("--dpi", type=float, default=110.0, help="PNG resolution (default 110)")
+    p.add_argument(
+        "--workers",
+        type=cli.number(1, 4096, integer=True),
+        help="LocalCluster workers (default: one per core)",
+    )
+    p.add_argument(
+        "--connect-timeout",
+        type=cli.number(0, 3600, lo_open=True),
+        default=5.0,
+        help="seconds (--scheduler), (0, 3600]",
+    )
+    p.add_argument(
+        "--dpi",
+        type=cli.number(0, 1200, lo_open=True),
+        default=110.0,
+        help="PNG resolution, (0, 1200] (default 110)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--show-campaign", action="store_true", help="print the campaign and exit")
     return p
@@ -108,8 +110,6 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--workers={args.workers}: expected an integer >= 1")
     if args.scheduler is not None and args.workers is not None:
         parser.error("--workers applies to the local cluster only, not with --scheduler")
-    if args.dpi <= 0:
-        parser.error(f"--dpi={args.dpi:g}: expected > 0")
     if args.show_campaign:
         print(_toml(scales.campaign_dict(args.scale)), end="")
         return 0
@@ -117,6 +117,13 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path("docs/figures") / args.scale
     if args.no_grow and not Index.exists(root):
         parser.error(f"--no-grow: {root} is not a campaign directory (no index.json)")
+    try:  # where results go, and the scheduler, before anything grows
+        cli.output_dir(out)
+        cli.output_dir(root, "--campaign")
+        if args.scheduler is not None and not args.no_grow:
+            probe(args.scheduler, args.connect_timeout)
+    except (cli.UserError, SchedulerAddressError) as e:
+        parser.error(str(e))
     try:
         scales.campaign(args.scale)
     except CampaignError as e:  # the scales are fixed; a broken one is a bug
@@ -125,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     from taichipile import figures as tf
     from taichipile.ensemble import aggregate
 
-    signal.signal(signal.SIGTERM, _on_term)
+    cli.on_sigterm_raise()
     timings: dict[str, float] = {}
     status = 0
     if not args.no_grow:
@@ -154,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
         except (SchedulerUnreachable, CampaignError, CampaignDirError) as e:
             parser.error(str(e))
-        except (KeyboardInterrupt, Terminated):
+        except (KeyboardInterrupt, cli.Terminated):
             print(
                 f"interrupted: finished piles and checkpoints are kept in {root}; rerun the "
                 "same command to resume",
@@ -203,4 +210,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.run("figures.py", main))

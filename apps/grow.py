@@ -11,7 +11,6 @@ Ctrl-C (or SIGTERM) checkpoints the last finished grain and exits with status 13
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from pathlib import Path
@@ -20,23 +19,15 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from taichipile import cli  # noqa: E402
 from taichipile.params import Params, describe  # noqa: E402
 
 DEFAULT_N = 1000
 SCENES = ("pile", "chains", "psi")
 
 
-class Terminated(BaseException):
-    """SIGTERM, turned into an exception so that growth checkpoints on the way out."""
-
-
-class OneLineParser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2, no traceback
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = OneLineParser(prog="grow.py", description=__doc__.split("\n")[0])
+    p = cli.Parser(prog="grow.py", description=__doc__.split("\n")[0])
     p.add_argument("--out", type=Path, help="recording path (default recordings/<name>.h5)")
     p.add_argument("--resume", action="store_true", help="continue the run stored in --out")
     p.add_argument("--quiet", action="store_true", help="no live view; one line at the end")
@@ -171,16 +162,19 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(e))
     from rich.console import Console
 
+    from taichipile.validity import check_memory
+
     console = Console(stderr=True)
     out = args.out or default_out(params)
     if out.exists() and not args.resume:
         parser.error(f"{out} exists: pass --resume to continue it, or another --out")
-
-    def on_term(signum, frame):
-        raise Terminated()
-
-    signal.signal(signal.SIGTERM, on_term)
-    from taichipile.engine import BackendError, init
+    try:
+        cli.output_file(out)  # before the growth, not after it
+        check_memory(params.growth.n)  # before Taichi allocates it
+    except (cli.UserError, ValueError) as e:
+        parser.error(str(e))
+    cli.on_sigterm_raise()
+    from taichipile.engine import BackendError, EngineError, init
 
     try:
         init(arch=args.arch)  # before the live view: Taichi prints its banner here
@@ -196,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
                 pile = tp.grow(
                     params, recording=out, resume=args.resume, arch=args.arch, callback=view
                 )
-    except (KeyboardInterrupt, Terminated):
+    except (KeyboardInterrupt, cli.Terminated):
         console.print(
             f"interrupted: every finished grain is in {out}; "
             f"continue with: python apps/grow.py --out {out} --resume"
@@ -204,8 +198,14 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except RecordingError as e:
         parser.error(str(e))
-    except ValueError as e:
-        parser.error(str(e))
+    except ValueError as e:  # parameters, or a state the contact law cannot represent
+        parser.error(f"{e} (the grains before it are in {out})" if out.exists() else str(e))
+    except EngineError as e:
+        print(
+            f"grow.py: the engine stopped: {cli.one_line(e)}; grains before it: {out}",
+            file=sys.stderr,
+        )
+        return 1
     seconds = time.perf_counter() - t0
     bad = int((~pile.log["converged"]).sum())
     print(
@@ -218,4 +218,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.run("grow.py", main))

@@ -11,34 +11,36 @@ the scene, gives a one-line error naming the file, exit status 2, and no file wr
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from taichipile import cli  # noqa: E402
+
 LOAD_ERRORS = (FileNotFoundError, OSError, ValueError, KeyError)
+MAX_PIXELS = 2**16 - 1  # matplotlib's Agg canvas limit per side (1e9 dpi was a TypeError)
 
 
-class OneLineParser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2, no traceback
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def build_parser(scenes: tuple[str, ...]) -> OneLineParser:
-    p = OneLineParser(prog="render.py", description=__doc__.split("\n")[0])
+def build_parser(scenes: tuple[str, ...]) -> cli.Parser:
+    p = cli.Parser(prog="render.py", description=__doc__.split("\n")[0])
     p.add_argument("recordings", nargs="+", type=Path, metavar="RECORDING")
     p.add_argument("--scene", required=True, choices=scenes, help="what to draw")
     p.add_argument("--out", type=Path, help="image path: .png (default), .svg or .pdf")
     p.add_argument(
         "--size",
         nargs=2,
-        type=float,
+        type=cli.number(0, 200, lo_open=True),
         metavar=("W", "H"),
         default=(6.4, 4.8),
         help="image size in inches (default 6.4 4.8)",
     )
-    p.add_argument("--dpi", type=float, default=150, help="dots per inch (default 150)")
+    p.add_argument(
+        "--dpi",
+        type=cli.number(0, 2400, lo_open=True),
+        default=150,
+        help="dots per inch (default 150)",
+    )
     p.add_argument("--color", help="colouring: pile 'size'|'pressure', psi 'Y'|'P'")
     p.add_argument(
         "--option",
@@ -67,6 +69,15 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or args.recordings[0].with_name(f"{args.recordings[0].stem}_{args.scene}.png")
     if out.suffix.lower() not in FORMATS:
         parser.error(f"{out}: unknown image format {out.suffix!r}; use .png, .svg or .pdf")
+    if max(args.size) * args.dpi > MAX_PIXELS:
+        parser.error(
+            f"--size {args.size[0]:g} {args.size[1]:g} at --dpi {args.dpi:g} is "
+            f"{max(args.size) * args.dpi:.0f} pixels wide: at most {MAX_PIXELS}"
+        )
+    try:
+        cli.output_file(out)
+    except cli.UserError as e:
+        parser.error(str(e))
     options = {}
     if args.color is not None:
         if "color" not in SCENES[args.scene].options:
@@ -100,4 +111,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.run("render.py", main))

@@ -12,7 +12,6 @@ and psifit2.png. A bad argument prints one line and exits with status 2.
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
@@ -20,11 +19,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
-        sys.stderr.write(f"theory.py: error: {message}\n")
-        raise SystemExit(2)
+from taichipile import cli  # noqa: E402
 
 
 def _fmt(v: Any) -> str:
@@ -50,12 +45,15 @@ def _print(d: dict[str, Any], indent: int = 0) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = _Parser(prog="theory.py", description=__doc__.split("\n")[0])
-    ap.add_argument("--phi", type=float, default=0.36, help="angle of repose [rad], (0, pi/4)")
-    ap.add_argument("--beta", type=float, default=3.0, help="beta of eq. (psifit), > 0")
-    ap.add_argument("--N", type=float, default=1000.0, help="number of grains, >= 1")
+    ap = cli.Parser(prog="theory.py", description=__doc__.split("\n")[0])
+    num = cli.number()  # finite; the ranges are key_numbers' (one home, in the library)
+    ap.add_argument("--phi", type=num, default=0.36, help="angle of repose [rad], [1e-6, pi/4)")
+    ap.add_argument("--beta", type=num, default=3.0, help="beta of eq. (psifit), (0, 1000]")
+    ap.add_argument("--N", type=num, default=1000.0, help="number of grains, [1, 1e15]")
     ap.add_argument("--plots", type=Path, default=None, help="write the PNG figures here")
     args = ap.parse_args(argv)
+    if args.plots is not None:
+        cli.output_dir(args.plots, "--plots")  # before the computation, not after it
 
     from taichipile.theory.report import key_numbers
 
@@ -79,4 +77,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(cli.run("theory.py", main))

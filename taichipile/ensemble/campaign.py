@@ -156,22 +156,39 @@ class Grid:
             yield dict(zip(names, combo))
 
 
+MAX_SEEDS = 1_000_000  # piles per grid point: far past any ensemble (the paper's: 1123)
+MAX_SEED = 2**63 - 1  # Growth.seed's range
+
+
 def _seeds(value: Any, start: Any, where: str) -> list[int]:
     if start is None:
         start = 0
-    if isinstance(start, bool) or not isinstance(start, int) or start < 0:
-        raise CampaignError(f"{where}: seed_start={start!r} is invalid: expected an integer >= 0")
+    if isinstance(start, bool) or not isinstance(start, int) or not 0 <= start <= MAX_SEED:
+        raise CampaignError(
+            f"{where}: seed_start={start!r} is invalid: expected an integer in [0, 2^63 - 1]"
+        )
     if isinstance(value, bool):
         raise CampaignError(f"{where}: seeds={value!r} is invalid")
     if isinstance(value, int):
-        if value < 1:
-            raise CampaignError(f"{where}: seeds={value!r} is invalid: expected a count >= 1")
+        if not 1 <= value <= MAX_SEEDS:
+            raise CampaignError(
+                f"{where}: seeds={value!r} is invalid: allowed range is [1, {MAX_SEEDS}]"
+            )
+        if start + value - 1 > MAX_SEED:
+            raise CampaignError(
+                f"{where}: seed_start={start} with seeds={value} goes past the largest seed "
+                f"2^63 - 1: lower seed_start"
+            )
         return list(range(start, start + value))
     if isinstance(value, Sequence) and not isinstance(value, str) and value:
+        if len(value) > MAX_SEEDS:
+            raise CampaignError(f"{where}: {len(value)} seeds: at most {MAX_SEEDS} per point")
         out = []
         for s in value:
-            if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-                raise CampaignError(f"{where}: seed {s!r} is invalid: expected an integer >= 0")
+            if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_SEED:
+                raise CampaignError(
+                    f"{where}: seed {s!r} is invalid: expected an integer in [0, 2^63 - 1]"
+                )
             out.append(s)
         if len(set(out)) != len(out):
             raise CampaignError(f"{where}: seeds {value!r} repeat a seed")
@@ -334,12 +351,13 @@ class Campaign:
         out: dict[str, Task] = {}
         for g in self.grids:
             for pt in g.points():
+                # one Params per point (the seeds are validated by _seeds): 20000 seeds took
+                # 17 s as one Params each, now milliseconds; names as task_name gives them
+                point = point_name(Params.from_kwargs(**{**self.base, **pt, "seed": g.seeds[0]}))
                 for seed in g.seeds:
-                    over = {**self.base, **pt, "seed": seed}
-                    p = Params.from_kwargs(**over)
-                    name = task_name(p)
+                    name = f"{point}-s{seed}"
                     if name not in out:
-                        out[name] = Task(name, point_name(p), seed, over)
+                        out[name] = Task(name, point, seed, {**self.base, **pt, "seed": seed})
         return list(out.values())
 
     def points(self) -> dict[str, dict[str, Any]]:

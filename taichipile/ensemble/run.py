@@ -24,6 +24,7 @@ import contextlib
 import inspect
 import io
 import logging
+import math
 import os
 import threading
 import time
@@ -33,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from . import address
 from .campaign import Campaign
 from .index import CampaignLock, Index
 
@@ -168,6 +170,12 @@ def connect(
     if scheduler is not None:
         if workers is not None:
             raise ValueError("--workers applies to the local cluster only, not with --scheduler")
+        if not (isinstance(connect_timeout, int | float) and 0 < connect_timeout < math.inf):
+            raise ValueError(f"connect_timeout={connect_timeout!r}: expected seconds in (0, inf)")
+        try:  # bounded in time, before the client (which hangs or allocates on odd peers)
+            address.probe(scheduler, connect_timeout)
+        except address.SchedulerAddressError as e:
+            raise SchedulerUnreachable(str(e)) from None
         try:
             with _quiet("distributed", quiet_logs):
                 client = Client(scheduler, timeout=connect_timeout, set_as_default=False)

@@ -330,6 +330,14 @@ class BottomPsi(_PolyPsi):
         return {"phi": self.phi, "S_m": self.S_m, "slope0": self.slope0, "psi_max": self.psi_max}
 
 
+def _power(S0: float, p: float) -> float:
+    """S0**p, with its limit at S0 = 0 for a negative p (the derivative diverges at the axis
+    for nu < 2, i.e. S_m < 3^(-1/2)) instead of a ZeroDivisionError."""
+    if S0 == 0.0 and p < 0:
+        return math.inf
+    return S0**p
+
+
 class PowerBottomPsi(Psi):
     """A bottom model for any S_m in (1/e, 1): Psi(S) = c S (1 - S^nu), with nu fixed by the
     maximum at S_m, (1 + nu)^(-1/nu) = S_m, and c by Psi(S_m) = psi_max (default (pi-2 phi)/4).
@@ -362,9 +370,9 @@ class PowerBottomPsi(Psi):
         c, nu = self.c, self.nu
         out = [float(self(S0)), float(self.d(S0))]
         if n >= 2:
-            out.append(-c * (1 + nu) * nu * S0 ** (nu - 1))
+            out.append(-c * (1 + nu) * nu * _power(S0, nu - 1))
         if n >= 3:
-            out.append(-c * (1 + nu) * nu * (nu - 1) * S0 ** (nu - 2))
+            out.append(-c * (1 + nu) * nu * (nu - 1) * _power(S0, nu - 2))
         return np.array(out[: n + 1])
 
     def _repr_args(self) -> dict[str, float]:

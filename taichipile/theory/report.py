@@ -37,6 +37,9 @@ PAPER_FIT = {"alpha": 1.64052, "beta": 2.77268, "gamma": 3.872}
 PAPER_FIT_PHI = math.pi / 9
 #: the paper's Pade numbers: C1 ~ 2.5, phi_max ~ 24 degrees
 PAPER_PADE = {"C1": 2.5, "phi_max": math.radians(24.0)}
+PHI_MIN = 1e-6  # below it sin^2 phi vanishes against 1 in the scaling terms (1e-10 divided by 0)
+BETA_MAX = 1e3  # tanh(beta S) is a step at S = 1e-3 already; 1e308 overflowed cosh
+N_MAX = 1e15  # far past any pile; the lengths grow as sqrt(N)
 
 
 def critical_phi(beta: float, lo: float = 0.02, hi: float = 0.6, tol: float = 1e-4) -> float | None:
@@ -69,6 +72,12 @@ def _taylor_abg(psi: TanhPsi) -> tuple[float, float, float, float]:
 def key_numbers(phi: float, beta: float = 3.0, N: float = 1000.0) -> dict[str, Any]:
     """Everything ``apps/theory.py`` prints, for the tanh closure at (phi, beta) and N grains."""
     phi, beta, N = V.phi(phi), V.positive("beta", beta), V.at_least("N", N, 1.0)
+    if phi < PHI_MIN:
+        raise ValueError(f"phi={phi!r} is out of range: allowed range is [{PHI_MIN:g}, pi/4)")
+    if beta > BETA_MAX:
+        raise ValueError(f"beta={beta!r} is out of range: allowed range is (0, {BETA_MAX:g}]")
+    if N > N_MAX:
+        raise ValueError(f"N={N!r} is out of range: allowed range is [1, {N_MAX:g}]")
     t = math.tan(phi)
     psi = TanhPsi(phi, beta)
     sol = solve_from_surface(phi, psi)
@@ -141,6 +150,11 @@ def key_numbers(phi: float, beta: float = 3.0, N: float = 1000.0) -> dict[str, A
         (f"power S_m={sm:.4f} (eq. finsm)", {"S_m": sm, "model": "power"}),
     ):
         if kw["model"] == "quartic" and kw["S_m"] >= QUARTIC_SM_MAX:
+            continue
+        if kw["model"] == "power" and not math.exp(-1.0) < kw["S_m"] < 1.0:
+            # eq. (finsm) at small N (N = 1, 2) gives S_m <= 1/e, where the power model has
+            # no maximum: say so rather than refusing a valid N
+            bottom[label] = {"closure": "none: the power model needs S_m in (1/e, 1)"}
             continue
         cl = bottom_closure(phi, **kw)
         bs = solve_from_surface(phi, cl)
