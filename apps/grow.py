@@ -166,13 +166,13 @@ def main(argv: list[str] | None = None) -> int:
 
     console = Console(stderr=True)
     out = args.out or default_out(params)
-    if out.exists() and not args.resume:
-        parser.error(f"{out} exists: pass --resume to continue it, or another --out")
     try:
         cli.output_file(out)  # before the growth, not after it
         check_memory(params.growth.n)  # before Taichi allocates it
     except (cli.UserError, ValueError) as e:
         parser.error(str(e))
+    if out.exists() and not args.resume:
+        parser.error(f"{out} exists: pass --resume to continue it, or another --out")
     cli.on_sigterm_raise()
     from taichipile.engine import BackendError, EngineError, init
 

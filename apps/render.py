@@ -20,6 +20,7 @@ from taichipile import cli  # noqa: E402
 
 LOAD_ERRORS = (FileNotFoundError, OSError, ValueError, KeyError)
 MAX_PIXELS = 2**16 - 1  # matplotlib's Agg canvas limit per side (1e9 dpi was a TypeError)
+MAX_AREA = 2**28  # 1 GB of RGBA canvas: beyond it the machine runs out before the image
 
 
 def build_parser(scenes: tuple[str, ...]) -> cli.Parser:
@@ -69,10 +70,11 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or args.recordings[0].with_name(f"{args.recordings[0].stem}_{args.scene}.png")
     if out.suffix.lower() not in FORMATS:
         parser.error(f"{out}: unknown image format {out.suffix!r}; use .png, .svg or .pdf")
-    if max(args.size) * args.dpi > MAX_PIXELS:
+    w, h = (s * args.dpi for s in args.size)
+    if max(w, h) > MAX_PIXELS or w * h > MAX_AREA:
         parser.error(
-            f"--size {args.size[0]:g} {args.size[1]:g} at --dpi {args.dpi:g} is "
-            f"{max(args.size) * args.dpi:.0f} pixels wide: at most {MAX_PIXELS}"
+            f"--size {args.size[0]:g} {args.size[1]:g} at --dpi {args.dpi:g} is {w:.0f} x "
+            f"{h:.0f} pixels: at most {MAX_PIXELS} a side and {MAX_AREA:.3g} in all"
         )
     try:
         cli.output_file(out)

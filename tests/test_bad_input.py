@@ -1,0 +1,327 @@
+"""Every program over a table of bad inputs: exit status 2, exactly one line on stderr, no
+traceback, and fast (each check happens before Taichi starts or anything grows).
+
+The scheduler cases listen on 127.0.0.1 only; each test server stops by itself (bounded
+in accepted connections and in time)."""
+
+from __future__ import annotations
+
+import http.server
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+REC = ROOT / "recordings" / "reference_n300_mu1.h5"
+READ_ONLY = "/proc/taichipile-test"  # not writable even for root (a chmod'ed dir would be)
+SERVER_SECONDS = 60.0
+
+
+def _silent_listener(stop: threading.Event) -> int:
+    """Accepts connections and never says a word; stops on ``stop`` or after a minute."""
+    srv = socket.create_server(("127.0.0.1", 0))
+    srv.settimeout(0.2)
+    held = []
+
+    def loop() -> None:
+        end = time.monotonic() + SERVER_SECONDS
+        while not stop.is_set() and time.monotonic() < end and len(held) < 50:
+            try:
+                held.append(srv.accept()[0])
+            except OSError:
+                pass
+        for c in held:
+            c.close()
+        srv.close()
+
+    threading.Thread(target=loop, daemon=True).start()
+    return srv.getsockname()[1]
+
+
+class _Quiet(http.server.BaseHTTPRequestHandler):
+    def do_GET(self) -> None:
+        self.send_response(200)
+        self.end_headers()
+
+    def log_message(self, *args) -> None:
+        pass
+
+
+def _http_server(stop: threading.Event) -> int:
+    """An HTTP server (answers what it is sent); at most 50 requests or a minute."""
+    httpd = http.server.HTTPServer(("127.0.0.1", 0), _Quiet)
+    httpd.timeout = 0.2
+
+    def loop() -> None:
+        end = time.monotonic() + SERVER_SECONDS
+        for _ in range(int(SERVER_SECONDS / httpd.timeout)):
+            if stop.is_set() or time.monotonic() > end:
+                break
+            httpd.handle_request()
+        httpd.server_close()
+
+    threading.Thread(target=loop, daemon=True).start()
+    return httpd.server_address[1]
+
+
+def _table(tmp: Path, silent: int, http_port: int) -> dict[str, tuple[str, list[str]]]:
+    """name -> (program, arguments). Every case must be refused with one line."""
+    a_file = tmp / "a_file"
+    a_file.write_text("x")
+    a_dir = tmp / "a_dir"
+    a_dir.mkdir()
+    camp = tmp / "camp"
+    toml = tmp / "near_2_63.toml"
+    toml.write_text("seeds = 4\nseed_start = 9223372036854775806\n[grid]\nmu = [1.0]\n")
+    from taichipile.ensemble.campaign import Campaign
+    from taichipile.ensemble.index import Index
+
+    Index.open(camp, Campaign.from_cli(["mu=1"], "1")).save()  # a campaign, nothing grown
+    sched = ["run", "--grid", "mu=1", "--out", str(tmp / "c"), "--connect-timeout", "2"]
+    grow = ["--quiet", "--no-render", "--n", "20", "--out", str(tmp / "g.h5")]
+    return {
+        "grow g 1e300": ("grow.py", [*grow, "--g", "1e300"]),
+        "grow clearance 1e308": ("grow.py", [*grow, "--clearance", "1e308"]),
+        "grow noise 1e308": ("grow.py", [*grow, "--noise", "1e308"]),
+        "grow g 1 (through the floor)": ("grow.py", [*grow, "--g", "1"]),
+        "grow g 100": ("grow.py", [*grow, "--g", "100"]),
+        "grow g 1e6": ("grow.py", [*grow, "--g", "1e6"]),
+        "grow k-n 1e-4": ("grow.py", [*grow, "--k-n", "1e-4"]),
+        "grow clearance 1e6": ("grow.py", [*grow, "--clearance", "1e6"]),
+        "grow tol nan": ("grow.py", [*grow, "--tol", "nan"]),
+        "grow n 5.0": ("grow.py", ["--n", "5.0", "--out", str(tmp / "g.h5")]),
+        "grow out under a file": ("grow.py", ["--n", "5", "--out", str(a_file / "g.h5")]),
+        "grow out a directory": ("grow.py", ["--n", "5", "--out", str(a_dir)]),
+        "grow out read-only": ("grow.py", ["--n", "5", "--out", f"{READ_ONLY}/g.h5"]),
+        "theory phi 1e-10": ("theory.py", ["--phi", "1e-10"]),
+        "theory beta 1e308": ("theory.py", ["--beta", "1e308"]),
+        "theory N nan": ("theory.py", ["--N", "nan"]),
+        "theory plots a file": ("theory.py", ["--plots", str(a_file)]),
+        "theory plots read-only": ("theory.py", ["--plots", READ_ONLY]),
+        "ensemble seeds 1e20": ("ensemble.py", [*sched[:5], "--seeds", "99999999999999999999"]),
+        "ensemble seed_start near 2^63": ("ensemble.py", ["run", str(toml), "--out", str(camp)]),
+        "ensemble 20000 seeds, out a file": (
+            "ensemble.py",
+            ["run", "--grid", "mu=1", "--seeds", "20000", "--out", str(a_file)],
+        ),
+        "ensemble out read-only": ("ensemble.py", [*sched[:3], "--out", READ_ONLY]),
+        "ensemble summary a directory": (
+            "ensemble.py",
+            ["aggregate", str(camp), "--summary", str(a_dir)],
+        ),
+        "ensemble summary under a file": (
+            "ensemble.py",
+            ["aggregate", str(camp), "--summary", str(a_file / "s.h5")],
+        ),
+        "ensemble summary read-only": (
+            "ensemble.py",
+            ["aggregate", str(camp), "--summary", f"{READ_ONLY}/s.h5"],
+        ),
+        "ensemble connect-timeout nan": ("ensemble.py", [*sched[:5], "--connect-timeout", "nan"]),
+        "scheduler silent listener": (
+            "ensemble.py",
+            [*sched, "--scheduler", f"tcp://127.0.0.1:{silent}"],
+        ),
+        "scheduler http server": (
+            "ensemble.py",
+            [*sched, "--scheduler", f"tcp://127.0.0.1:{http_port}"],
+        ),
+        "scheduler tls": ("ensemble.py", [*sched, "--scheduler", "tls://127.0.0.1:8786"]),
+        "scheduler ucx": ("ensemble.py", [*sched, "--scheduler", "ucx://127.0.0.1:8786"]),
+        "scheduler malformed port": ("ensemble.py", [*sched, "--scheduler", "tcp://127.0.0.1:x"]),
+        "scheduler no port": ("ensemble.py", [*sched, "--scheduler", "tcp://127.0.0.1"]),
+        "scheduler refused": ("ensemble.py", [*sched, "--scheduler", "tcp://127.0.0.1:1"]),
+        "render dpi 1e9": ("render.py", [str(REC), "--scene", "pile", "--dpi", "1e9"]),
+        "render dpi nan": ("render.py", [str(REC), "--scene", "pile", "--dpi", "nan"]),
+        "render too many pixels": (
+            "render.py",
+            [str(REC), "--scene", "pile", "--size", "200", "200", "--dpi", "400"],
+        ),
+        "render out under a file": (
+            "render.py",
+            [str(REC), "--scene", "pile", "--out", str(a_file / "p.png")],
+        ),
+        "figures dpi nan": ("figures.py", ["--dpi", "nan"]),
+        "figures connect-timeout nan": ("figures.py", ["--connect-timeout", "nan"]),
+        "figures connect-timeout inf": ("figures.py", ["--connect-timeout", "inf"]),
+        "figures out a file": ("figures.py", ["--out", str(a_file), "--campaign", str(tmp / "f")]),
+        "figures out read-only": ("figures.py", ["--out", READ_ONLY, "--campaign", str(tmp / "f")]),
+        "figures scheduler silent": (
+            "figures.py",
+            [
+                "--campaign",
+                str(tmp / "f"),
+                "--out",
+                str(tmp / "fo"),
+                "--connect-timeout",
+                "2",
+                "--scheduler",
+                f"tcp://127.0.0.1:{silent}",
+            ],
+        ),
+        "bench scaling n 0": ("bench.py", ["scaling", "--n", "0"]),
+        "bench tol nan": ("bench.py", ["tolerance", "--tol", "nan"]),
+        "bench solver unknown": ("bench.py", ["scaling", "--solver", "newton"]),
+    }
+
+
+# what each refusal must name (the parameter, or the path and what is wrong with it)
+EXPECT = {
+    "grow g 1e300": "g=1e+300 is out of range",
+    "grow clearance 1e308": "clearance=1e+308 is out of range",
+    "grow noise 1e308": "noise=1e+308 is out of range",
+    "grow g 1 (through the floor)": "radii deep",
+    "grow g 100": "radii deep",
+    "grow g 1e6": "g=1000000.0 is out of range",
+    "grow k-n 1e-4": "k_n=0.0001 with g=0.001",
+    "grow clearance 1e6": "clearance=1000000.0 is out of range",
+    "grow tol nan": "tol=nan is out of range",
+    "grow n 5.0": "--n",
+    "grow out under a file": "is a file, not a directory",
+    "grow out a directory": "is a directory",
+    "grow out read-only": "cannot write",
+    "theory phi 1e-10": "phi=1e-10 is out of range",
+    "theory beta 1e308": "beta=1e+308 is out of range",
+    "theory N nan": "--N",
+    "theory plots a file": "is a file, expected a directory",
+    "theory plots read-only": "cannot write",
+    "ensemble seeds 1e20": "seeds=99999999999999999999",
+    "ensemble seed_start near 2^63": "2^63",
+    "ensemble 20000 seeds, out a file": "is a file, expected a directory",
+    "ensemble out read-only": "cannot write",
+    "ensemble summary a directory": "is a directory",
+    "ensemble summary under a file": "is a file, not a directory",
+    "ensemble summary read-only": "cannot write",
+    "ensemble connect-timeout nan": "--connect-timeout",
+    "scheduler silent listener": "no dask scheduler spoke",
+    "scheduler http server": "no dask scheduler spoke",
+    "scheduler tls": "tls://",
+    "scheduler ucx": "ucx://",
+    "scheduler malformed port": "is malformed",
+    "scheduler no port": "is malformed",
+    "scheduler refused": "no dask scheduler answered",
+    "render dpi 1e9": "--dpi",
+    "render dpi nan": "--dpi",
+    "render too many pixels": "pixels",
+    "render out under a file": "is a file, not a directory",
+    "figures dpi nan": "--dpi",
+    "figures connect-timeout nan": "--connect-timeout",
+    "figures connect-timeout inf": "--connect-timeout",
+    "figures out a file": "is a file, expected a directory",
+    "figures out read-only": "cannot write",
+    "figures scheduler silent": "no dask scheduler spoke",
+    "bench scaling n 0": "--n",
+    "bench tol nan": "--tol",
+    "bench solver unknown": "--solver",
+}
+
+
+def _run(program: str, args: list[str], cwd: Path) -> tuple[int, str, float]:
+    env = {**os.environ, "ENABLE_TAICHI_HEADER_PRINT": "0"}
+    t0 = time.monotonic()
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "apps" / program), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
+    return p.returncode, p.stderr, time.monotonic() - t0
+
+
+@pytest.fixture(scope="module")
+def outcomes(tmp_path_factory):
+    """Every case run once, four at a time (each program starts a fresh interpreter)."""
+    tmp = tmp_path_factory.mktemp("bad")
+    stop = threading.Event()
+    silent, http_port = _silent_listener(stop), _http_server(stop)
+    table = _table(tmp, silent, http_port)
+    try:
+        with ThreadPoolExecutor(4) as pool:
+            futures = {k: pool.submit(_run, prog, args, tmp) for k, (prog, args) in table.items()}
+            results = {k: f.result() for k, f in futures.items()}
+    finally:
+        stop.set()
+    return results, tmp
+
+
+def _case_names() -> list[str]:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        return list(_table(Path(d), 1, 1))
+
+
+@pytest.mark.parametrize("case", _case_names())
+def test_bad_input_is_one_line_and_exit_2(outcomes, case):
+    results, tmp = outcomes
+    rc, err, seconds = results[case]
+    lines = err.strip().splitlines()
+    assert rc == 2 and len(lines) == 1 and "Traceback" not in err, (rc, err[-2000:])
+    assert ": error: " in lines[0] and EXPECT[case] in lines[0], lines[0]
+    assert seconds < 30, f"{case} took {seconds:.1f} s before refusing"
+
+
+def test_scheduler_probes_stop_at_the_connect_timeout(outcomes):
+    results, _ = outcomes
+    for case in ("scheduler silent listener", "scheduler http server", "figures scheduler silent"):
+        rc, err, seconds = results[case]
+        assert "no dask scheduler spoke within 2 s" in err, err
+        assert seconds < 2 + 15, seconds  # the 2 s probe plus an interpreter start, loaded
+
+
+def test_nothing_was_written_where_the_output_was_refused(outcomes):
+    _, tmp = outcomes
+    assert (tmp / "a_file").read_text() == "x"
+    assert list((tmp / "a_dir").iterdir()) == []
+    assert not (tmp / "g.h5").exists() and not (tmp / "c").exists()
+
+
+@pytest.mark.parametrize("n, text", [("1", "power model needs S_m"), ("5", "power S_m=0.4933")])
+def test_theory_small_N_is_answered(n, text):
+    # N = 1 is documented as valid (it was refused naming an internal S_m), N = 5 divided
+    # by zero in the power bottom model
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "apps" / "theory.py"), "--N", n],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.returncode == 0 and p.stderr == "", p.stderr[-2000:]
+    assert text in p.stdout
+
+
+def test_ctrl_c_while_an_image_renders_is_one_line_and_130(tmp_path):
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            str(ROOT / "apps" / "render.py"),
+            str(REC),
+            "--scene",
+            "chains",
+            "--size",
+            "40",
+            "24",
+            "--dpi",
+            "300",
+            "--out",
+            str(tmp_path / "big.png"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(2.5)  # past the interpreter's start: inside main (imports or drawing)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err[-2000:]
+    assert err.strip().splitlines() == ["render.py: interrupted"]
