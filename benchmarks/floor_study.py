@@ -54,7 +54,8 @@ def grow_one(out: Path, limit: float, **params) -> dict:
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         _, err = proc.communicate(timeout=limit)
-        status = "done" if proc.returncode == 0 else f"exit {proc.returncode}: {err[-200:]!r}"
+        last = err.decode(errors="replace").strip().splitlines()[-1:] or [""]
+        status = "done" if proc.returncode == 0 else f"exit {proc.returncode}: {last[0][-600:]}"
     except subprocess.TimeoutExpired:
         proc.send_signal(signal.SIGTERM)
         proc.communicate(timeout=60)

@@ -490,3 +490,23 @@ def describe() -> list[tuple[str, str, Any, str]]:
             default = f.default if f.default is not dataclasses.MISSING else None
             rows.append((g, f.name, default, f.metadata.get("doc", "")))
     return rows
+
+
+def _allowed(meta: dict[str, Any]) -> str:
+    if "choices" in meta:
+        return ", ".join(map(repr, meta["choices"]))
+    if "lo" in meta:
+        return _range_text(meta) + (" or None" if meta["optional"] else "")
+    return ""
+
+
+def markdown_table() -> str:
+    """The README's parameter table (group, name, default, allowed values, meaning), made
+    from the dataclasses so that it cannot drift from them (tests/test_params checks)."""
+    rows = ["| group | parameter | default | allowed | meaning |", "|---|---|---|---|---|"]
+    for g, c in _GROUPS.items():
+        for f in dataclasses.fields(c):
+            doc = f.metadata.get("doc", "").replace("|", "&#124;")
+            allowed = _allowed(f.metadata).replace("|", "&#124;")
+            rows.append(f"| {g} | `{f.name}` | `{f.default!r}` | {allowed} | {doc} |")
+    return "\n".join(rows)

@@ -78,17 +78,17 @@ def check_overlaps(
         frac = np.asarray(pair_overlap) / np.minimum(r[pair_i], r[pair_j])
         k = int(np.argmax(frac))
         if frac[k] > MAX_OVERLAP:
-            _refuse(f"grains {pair_i[k]} and {pair_j[k]} overlap {frac[k]:.3g}", n)
+            _refuse(f"grains {pair_i[k]} and {pair_j[k]} overlap by {frac[k]:.3g} radii", n)
     if len(floor_overlap):
         frac = np.asarray(floor_overlap) / r[floor_i]
         k = int(np.argmax(frac))
         if frac[k] > MAX_OVERLAP:
-            _refuse(f"grain {floor_i[k]} is pressed {frac[k]:.3g}", n)
+            _refuse(f"grain {floor_i[k]} is pressed {frac[k]:.3g} radii into the floor", n)
 
 
 def _refuse(what: str, n: int) -> None:
     raise ModelValidityError(
-        f"after grain {n}, {what} radii deep (more than {MAX_OVERLAP:g}: the linear "
+        f"after grain {n}, {what} (more than {MAX_OVERLAP:g}: the linear "
         f"contact law no longer describes the pile, although the relaxation converged): "
         f"{_CHANGE}, or grow fewer grains (n)"
     )

@@ -109,3 +109,12 @@ def test_a_grain_pressed_beyond_a_radius_by_its_own_weight_is_refused(kwargs, fi
     with pytest.raises(ModelValidityError, match=rf"^{first}=.*radii deep.*lower g"):
         Params.from_kwargs(**kwargs)
     Params.from_kwargs(g=0.05)  # half a radius for one grain: allowed (the state check decides)
+
+
+def test_readme_parameter_table_is_generated_from_the_dataclasses():
+    from pathlib import Path
+
+    from taichipile.params import markdown_table
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert markdown_table() in readme

@@ -23,13 +23,13 @@ def _pairs(overlap: float):
 
 def test_pair_overlap_is_measured_against_the_smaller_radius():
     check_overlaps(R, *_pairs(0.99 * MAX_OVERLAP), NONE, np.array([]))
-    with pytest.raises(ModelValidityError, match=r"grains 0 and 1 overlap 1\.1 radii.*lower g"):
+    with pytest.raises(ModelValidityError, match=r"grains 0 and 1 overlap by 1\.1 radii.*lower g"):
         check_overlaps(R, *_pairs(1.1), NONE, np.array([]))
 
 
 def test_a_grain_through_the_floor_is_refused_and_the_worst_is_named():
     check_overlaps(R, NONE, NONE, np.array([]), np.array([0, 2]), np.array([0.2, 0.9]))
-    with pytest.raises(ModelValidityError, match=r"grain 2 is pressed 1\.5 radii"):
+    with pytest.raises(ModelValidityError, match=r"grain 2 is pressed 1\.5 radii into the floor"):
         check_overlaps(R, NONE, NONE, np.array([]), np.array([0, 2]), np.array([1.2, 1.5]))
 
 
