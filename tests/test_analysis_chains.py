@@ -19,7 +19,8 @@ def network(contact_forces, floor_forces, extra=()):
     contacts = syn._contacts(x, np.ones(n), pairs, f)
     ff = np.column_stack([np.zeros(2), floor_forces])
     floor = syn._floor(x, np.ones(n), [0, 1], ff)
-    return syn.make_pile(x, 1.0, 1.0, contacts, floor, n=n, g=1.0)
+    # g = 1 in these units needs a stiff K_N: params refuses a grain pressed a radius deep
+    return syn.make_pile(x, 1.0, 1.0, contacts, floor, n=n, g=1.0, k_n=100.0)
 
 
 def test_threshold_is_the_best_bottleneck():

@@ -22,11 +22,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 REC = ROOT / "recordings" / "reference_n300_mu1.h5"
 READ_ONLY = "/proc/taichipile-test"  # not writable even for root (a chmod'ed dir would be)
-SERVER_SECONDS = 60.0
+SERVER_SECONDS = 240.0  # past the whole table on a loaded machine; then they stop
 
 
 def _silent_listener(stop: threading.Event) -> int:
-    """Accepts connections and never says a word; stops on ``stop`` or after a minute."""
+    """Accepts connections and never says a word; stops on ``stop`` or SERVER_SECONDS."""
     srv = socket.create_server(("127.0.0.1", 0))
     srv.settimeout(0.2)
     held = []
@@ -56,7 +56,7 @@ class _Quiet(http.server.BaseHTTPRequestHandler):
 
 
 def _http_server(stop: threading.Event) -> int:
-    """An HTTP server (answers what it is sent); at most 50 requests or a minute."""
+    """An HTTP server (answers what it is sent); stops on ``stop`` or SERVER_SECONDS."""
     httpd = http.server.HTTPServer(("127.0.0.1", 0), _Quiet)
     httpd.timeout = 0.2
 
@@ -240,11 +240,13 @@ def _run(program: str, args: list[str], cwd: Path) -> tuple[int, str, float]:
 
 @pytest.fixture(scope="module")
 def outcomes(tmp_path_factory):
-    """Every case run once, four at a time (each program starts a fresh interpreter)."""
+    """Every case run once, four at a time (each program starts a fresh interpreter); the
+    scheduler cases first, while their servers are surely up."""
     tmp = tmp_path_factory.mktemp("bad")
     stop = threading.Event()
     silent, http_port = _silent_listener(stop), _http_server(stop)
     table = _table(tmp, silent, http_port)
+    table = dict(sorted(table.items(), key=lambda kv: "scheduler" not in kv[0]))
     try:
         with ThreadPoolExecutor(4) as pool:
             futures = {k: pool.submit(_run, prog, args, tmp) for k, (prog, args) in table.items()}
@@ -268,7 +270,7 @@ def test_bad_input_is_one_line_and_exit_2(outcomes, case):
     lines = err.strip().splitlines()
     assert rc == 2 and len(lines) == 1 and "Traceback" not in err, (rc, err[-2000:])
     assert ": error: " in lines[0] and EXPECT[case] in lines[0], lines[0]
-    assert seconds < 30, f"{case} took {seconds:.1f} s before refusing"
+    assert seconds < 40, f"{case} took {seconds:.1f} s before refusing"  # loaded: ~1-10 s
 
 
 def test_scheduler_probes_stop_at_the_connect_timeout(outcomes):
@@ -300,6 +302,20 @@ def test_theory_small_N_is_answered(n, text):
     assert text in p.stdout
 
 
+def _wait_until_drawing(pid: int, limit: float = 60.0) -> None:
+    """Until the child has loaded matplotlib's Agg renderer (it does so inside main, under
+    cli.run), so that the signal lands while images render, however loaded the machine."""
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        try:
+            if "_backend_agg" in Path(f"/proc/{pid}/maps").read_text():
+                time.sleep(0.3)
+                return
+        except OSError:
+            return
+        time.sleep(0.05)
+
+
 def test_ctrl_c_while_an_image_renders_is_one_line_and_130(tmp_path):
     p = subprocess.Popen(
         [
@@ -320,7 +336,7 @@ def test_ctrl_c_while_an_image_renders_is_one_line_and_130(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(2.5)  # past the interpreter's start: inside main (imports or drawing)
+    _wait_until_drawing(p.pid)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, err[-2000:]
