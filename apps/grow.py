@@ -212,8 +212,12 @@ def main(argv: list[str] | None = None) -> int:
         f"grew {pile.n} grains in {seconds:.1f} s; {bad} relaxations not converged; recording {out}"
     )
     if not args.no_render:
-        for path in render_images(out, console):
-            print(f"wrote {path}")
+        try:
+            for path in render_images(out, console):
+                print(f"wrote {path}")
+        except (KeyboardInterrupt, cli.Terminated):  # the pile is safe: say so, in one line
+            print(f"grow.py: interrupted while rendering; {out} is complete", file=sys.stderr)
+            return 130
     return 0
 
 
