@@ -204,7 +204,7 @@ def grow(
             report = engine.relax()
             log.append(report, time.perf_counter() - t0)
             state = engine.state()
-            validity.check_state(state)  # converged is not enough: the law must still hold
+            validity.check_positions(state.x[:, 1], state.radius)  # through the floor?
             rng_done = rng.bit_generator.state
             n_done = k + 1
             if n_done % gp.snapshot_every == 0 or n_done == gp.n:
@@ -225,8 +225,10 @@ def grow(
             if n_done < gp.n and (
                 n_done % gp.checkpoint_every == 0 or now - last_checkpoint > checkpoint_seconds
             ):
+                validity.check_state(state)  # every overlap, as often as checkpoints
                 checkpoint()
                 last_checkpoint = now
+        validity.check_state(state)  # never marked complete outside the contact law
     except BaseException:
         # Ctrl-C, SIGTERM (the app turns it into an exception) or an engine error: keep
         # every grain that had finished relaxing (a grain added but not yet relaxed is

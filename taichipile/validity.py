@@ -4,7 +4,8 @@ Owns three checks, each on plain numbers or arrays (no engine, no Taichi):
 
 * :func:`check_weight`: from the parameters alone, a grain's own weight must press it less
   than :data:`MAX_OVERLAP` of its radius into the floor or into a grain below it;
-* :func:`check_overlaps`: after a relaxation, no pair overlaps more than
+* :func:`check_positions` (every grain, from positions alone) and :func:`check_overlaps`
+  (every checkpoint and at the end, from the contacts): no pair overlaps more than
   :data:`MAX_OVERLAP` of the smaller radius and no grain sinks that deep into the floor
   (at 1.0 the smaller centre lies inside the other grain, or the centre at or below the
   floor: the normal is then ill-defined and the linear law describes nothing physical,
@@ -51,6 +52,16 @@ def check_weight(
                 f"{depth / radius:.3g} radii deep (m g / K = {depth:.3g} lambda; the linear "
                 f"contact law needs less than {MAX_OVERLAP:g} radius): {_CHANGE}"
             )
+
+
+def check_positions(y: np.ndarray, radius: np.ndarray) -> None:
+    """The per-grain check, from positions alone (no contact read-back): no grain sinks
+    into the floor beyond MAX_OVERLAP of its radius (at 1.0, its centre below y = 0)."""
+    depth = (np.asarray(radius) - np.asarray(y)) / np.asarray(radius)
+    if len(depth):
+        k = int(np.argmax(depth))
+        if depth[k] > MAX_OVERLAP:
+            _refuse(f"grain {k} is pressed {depth[k]:.3g} radii into the floor", len(depth))
 
 
 def check_state(state: Any) -> None:

@@ -46,3 +46,26 @@ def test_growth_stops_when_the_pile_sinks_beyond_a_radius(tmp_path):
     with pytest.raises(ModelValidityError, match=r"after grain \d+, grain \d+ is pressed"):
         tp.grow(n=40, g=0.05, seed=0, recording=rec)
     assert tp.load(rec).n < 40  # the grains up to the refusal are kept for inspection
+
+
+def test_positions_alone_catch_a_grain_through_the_floor():
+    from taichipile.validity import check_positions
+
+    check_positions(np.array([0.5, 3.0]), np.array([1.0, 1.4]))  # half a radius deep
+    with pytest.raises(ModelValidityError, match=r"grain 1 is pressed 1\.1 radii into the floor"):
+        check_positions(np.array([0.5, -0.14]), np.array([1.0, 1.4]))
+
+
+def test_a_pile_with_a_pair_beyond_a_radius_is_never_marked_complete(tmp_path, monkeypatch):
+    # pair overlaps are read at checkpoints and at the end (the per-grain path reads
+    # positions only): a limit below the pile's real overlaps must stop it before 'complete'
+    import taichipile.validity as v
+
+    monkeypatch.setattr(v, "MAX_OVERLAP", 0.02)  # the one-grain weight here: 0.010-0.014 r
+    monkeypatch.setattr(v, "check_positions", lambda y, r: None)  # the end's check alone
+    rec = tmp_path / "p.h5"
+    with pytest.raises(ModelValidityError, match=r"^after grain 12, grain"):
+        tp.grow(n=12, seed=0, recording=rec, checkpoint_every=50)
+    from taichipile.recording import read_checkpoint
+
+    assert not read_checkpoint(rec).complete
