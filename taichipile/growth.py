@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from . import validity
 from .outputs import holds_recording
 from .params import Params
 from .pile import LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
@@ -256,14 +257,15 @@ class _Run:
         state = self.engine.state()
         return pile_from_state(self.params, state, log_rows, self.frames[: r.n_frames])
 
-    def checkpoint(self, complete: bool = False) -> Pile | None:
-        """Write the last finished grain to the recording (unless already there)."""
+    def checkpoint(self, complete: bool = False, pile: Pile | None = None) -> Pile | None:
+        """Write the last finished grain to the recording (unless already there); ``pile``:
+        that grain's pile when the caller has built it already."""
         from . import recording as rec
 
         r = self.done
         if self.recording is None or (r.n_done == self.written and not complete):
             return None
-        pile = self.pile(r)
+        pile = self.pile(r) if pile is None else pile
         frames = self.frames[: r.n_frames]
         rec.write_recording(self.recording, pile, frames, rng_state=r.rng_state, complete=complete)
         self.written = r.n_done
@@ -335,6 +337,7 @@ def grow(
 
     params = params.replace(**kwargs) if params is not None else Params.from_kwargs(**kwargs)
     gp = params.growth
+    validity.check_memory(gp.n)  # before Taichi allocates what the machine does not have
     if recording is not None and not resume and not overwrite and Path(recording).exists():
         raise ValueError(
             f"recording={str(recording)!r} exists: pass resume=True to continue "
@@ -361,6 +364,7 @@ def grow(
         try:
             for k in range(run.done.n_done, gp.n):
                 report = run.step(k)
+                validity.check_positions(run.done.x[:, 1], run.radii[: k + 1])  # the floor
                 if callback is not None:
                     callback(run.event(k, report, time.perf_counter() - start))
                 now = time.perf_counter()
@@ -370,10 +374,14 @@ def grow(
                         or now - last_checkpoint > checkpoint_seconds
                         or held.pending is not None
                     ):
-                        run.checkpoint()
+                        written = run.checkpoint()
+                        if written is not None:  # every overlap, as often as checkpoints
+                            validity.check_state(written)
                         last_checkpoint = now
                     held.deliver()  # a held SIGINT/SIGTERM stops here, its grain on disk
-            pile = run.checkpoint(complete=True) if recording is not None else run.pile()
+            final = run.pile()
+            validity.check_state(final)  # never marked complete outside the contact law
+            pile = run.checkpoint(complete=True, pile=final) if recording is not None else final
         except BaseException:
             # Ctrl-C, SIGTERM, an error of the callback or of the engine: keep every grain
             # that had finished, when the engine still holds it (an error inside a
