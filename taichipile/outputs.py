@@ -53,7 +53,7 @@ def _make_folder(path: Path, label: str) -> None:
         blocker = _blocking_file(path)
         if blocker is not None:
             raise OutputPathError(
-                f"{label} cannot be written: {blocker} is a file, not a folder"
+                f"{label} cannot be written: {blocker} is a file, not a directory"
             ) from None
         raise OutputPathError(
             f"{label} cannot be written: its folder {path.parent} cannot be created ({_reason(e)})"

@@ -110,6 +110,16 @@ LOG_FIELDS = (
 )
 
 
+def unknown_log(n: int, reason: str) -> dict[str, np.ndarray]:
+    """A per-grain log for ``n`` grains that taichipile did not relax (from another code):
+    no iterations, NaN diagnostics, not converged here, ``stop_reason`` = ``reason``."""
+    ints = ("iterations", "slips", "contacts_made", "contacts_broken")
+    log = {k: np.zeros(n, np.int64) if k in ints else np.full(n, np.nan) for k in LOG_FIELDS}
+    log["converged"] = np.zeros(n, bool)
+    log["stop_reason"] = np.full(n, reason)
+    return log
+
+
 @dataclass
 class Pile:
     """A pile's parameters, its final static state and its growth history."""
@@ -246,7 +256,7 @@ class Pile:
             contacts=cc,
             floor=fc,
             fixed=np.zeros(n, bool),
-            log={},
+            log=unknown_log(n, "imported"),
         )
 
     def plot(self, scene: str = "pile", fig: Any = None, **options: Any) -> Any:

@@ -53,7 +53,7 @@ def _split(branch_forces, trunk=4.0, background=0.5):
     n = len(x)
     contacts = syn._contacts(x, np.ones(n), pairs, f)
     floor = syn._floor(x, np.ones(n), [4, 5], np.array([[0, 2.0], [0, 2.0]]))
-    return syn.make_pile(x, 1.0, 1.0, contacts, floor, n=n, g=1.0)
+    return syn.make_pile(x, 1.0, 1.0, contacts, floor, n=n, g=1.0, k_n=100.0)
 
 
 def test_a_bifurcation_is_a_chain_splitting():

@@ -19,8 +19,9 @@ ROOT = Path(__file__).resolve().parents[1]
 KW = {"n": 160, "mu": 1.0, "seed": 2, "checkpoint_every": 7, "snapshot_every": 5}
 
 # Grows KW into argv[1], resuming after every KeyboardInterrupt, and prints what each
-# checkpoint holds. Only tp.grow runs with the default SIGINT handler: the checks run
-# with SIGINT ignored (a signal that lands there is lost, which the test allows).
+# checkpoint holds. The SIGINT handler raises once per tp.grow call: a signal that lands
+# while the interrupt unwinds or the checks run is dropped (the test allows it), so a
+# loaded machine's longer unwinding cannot raise a second KeyboardInterrupt there.
 CHILD = """
 import json, os, signal, sys
 import h5py
@@ -32,13 +33,23 @@ path, kw = sys.argv[1], json.loads(sys.argv[2])
 init(arch="cpu")
 tp.grow(n=3)  # compile the kernels before any signal can land in Taichi
 print("ready", flush=True)
+armed = [False]
+
+
+def once(signum, frame):
+    if armed[0]:
+        armed[0] = False
+        raise KeyboardInterrupt
+
+
+signal.signal(signal.SIGINT, once)
 while True:
     try:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        armed[0] = True
         tp.grow(**kw, recording=path, resume=os.path.exists(path))
+        armed[0] = False  # a signal just before this lands in the except: still handled
         break
     except KeyboardInterrupt:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
         seen = {"file": os.path.exists(path)}
         if seen["file"]:
             with h5py.File(path, "r") as h5:
@@ -48,7 +59,7 @@ while True:
                 seen["rows"] = sorted({len(h5["observables/growth"][f]) for f in LOG_FIELDS})
                 seen["steps"] = h5["particles/grains/position/step"][()].tolist()
         print(json.dumps(seen), flush=True)
-signal.signal(signal.SIGINT, signal.SIG_IGN)
+signal.signal(signal.SIGINT, signal.SIG_IGN)  # kept through shutdown (a Python handler is not)
 print("done", flush=True)
 """
 

@@ -87,8 +87,8 @@ def test_unusable_recording_paths_are_refused_before_any_grain(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
     bad = {
-        blocker / "x.h5": f"{blocker} is a file, not a folder",
-        blocker / "deeper" / "x.h5": f"{blocker} is a file, not a folder",
+        blocker / "x.h5": f"{blocker} is a file, not a directory",
+        blocker / "deeper" / "x.h5": f"{blocker} is a file, not a directory",
         tmp_path: "is a folder",
     }
     if Path("/proc/self").is_dir():  # a folder that cannot be made, even by root
@@ -124,7 +124,7 @@ def test_grow_app_refuses_an_out_under_a_file_in_one_line(tmp_path):
     )
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1, done.stderr
-    assert f"--out {blocker / 'x.h5'}" in lines[0] and "is a file, not a folder" in lines[0]
+    assert f"--out {blocker / 'x.h5'}" in lines[0] and "is a file, not a directory" in lines[0]
 
 
 def test_failed_final_write_keeps_the_pile_and_says_where(tmp_path):

@@ -83,10 +83,11 @@ def init(
                     started=_started["active"],
                 )
             return _started["active"]
-        # Taichi prints its banner and "Starting on arch" with print(): send them to stderr
-        # so that stdout holds only a program's results
-        with contextlib.redirect_stdout(sys.stderr):
-            import taichi as ti
+        # Taichi prints its banner and "Starting on arch" with print(); stdout holds only a
+        # program's results: no banner, and ti.init's line goes to stderr (redirecting the
+        # import would make Taichi log that it found a "graphical shell")
+        os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+        import taichi as ti
 
         kwargs = {
             "default_fp": ti.f64,
