@@ -287,3 +287,17 @@ def test_bulk_and_bottom_rows_apart():
     assert bulk.row.tolist() == [1, 2] and bottom.row.tolist() == [0]
     assert np.all(bulk.points()[1] >= 0.7) and np.all(bottom.points()[1] == 0.2)
     assert len(bulk.points()[0]) + len(bottom.points()[0]) == len(c.points()[0])
+
+
+def test_stability_reads_y_inside_and_at_the_surface(ensemble):
+    """Y = 0.6 inside and 1 near the surface by construction: the reading returns them."""
+    f = an.stress_field(ensemble)
+    S = np.abs(f.S)
+    Y = np.where(S > 0.8, 1.0, 0.6)
+    g = dataclasses.replace(f, Y=Y, Y_err=np.full_like(Y, 0.01), coverage=np.ones_like(Y))
+    st = an.stability(g)
+    assert st.median == pytest.approx(0.6) and st.fraction_above == 0.0
+    assert st.significant_above == 0.0 and st.surface == pytest.approx(1.0)
+    g = dataclasses.replace(g, Y=np.where(S > 0.8, 1.0, 1.5))  # unstable inside
+    assert an.stability(g).significant_above > 0.5
+    assert an.stability(g, bottom_rows=0).n_plaquettes > an.stability(g).n_plaquettes

@@ -54,6 +54,7 @@ from .stress import (
     Grid,
     PsiMaximum,
     SeriesFit,
+    Stability,
     StressField,
     TanhFit,
     collapse,
@@ -67,11 +68,14 @@ from .stress import (
     psi_maximum,
     row_balance,
     scaled_curves,
+    stability,
     stress_field,
     weight_above,
 )
 
 __all__ = [
+    "Stability",
+    "stability",
     "bifurcations",
     "chain_contacts",
     "FitQuality",

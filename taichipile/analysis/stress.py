@@ -814,3 +814,54 @@ __all__ = [
     "fit_psi_series",
     "psi_maximum",
 ]
+
+
+@dataclass(frozen=True, eq=False)
+class Stability:
+    """The paper's stability claim, eq. (stability2): Y = R / (P sin phi) <= 1 everywhere,
+    saturated (Y = 1) at the surface. Over the covered bulk plaquettes (rows above the
+    ``bottom_rows`` next to the floor): ``Y`` their values, ``median``, ``p90``,
+    ``fraction_above`` the fraction with Y > 1, ``significant_above`` the fraction with
+    Y - 2 Y_err > 1 (NaN without error bars); ``surface`` and ``surface_err``: the mean Y
+    of the plaquettes with 0.8 < |S| <= 1 and its error (standard error over those
+    plaquettes, or their jackknife errors combined when larger)."""
+
+    Y: np.ndarray
+    median: float
+    p90: float
+    fraction_above: float
+    significant_above: float
+    surface: float
+    surface_err: float
+    n_plaquettes: int
+
+
+def stability(field: StressField, bottom_rows: int = 1, min_coverage: float = 0.5) -> Stability:
+    """Y over the pile and at its surface (see :class:`Stability`)."""
+    S = np.abs(field.S)
+    rows = np.arange(len(field.y))[:, None] >= bottom_rows
+    ok = rows & (field.coverage >= min_coverage) & np.isfinite(field.Y) & np.isfinite(S)
+    ok &= S <= 1.0
+    if ok.sum() < 3:
+        raise ValueError(f"{int(ok.sum())} covered bulk plaquettes with a Y: too few")
+    Y, E = field.Y[ok], field.Y_err[ok]
+    with np.errstate(invalid="ignore"):
+        sig = float(np.mean(Y - 2 * E > 1)) if np.isfinite(E).all() else float("nan")
+    near = ok & (S > 0.8)
+    ys, es = field.Y[near], field.Y_err[near]
+    surface = float(ys.mean()) if len(ys) else float("nan")
+    err = float("nan")
+    if len(ys) >= 2:
+        err = float(ys.std(ddof=1) / np.sqrt(len(ys)))
+        if np.isfinite(es).all():
+            err = max(err, float(np.sqrt(np.sum(es**2)) / len(ys)))
+    return Stability(
+        Y=Y,
+        median=float(np.median(Y)),
+        p90=float(np.percentile(Y, 90)),
+        fraction_above=float(np.mean(Y > 1)),
+        significant_above=sig,
+        surface=surface,
+        surface_err=err,
+        n_plaquettes=int(ok.sum()),
+    )

@@ -40,6 +40,7 @@ ROW_LABELS = (
     "alpha of Psi near the centre",
     "beta of Psi near the centre",
     "gamma of Psi near the centre",
+    "stability Y",
 )
 
 
@@ -494,6 +495,39 @@ def comparisons(data: Data) -> Comparison:
                 sv.err,
             )
         )
+    # the stability claim phi* = phi: Y = R / (P sin phi) <= 1 inside, = 1 at the surface
+    try:
+        pt_y = pa.point if pa is not None else data.largest(data.nearest_mu(1.0))
+        st = an.stability(ex.stress_field(pt_y, folded=True))
+        where = f"{pt_y.label()}, {pt_y.n_piles} piles, {st.n_plaquettes} bulk plaquettes"
+        rows.append(
+            Row(
+                f"stability Y = R/(P sin phi) over the pile, mu = {pt_y.mu:g}",
+                "Y <= 1 everywhere (phi* = phi)",
+                f"median {st.median:.2f}, 90th percentile {st.p90:.2f}; Y > 1 in "
+                f"{100 * st.fraction_above:.0f}% "
+                f"({100 * st.significant_above:.0f}% beyond 2\u03c3)",
+                where + "; phi the pile's own angle of repose",
+                "**differs**" if st.significant_above > 0.05 else "consistent",
+                st.fraction_above,
+            )
+        )
+        rows.append(
+            Row(
+                f"stability Y at the surface (0.8 < S <= 1), mu = {pt_y.mu:g}",
+                "Y = 1 (marginal stability)",
+                fmt(st.surface, st.surface_err),
+                where,
+                _verdict(st.surface, st.surface_err, 1.0, None),
+                st.surface,
+                st.surface_err,
+                1.0,
+            )
+        )
+        facts["stability"] = st
+    except FAILURES as e:
+        rows.append(_unavailable("stability Y", "Y <= 1 everywhere", str(e)))
+
     # collapse per mu
     for mu in data.three_mus() if data.standard else []:
         try:
