@@ -70,3 +70,17 @@ def test_one_piles_alpha_is_the_slope_of_its_own_states():
     assert alpha_of_states(n, L, W) == pytest.approx(0.4)
     assert alpha_of_states(n, L, W, min_n=50) == pytest.approx(0.4)  # the 20 is left out
     assert np.isnan(alpha_of_states(n[:2], L[:2], W[:2]))  # too few states
+
+
+def test_size_law_recovers_an_exponent_and_tests_its_fit():
+    rng = np.random.default_rng(2)
+    n = np.array([125, 250, 500, 1000, 2000])
+    y = 0.8 * n**-0.25
+    e = 0.02 * y
+    law = an.size_law(n, y * (1 + 0.02 * rng.normal(size=5)), e, predicted=-0.25)
+    assert abs(law.x + 0.25) < 3 * law.err and not law.quality.rejected
+    bent = an.size_law(n, y * np.array([1, 1.3, 1, 0.7, 1]), e, predicted=-0.25)
+    assert bent.quality.rejected  # 30% kinks at 2% error bars: not a power law
+    assert an.spread_err(0.1, 51) == pytest.approx(0.01)
+    with pytest.raises(ValueError, match="3 sizes or more"):
+        an.size_law(n[:2], y[:2], e[:2], predicted=-0.25)

@@ -42,9 +42,12 @@ from .repose import (
 from .roughness import (
     LengthScales,
     Roughness,
+    SizeLaw,
     SurfaceWidth,
     length_scales,
     roughness,
+    size_law,
+    spread_err,
     surface_width,
 )
 from .stress import (
@@ -74,6 +77,9 @@ from .stress import (
 )
 
 __all__ = [
+    "SizeLaw",
+    "size_law",
+    "spread_err",
     "Stability",
     "stability",
     "bifurcations",

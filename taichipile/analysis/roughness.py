@@ -30,6 +30,7 @@ from scipy.optimize import brentq
 
 from ..pile import Pile
 from ._util import as_piles, sem, weighted_linear_fit
+from .fits import FitQuality, fit_quality
 from .repose import fit_triangle, surface_points
 
 MIN_SIZES = 3
@@ -231,3 +232,39 @@ def length_scales(
         phi_c=phi_c,
         phi_c_small=float(small),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class SizeLaw:
+    """A power law y ~ N^x fitted on log-log axes to one value per size (weighted by
+    its error bars): ``x`` with ``err``, ``quality`` (the fit's chi^2 test), the
+    ``predicted`` exponent of the paper's law it is compared with."""
+
+    n: np.ndarray
+    y: np.ndarray
+    y_err: np.ndarray
+    x: float
+    err: float
+    quality: FitQuality
+    predicted: float
+
+
+def size_law(n, y, y_err, predicted: float) -> SizeLaw:
+    """Fit y ~ N^x to per-size values with standard errors (sizes from disjoint seeds:
+    independent points)."""
+    n, y, e = (np.asarray(a, float) for a in (n, y, y_err))
+    ok = np.isfinite(y) & (y > 0) & np.isfinite(n) & (n > 0)
+    n, y, e = n[ok], y[ok], e[ok]
+    if len(n) < MIN_SIZES:
+        raise ValueError(f"a size law needs values at {MIN_SIZES} sizes or more, got {len(n)}")
+    lerr = e / y if np.all(np.isfinite(e) & (e > 0)) else None
+    basis = np.column_stack([np.ones(len(n)), np.log(n)])
+    c, cov, chi2 = weighted_linear_fit(basis, np.log(y), lerr)
+    dof = len(n) - 2 if lerr is not None else 0
+    x, err = float(c[1]), float(np.sqrt(cov[1, 1]))
+    return SizeLaw(n, y, e, x, err, fit_quality(chi2, dof), predicted)
+
+
+def spread_err(std: float, count: int) -> float:
+    """Standard error of a sample standard deviation of ``count`` normal values."""
+    return float(std / np.sqrt(2 * (count - 1))) if count >= 2 else float("nan")

@@ -422,6 +422,38 @@ def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:
     return out
 
 
+# --------------------------------------------------------------------------- fluctuations
+def fluctuation_laws(data: Data, mu: float) -> dict[str, an.SizeLaw]:
+    """delta phi(N), the spread of phi over the piles of each size, against eq. (finW)
+    (delta phi ~ (L/lambda)^(alpha - 1) ~ N^((alpha - 1)/2), -1/4 for alpha = 1/2), and
+    R(N) = W / z_max at the final state against eq. (R) (the same exponent); sizes on
+    disjoint seeds (figures.scales), so the points are independent."""
+    ns, dphi, dphi_err, R, R_err = [], [], [], [], []
+    for n in data.sizes(mu):
+        s = data.standard[(mu, n)].summary
+        k = int(s.count("phi"))
+        if k < 3:
+            continue
+        sd = float(np.sqrt(s.var("phi")))
+        ns.append(n)
+        dphi.append(sd)
+        dphi_err.append(an.spread_err(sd, k))
+        r = s.roughness()
+        last = int(np.argmax(r["n"]))
+        z = float(s.mean("apex_height"))
+        R.append(float(r["W"][last]) / z if r["n"][last] == n else float("nan"))
+        R_err.append(float(r["W_err"][last]) / z if r["n"][last] == n else float("nan"))
+    out = {}
+    for name, y, e in (("delta_phi", dphi, dphi_err), ("R", R, R_err)):
+        try:
+            out[name] = an.size_law(ns, y, e, predicted=-0.25)
+        except ValueError:
+            continue
+    if not out:
+        raise Unavailable(f"mu = {mu:g}: fewer than 3 sizes with 3 piles or more")
+    return out
+
+
 # --------------------------------------------------------------------------- base pressure
 def dip(point: Point, method: str = "footprint") -> an.Dip:
     """The ensemble dip, exactly as ``an.BasePressure.dip``: the mean over piles of each

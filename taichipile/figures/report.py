@@ -41,6 +41,7 @@ ROW_LABELS = (
     "beta of Psi near the centre",
     "gamma of Psi near the centre",
     "stability Y",
+    "size law of",
 )
 
 
@@ -495,6 +496,30 @@ def comparisons(data: Data) -> Comparison:
                 sv.err,
             )
         )
+    # delta phi(N) and R(N) against eqs. (finW) and (R)
+    for mu in data.three_mus() if data.standard else []:
+        try:
+            laws = ex.fluctuation_laws(data, mu)
+        except FAILURES as e:
+            rows.append(_unavailable(f"size law of delta phi at mu = {mu:g}", "N^-1/4", str(e)))
+            continue
+        for name, law in laws.items():
+            what = {"delta_phi": "delta phi (spread of phi over piles)", "R": "R = W / z_max"}
+            eq = {"delta_phi": "eq. (finW)", "R": "eq. (R)"}[name]
+            rows.append(
+                Row(
+                    f"size law of {what[name]} at mu = {mu:g}",
+                    f"~ N^-1/4 ({eq}, alpha = 1/2)",
+                    f"N^{fmt(law.x, law.err)}",
+                    f"N = {', '.join(str(int(v)) for v in law.n)}, disjoint seeds; "
+                    + law.quality.text(),
+                    _fit_note(_verdict(law.x, law.err, law.predicted, None), law.quality),
+                    law.x,
+                    law.err,
+                    law.predicted,
+                )
+            )
+
     # the stability claim phi* = phi: Y = R / (P sin phi) <= 1 inside, = 1 at the surface
     try:
         pt_y = pa.point if pa is not None else data.largest(data.nearest_mu(1.0))
