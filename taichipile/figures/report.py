@@ -436,6 +436,31 @@ def comparisons(data: Data) -> Comparison:
     except FAILURES as e:
         rows.append(_unavailable("floor friction mu_f", "dip grows with mu_f", str(e)))
 
+    # ---------------------------------------------------------------- alpha against mu
+    # the paper's mechanism for the dip: alpha = Psi'(0) past alpha_c (theory.alpha_c)
+    for mu in sorted({data.nearest_mu(m) for m in (0.1, 0.35, 1.0)} if data.standard else []):
+        try:
+            pam = ex.psi_analysis(data.largest(mu))
+        except FAILURES:
+            continue
+        if pam.series is None:
+            continue
+        s = pam.series
+        q = an.fit_quality(s.chi2_dof, s.n_points - 3)
+        rows.append(
+            Row(
+                f"alpha of Psi near the centre against mu: mu = {mu:g}",
+                "alpha grows with mu; a dip needs alpha past alpha_c",
+                fmt(s.alpha, s.alpha_err),
+                f"{pam.point.label()}, {pam.point.n_piles} piles, {s.n_points} plaquettes; "
+                f"alpha_c = {th.alpha_c(paper.PSI_CENTRE[1].value):.3f} at the paper's beta; "
+                + q.text(),
+                "**fit rejected**" if q.rejected else "-",
+                s.alpha,
+                s.alpha_err,
+            )
+        )
+
     # ---------------------------------------------------------------- Psi fits
     names = ("alpha", "beta", "gamma")
     paper_fit = tuple((k, q.value, f"{q.value:.2f}") for k, q in zip(names, paper.PSI_CENTRE))
