@@ -352,6 +352,10 @@ def run_campaign(
         lock.release()
 
 
+MAX_REFETCH = 3  # times a finished task is rerun because its worker died before delivery
+LOST_RESULT = (OSError, EOFError, TimeoutError)  # CommClosedError is an OSError subclass
+
+
 def _run(client, index, todo, prog, grow, arch, threads, on_update) -> RunResult:
     as_completed = require("distributed", "ensemble").as_completed
 
@@ -387,27 +391,42 @@ def _run(client, index, todo, prog, grow, arch, threads, on_update) -> RunResult
     client.subscribe_topic(TOPIC, on_event)
     token = f"{int(time.time() * 1e3):x}"
     futures = {}
-    for name in todo:
-        rec = index.tasks[name]
+    refetch: dict[str, int] = {}
+
+    def submit(name: str, suffix: str = ""):
         spec = {
             "name": name,
             "path": str(index.recording_path(name)),
-            "params": rec.task.params.to_json(),
+            "params": index.tasks[name].task.params.to_json(),
             "token": token,
         }
         fut = client.submit(
-            run_pile, spec, grow, arch, threads, key=f"pile-{name}-{token}", pure=False
+            run_pile, spec, grow, arch, threads, key=f"pile-{name}-{token}{suffix}", pure=False
         )
         futures[fut] = name
+        return fut
+
+    for name in todo:
+        submit(name)
     notify()
     interrupted = False
     try:
-        for fut in as_completed(list(futures), loop=client.loop):
+        pending = as_completed(list(futures), loop=client.loop)
+        for fut in pending:
             name = futures[fut]
             # fetch outside the lock: the event handler runs on the client's loop thread,
             # which result() and exception() need
             ok = fut.status == "finished"
-            res = fut.result() if ok else None
+            try:
+                res = fut.result() if ok else None
+            except LOST_RESULT:
+                # the worker that held the finished result died before it was fetched: run
+                # the task again (its recording is complete: it returns at once)
+                refetch[name] = refetch.get(name, 0) + 1
+                if refetch[name] > MAX_REFETCH:
+                    raise
+                pending.add(submit(name, f"-r{refetch[name]}"))
+                continue
             exc, tb = (None, None) if ok else (fut.exception(), fut.traceback())
             with lock:
                 rec = index.tasks[name]
