@@ -205,10 +205,13 @@ class _Run:
     """One growth's state on the Python side: the engine, the random generator, the log,
     the snapshot frames, the radii, and the record of the last finished grain."""
 
-    def __init__(self, params: Params, engine: Any, recording: str | Path | None):
+    def __init__(
+        self, params: Params, engine: Any, recording: str | Path | None, author: str | None
+    ):
         self.params = params
         self.engine = engine
         self.recording = recording
+        self.author = author
         self.rng = np.random.default_rng(params.growth.seed)
         self.log = _Log()
         self.frames: list[np.ndarray] = []
@@ -267,7 +270,14 @@ class _Run:
             return None
         pile = self.pile(r) if pile is None else pile
         frames = self.frames[: r.n_frames]
-        rec.write_recording(self.recording, pile, frames, rng_state=r.rng_state, complete=complete)
+        rec.write_recording(
+            self.recording,
+            pile,
+            frames,
+            rng_state=r.rng_state,
+            complete=complete,
+            author=self.author,
+        )
         self.written = r.n_done
         return pile
 
@@ -301,6 +311,7 @@ def grow(
     arch: str = "cpu",
     checkpoint_seconds: float = 30.0,
     overwrite: bool = False,
+    author: str | None = None,
     **kwargs: Any,
 ) -> Pile:
     """Grow one pile grain by grain.
@@ -327,6 +338,9 @@ def grow(
     overwrite
         Allow a fresh run to replace an existing recording (refused otherwise, so that a
         finished or interrupted pile is never lost by mistake).
+    author
+        The person the recording names in ``h5md/author`` (default: the environment's
+        ``TAICHIPILE_AUTHOR``, else "unknown").
 
     Before any work the recording's folder is checked (made if needed) and
     ``<recording>.lock`` is locked for the run: a second run on the same recording is
@@ -344,7 +358,7 @@ def grow(
             "it or overwrite=True to replace it"
         )
     init(arch=arch)
-    run = _Run(params, Engine(params.model, params.relax, capacity=gp.n), recording)
+    run = _Run(params, Engine(params.model, params.relax, capacity=gp.n), recording, author)
     if resume:
         if recording is None:
             raise ValueError("resume=True needs a recording path to resume from")

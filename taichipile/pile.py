@@ -271,15 +271,16 @@ class Pile:
             fig = style.figure(*fitted_size(scene, [self]))
         return draw_scene(scene, [self], fig, **options)
 
-    def save(self, path: str | Path, overwrite: bool = False) -> Path:
-        """Write the pile as an HDF5 recording (see taichipile.recording).
+    def save(self, path: str | Path, overwrite: bool = False, author: str | None = None) -> Path:
+        """Write the pile as an HDF5 recording (see taichipile.recording, docs/recording.md).
 
         An existing file is refused (FileExistsError) unless ``overwrite=True``, so that
-        no recording is replaced by mistake.
+        no recording is replaced by mistake. ``author``: the person the recording names in
+        ``h5md/author`` (default: the environment's ``TAICHIPILE_AUTHOR``, else "unknown").
         """
         from .recording import save_pile
 
-        return save_pile(self, path, overwrite=overwrite)
+        return save_pile(self, path, overwrite=overwrite, author=author)
 
 
 def load(path: str | Path) -> Pile:

@@ -101,10 +101,13 @@ def test_index_task_of_wrong_types_is_refused(tmp_path):
 REFERENCE = ROOT / "recordings/reference_n300_mu1.h5"
 
 
-def hostile(tmp_path: Path, edit, name: str = "hostile.h5") -> Path:
-    """A copy of the committed reference recording, edited in place with h5py."""
+SCHEMA1 = ROOT / "tests/data/recording_schema1.h5"  # the layout before H5MD's elements
+
+
+def hostile(tmp_path: Path, edit, name: str = "hostile.h5", source: Path = REFERENCE) -> Path:
+    """A copy of the committed reference recording (or ``source``), edited with h5py."""
     path = tmp_path / name
-    shutil.copyfile(REFERENCE, path)
+    shutil.copyfile(source, path)
     with h5py.File(path, "r+") as h5:
         edit(h5)
     return path
@@ -177,19 +180,44 @@ HOSTILE = {
         "declares 80000000 bytes but the file stores 0",
     ),
     "huge-declared-contacts": (
-        replace("state/contacts/i", shape=(10**12,), dtype=np.int64, chunks=(1000,)),
-        "/state/contacts/i declares 8000000000000 bytes",
+        replace("connectivity/contacts", shape=(10**12, 2), dtype=np.int64, chunks=(1000, 2)),
+        "/connectivity/contacts declares 16000000000000 bytes",
     ),
     "radius-shape": (replace("particles/grains/radius", data=np.ones(299)), "shape (299,)"),
     "position-ints": (replace("state/position", data=np.ones((300, 2), int)), "expected floats"),
-    "contact-j-out-of-range": (set_values("state/contacts/j", 0, 300), "outside 0..299"),
-    "floor-i-negative": (set_values("state/floor/i", 0, -1), "outside 0..299"),
-    "contact-i-not-below-j": (set_values("state/contacts/i", 0, 299), "i >= j"),
+    "contact-j-out-of-range": (set_values("connectivity/contacts", (0, 1), 300), "outside 0..299"),
+    "floor-i-negative": (set_values("connectivity/floor_contacts", 0, -1), "outside 0..299"),
+    "contact-i-not-below-j": (set_values("connectivity/contacts", (0, 0), 299), "i >= j"),
+    "contacts-not-pairs": (
+        replace("connectivity/contacts", data=np.zeros((5, 3), np.int64)),
+        "/connectivity/contacts has shape (5, 3), expected (pairs, 2)",
+    ),
     "negative-radius": (set_values("particles/grains/radius", 5, -1.0), "values <= 0"),
     "nan-position": (set_values("state/position", (3, 1), np.nan), "NaN or infinite"),
-    "inf-force": (set_values("state/contacts/force", (0, 0), np.inf), "NaN or infinite"),
+    "inf-force": (set_values("observables/contacts/force", (0, 0), np.inf), "NaN or infinite"),
+    "floor-overlap-short": (
+        replace("observables/floor_contacts/overlap", data=np.zeros(1)),
+        "/observables/floor_contacts/overlap has shape (1,)",
+    ),
+    "species-out-of-range": (set_values("particles/grains/species", 7, 2), "outside 0..1"),
+    "id-step-differs": (
+        replace("particles/grains/id/step", data=np.arange(6)),
+        "id/step differs from /particles/grains/position/step",
+    ),
+    "log-step-not-grains": (
+        replace("observables/growth/energy/step", data=np.zeros(300, np.int64)),
+        "/observables/growth/energy/step is not the grain counts 1..300",
+    ),
+    "schema-version-newer": (set_attr("/", "taichipile_schema_version", 3), "version 3"),
+    "schema-version-text": (
+        set_attr("/", "taichipile_schema_version", "2"),
+        "'taichipile_schema_version' is '2'",
+    ),
     "step-beyond-n": (set_values("particles/grains/position/step", 0, 301), "outside 0..300"),
-    "log-short": (replace("observables/growth/energy", data=np.zeros(3)), "energy has shape"),
+    "log-short": (
+        replace("observables/growth/energy/value", data=np.zeros(3)),
+        "energy/value has shape",
+    ),
     "missing-dataset": (lambda h5: h5.__delitem__("state/theta"), "/state/theta is missing"),
 }
 
@@ -203,8 +231,50 @@ def test_hostile_recording_refused_naming_file_and_problem(tmp_path, case):
     assert str(err.value).startswith(f"{path}: ") and "\n" not in str(err.value)
 
 
+# schema 1 keeps its own paths; its reader checks them as strictly
+HOSTILE_SCHEMA1 = {
+    "contact-j-out-of-range": (set_values("state/contacts/j", 0, 300), "outside 0..299"),
+    "contact-i-not-below-j": (set_values("state/contacts/i", 0, 299), "i >= j"),
+    "floor-i-negative": (set_values("state/floor/i", 0, -1), "outside 0..299"),
+    "inf-floor-force": (set_values("state/floor/force", (0, 1), np.inf), "NaN or infinite"),
+    "log-short": (replace("observables/growth/energy", data=np.zeros(3)), "energy has shape"),
+    "negative-radius": (set_values("particles/grains/radius", 5, -1.0), "values <= 0"),
+    "schema-unknown": (set_attr("/", "taichipile_schema", "taichipile-recording/9"), "not a"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE_SCHEMA1))
+def test_hostile_schema1_recording_refused_naming_file_and_problem(tmp_path, case):
+    edit, why = HOSTILE_SCHEMA1[case]
+    path = hostile(tmp_path, edit, source=SCHEMA1)
+    with pytest.raises(RecordingError, match=re.escape(why)) as err:
+        tp.load(path)
+    assert str(err.value).startswith(f"{path}: ") and "\n" not in str(err.value)
+
+
+def test_schema1_snapshots_must_be_nan_padded(tmp_path):
+    path = hostile(tmp_path, set_values("particles/grains/position/value", 0, 0.0), source=SCHEMA1)
+    pile = tp.load(path)
+    with pytest.raises(RecordingError, match=f"{path}: snapshot 0 is not a recorded one"):
+        pile.snapshots.positions(0)
+    assert len(pile.snapshots.positions(1)) == pile.snapshots.n[1]
+
+
+def test_snapshot_with_a_nan_position_for_a_present_grain_is_refused(tmp_path):
+    path = hostile(tmp_path, set_values("particles/grains/position/value", (2, 10, 0), np.nan))
+    pile = tp.load(path)
+    with pytest.raises(RecordingError, match=f"{path}: snapshot 2 is not a recorded one"):
+        pile.snapshots.positions(2)
+
+
+def zero_filled_snapshots(h5):
+    """Snapshots that are fill values, not data: positions and ids all zero."""
+    h5["particles/grains/position/value"][:] = 0.0
+    h5["particles/grains/id/value"][:] = 0
+
+
 def test_zero_filled_snapshots_are_refused_when_read(tmp_path):
-    path = hostile(tmp_path, set_values("particles/grains/position/value", slice(None), 0.0))
+    path = hostile(tmp_path, zero_filled_snapshots)
     pile = tp.load(path)  # the final state is sound; snapshots are read when asked for
     with pytest.raises(RecordingError, match=f"{path}: snapshot 0 is not a recorded one"):
         pile.snapshots.positions(0)
@@ -252,7 +322,7 @@ def reference_campaign(root: Path) -> tuple[Path, str]:
     "edit, why",
     [
         (set_values("particles/grains/radius", slice(None), -0.5), "values <= 0"),
-        (set_values("particles/grains/position/value", slice(None), 0.0), "not a recorded one"),
+        (zero_filled_snapshots, "not a recorded one"),
     ],
     ids=["negative-radii", "zero-filled-snapshots"],
 )

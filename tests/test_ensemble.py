@@ -45,12 +45,16 @@ def _camp(n=30, seeds=3, mus="0.1,1"):
     return Campaign.from_cli([f"mu={mus}", f"n={n}"], seeds=seeds, base=TINY)
 
 
+# the one dataset that differs between two growths of one pile: wall-clock seconds
+WALL_CLOCK = "observables/growth/seconds/value"
+
+
 def _datasets(path: Path) -> dict[str, np.ndarray]:
     out = {}
     with h5py.File(path, "r") as h5:
 
         def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and not name.endswith("growth/seconds"):
+            if isinstance(obj, h5py.Dataset) and not name.endswith(WALL_CLOCK):
                 out[name] = obj[()]
 
         h5.visititems(visit)

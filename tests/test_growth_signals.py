@@ -56,7 +56,8 @@ while True:
                 seen["n_done"] = int(h5.attrs["n_done"])
                 seen["positions"] = len(h5["state/position"])
                 seen["radii"] = len(h5["particles/grains/radius"])
-                seen["rows"] = sorted({len(h5["observables/growth"][f]) for f in LOG_FIELDS})
+                seen["rows"] = sorted({len(h5[f"observables/growth/{f}/value"])
+                                      for f in LOG_FIELDS})
                 seen["steps"] = h5["particles/grains/position/step"][()].tolist()
         print(json.dumps(seen), flush=True)
 signal.signal(signal.SIGINT, signal.SIG_IGN)  # kept through shutdown (a Python handler is not)
@@ -64,12 +65,16 @@ print("done", flush=True)
 """
 
 
+# the one dataset that differs between two growths of one pile: wall-clock seconds
+WALL_CLOCK = "observables/growth/seconds/value"
+
+
 def _datasets(path: Path) -> dict[str, np.ndarray]:
     out = {}
     with h5py.File(path, "r") as h5:
 
         def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and not name.endswith("growth/seconds"):
+            if isinstance(obj, h5py.Dataset) and not name.endswith(WALL_CLOCK):
                 out[name] = obj[()]
 
         h5.visititems(visit)
@@ -150,7 +155,7 @@ def test_double_ctrl_c_exits_130_with_one_line_and_a_consistent_checkpoint(tmp_p
             "n_done": int(h5.attrs["n_done"]),
             "positions": len(h5["state/position"]),
             "radii": len(h5["particles/grains/radius"]),
-            "rows": sorted({len(h5["observables/growth"][f]) for f in LOG_FIELDS}),
+            "rows": sorted({len(h5[f"observables/growth/{f}/value"]) for f in LOG_FIELDS}),
             "steps": h5["particles/grains/position/step"][()].tolist(),
         }
     assert 3 <= seen["n_done"] < 400

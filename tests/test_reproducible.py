@@ -56,13 +56,17 @@ def test_machine_kind_is_recorded():
     assert not same_kind({**here, "arithmetic": None}, {**here, "arithmetic": None})
 
 
+# the one dataset that differs between two growths of one pile: wall-clock seconds
+WALL_CLOCK = "observables/growth/seconds/value"
+
+
 def _arrays(path: Path) -> dict[str, np.ndarray]:
     """Every dataset (but the wall-clock seconds), the random state and the parameters."""
     out = {}
     with h5py.File(path, "r") as h5:
 
         def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and not name.endswith("growth/seconds"):
+            if isinstance(obj, h5py.Dataset) and not name.endswith(WALL_CLOCK):
                 out[name] = obj[()]
 
         h5.visititems(visit)

@@ -1,220 +1,66 @@
-"""The HDF5 recording of one pile: layout, atomic checkpoints, reading back into a Pile.
-
-Layout (shaped after H5MD 1.1 where it fits; ``taichipile_schema`` names the version)::
-
-    /                       attrs: taichipile_schema, complete (bool), n_done
-    /h5md                   attrs: version = [1, 1]; author/, creator/ (name, version)
-    /parameters             attrs: json (Params.to_json()), versions (json)
-    /particles/grains/box   attrs: dimension = 2, boundary = ["none", "none"]
-    /particles/grains/radius, mass          (N,)   per grain, fixed for the whole growth
-    /particles/grains/position/step         (S,)   grains present at each snapshot
-    /particles/grains/position/value        (S, N, 2) snapshot positions, NaN past step[k]
-    /observables/growth/<field>             (n_done,) per-grain log (taichipile.pile.LOG_FIELDS)
-    /state/                                 the latest static state (final when complete):
-        position (n, 2), theta (n,), fixed (n,)
-        contacts/{i, j, overlap, spring, force (K, 2)}   touching pairs, force on i from j
-        floor/{i, overlap, spring, force (F, 2)}         floor contacts, force on the grain
-    /state attrs: rng_state (json of the numpy bit generator state after grain n_done)
-
-Every write goes to a temporary file that replaces the recording atomically, so a run
-killed at any moment leaves the previous checkpoint readable; a write that fails keeps
-the pile in the temporary folder and says where. Reading checks every piece against the
-file's own counts before using it (a RecordingError otherwise) and never touches the
-snapshot positions until they are asked for (each is checked then).
-"""
+"""Reading a recording back into a Pile, for both layouts: schema 2 (H5MD 1.1, see
+docs/recording.md) and schema 1 (the layout before it). Reading checks every piece
+against the file's own counts before using it (a RecordingError otherwise) and never
+touches the snapshot positions until they are asked for (each is checked then)."""
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
-import os
-import tempfile
-from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
 import h5py
 import numpy as np
 
-from .params import Params
-from .pile import LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
-
-SCHEMA = "taichipile-recording/1"
-
-
-class RecordingError(ValueError):
-    """A file that is missing, truncated or not a taichipile recording."""
+from ..params import Params
+from ..pile import LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
+from .schema import ABSENT, LARGE, SCHEMA, SCHEMA_1, SCHEMA_VERSION, Checkpoint, RecordingError
 
 
-class RecordingWriteError(RecordingError):
-    """A recording that could not be written where asked; the text says where the pile
-    was kept instead."""
+def _text(value: Any) -> Any:
+    """A string attribute as str, whether stored fixed-length (bytes) or variable-length."""
+    if isinstance(value, bytes | np.bytes_):
+        return value.decode("utf-8", "replace")
+    return value
 
 
-@dataclass
-class Checkpoint:
-    """What a resumed growth needs: the pile so far and the random state after it."""
-
-    pile: Pile
-    rng_state: dict
-    complete: bool
-
-
-def _versions() -> dict[str, str]:
-    from .engine.backend import arithmetic
-    from .provenance import provenance
-
-    return provenance(arithmetic())
-
-
-def _write(
-    h5: h5py.File, pile: Pile, frames: list[np.ndarray], rng_state: dict | None, complete: bool
-) -> None:
-    h5.attrs["taichipile_schema"] = SCHEMA
-    h5.attrs["complete"] = bool(complete)
-    h5.attrs["n_done"] = pile.n
-    md = h5.create_group("h5md")
-    md.attrs["version"] = np.array([1, 1], dtype=np.int32)
-    md.create_group("author").attrs["name"] = "taichipile"
-    cr = md.create_group("creator")
-    cr.attrs["name"] = "taichipile"
-    cr.attrs["version"] = _versions()["taichipile"]
-    par = h5.create_group("parameters")
-    par.attrs["json"] = pile.params.to_json()
-    par.attrs["versions"] = json.dumps(pile.versions or _versions(), sort_keys=True)
-
-    grains = h5.create_group("particles/grains")
-    box = grains.create_group("box")
-    box.attrs["dimension"] = 2
-    box.attrs["boundary"] = np.array([b"none", b"none"])
-    grains.create_dataset("radius", data=pile.radius)
-    grains.create_dataset("mass", data=pile.mass)
-    pos = grains.create_group("position")
-    steps = np.array([len(f) for f in frames], dtype=np.int64)
-    pos.create_dataset("step", data=steps)
-    value = np.full((len(frames), pile.n, 2), np.nan)
-    for k, f in enumerate(frames):
-        value[k, : len(f)] = f
-    pos.create_dataset(
-        "value",
-        data=value,
-        chunks=(1, max(pile.n, 1), 2) if frames else None,
-        compression="gzip",
-        compression_opts=4,
-    )
-
-    obs = h5.create_group("observables/growth")
-    for name in LOG_FIELDS:
-        values = np.asarray(pile.log.get(name, np.zeros(pile.n)))
-        if values.dtype.kind == "U":  # HDF5 stores text as bytes
-            values = np.char.encode(values, "ascii")
-        obs.create_dataset(name, data=values)
-
-    st = h5.create_group("state")
-    st.create_dataset("position", data=pile.x)
-    st.create_dataset("theta", data=pile.theta)
-    st.create_dataset("fixed", data=pile.fixed.astype(bool))
-    c = st.create_group("contacts")
-    for name in ("i", "j", "overlap", "spring", "force"):
-        c.create_dataset(name, data=getattr(pile.contacts, name))
-    f = st.create_group("floor")
-    for name in ("i", "overlap", "spring", "force"):
-        f.create_dataset(name, data=getattr(pile.floor, name))
-    st.attrs["rng_state"] = json.dumps(rng_state) if rng_state is not None else ""
+def schema_version(h5: h5py.File, path: Path) -> int:
+    """The recording's schema version (1 or 2); RecordingError for a foreign file or one
+    newer than this taichipile reads."""
+    schema = _text(h5.attrs.get("taichipile_schema"))
+    if isinstance(schema, str) and schema == SCHEMA_1:
+        return 1
+    if not isinstance(schema, str) or schema != SCHEMA:
+        raise RecordingError(f"{path}: not a taichipile recording (no '{SCHEMA}' schema tag)")
+    version = h5.attrs.get("taichipile_schema_version")
+    if isinstance(version, bool | np.bool_) or not isinstance(version, int | np.integer):
+        raise RecordingError(
+            f"{path}: attribute 'taichipile_schema_version' is {_shown(version)}, "
+            "expected an integer"
+        )
+    if not 2 <= version <= SCHEMA_VERSION:
+        raise RecordingError(
+            f"{path}: schema version {int(version)} is not one this taichipile reads "
+            f"(1 to {SCHEMA_VERSION}): a newer taichipile wrote it"
+        )
+    return int(version)
 
 
-def write_recording(
-    path: str | Path,
-    pile: Pile,
-    frames: list[np.ndarray] | None = None,
-    rng_state: dict | None = None,
-    complete: bool | None = None,
-) -> Path:
-    """Write (or atomically replace) the recording at ``path``.
-
-    If it cannot be written there (the folder went read-only or away, the disk is full)
-    the pile is written to a file in the system's temporary folder instead and
-    :class:`RecordingWriteError` says where, so that the grains are never lost.
-    """
-    path = Path(path)
-    if frames is None:
-        frames = [pile.snapshots.positions(k) for k in range(len(pile.snapshots))]
-    if complete is None:
-        complete = pile.complete
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        _write_atomically(path, pile, frames, rng_state, complete)
-    except OSError as e:
-        kept = _rescue(path, pile, frames, rng_state, complete)
-        raise RecordingWriteError(
-            f"{path}: the recording could not be written ({_reason(e)}); {kept}"
-        ) from e
-    return path
-
-
-def _write_atomically(path: Path, pile: Pile, frames, rng_state, complete) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with h5py.File(tmp, "w") as h5:
-            _write(h5, pile, frames, rng_state, complete)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-
-
-def _reason(e: OSError) -> str:
-    return os.strerror(e.errno) if e.errno else str(e)
-
-
-# recording path -> its rescue file in this process: a run whose checkpoints keep failing
-# replaces one rescue file rather than leaving one per attempt
-_RESCUED: dict[Path, Path] = {}
-
-
-def _rescue(path: Path, pile: Pile, frames, rng_state, complete) -> str:
-    """Write the pile to the temporary folder; the text says where (or that it failed)."""
-    try:
-        spare = _RESCUED.get(path.absolute())
-        if spare is None or not spare.exists():
-            fd, name = tempfile.mkstemp(prefix=f"taichipile-{path.stem}-", suffix=".h5")
-            os.close(fd)
-            spare = _RESCUED[path.absolute()] = Path(name)
-        _write_atomically(spare, pile, frames, rng_state, complete)
-    except OSError as e:
-        return f"the pile ({pile.n} grains) could not be kept elsewhere either ({_reason(e)})"
-    return f"the pile ({pile.n} grains) is kept in {spare}: move it to where it belongs"
-
-
-def save_pile(pile: Pile, path: str | Path, overwrite: bool = False) -> Path:
-    """Write a pile (complete or not) as a recording; an existing file is replaced only
-    with ``overwrite=True``, and never while a run holds it."""
-    from .outputs import RecordingLock
-
-    path = Path(path)
-    with RecordingLock(path, label=f"path={str(path)!r}"):
-        if path.exists() and not overwrite:
-            raise FileExistsError(
-                f"path={str(path)!r} exists: pass overwrite=True to replace it, or another path"
-            )
-        return write_recording(path, pile)
-
-
-def _open(path: Path) -> h5py.File:
+def _open(path: Path) -> tuple[h5py.File, int]:
     if not path.exists():
         raise RecordingError(f"{path}: no such file")
     try:
         h5 = h5py.File(path, "r")
     except OSError as e:
         raise RecordingError(f"{path}: not a readable HDF5 file ({e.__class__.__name__})") from e
-    schema = h5.attrs.get("taichipile_schema")
-    if not isinstance(schema, str) or schema != SCHEMA:
+    try:
+        return h5, schema_version(h5, path)
+    except BaseException:
         h5.close()
-        raise RecordingError(f"{path}: not a taichipile recording (no '{SCHEMA}' schema tag)")
-    return h5
+        raise
 
 
 def _shown(value: Any) -> str:
@@ -244,7 +90,7 @@ def recording_progress(path: str | Path) -> tuple[bool, int] | None:
     path = Path(path)
     if not path.exists():
         return None
-    h5 = _open(path)
+    h5, _ = _open(path)
     try:
         return _attr_bool(h5, path, "complete"), _attr_count(h5, path, "n_done")
     finally:
@@ -259,9 +105,9 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     naming the file and the problem, never a half-read pile.
     """
     path = Path(path)
-    h5 = _open(path)
+    h5, version = _open(path)
     try:
-        return _Reader(h5, path).checkpoint()
+        return (_Reader if version >= 2 else _Schema1Reader)(h5, path).checkpoint()
     except RecordingError:
         raise
     except (KeyError, ValueError, TypeError, OSError, RecursionError) as e:
@@ -292,7 +138,7 @@ _INT_PARAMS = {
 
 
 class _Reader:
-    """Reads one open recording, checking each piece against the file's own counts
+    """Reads one open recording of schema 2, checking each piece against the file's own counts
     (n_done, the contact and snapshot counts) before reading it, so that a hostile
     file costs no more memory than a real one of its size. Vectorised numpy only."""
 
@@ -314,6 +160,7 @@ class _Reader:
         g = "particles/grains"
         radius = self.positive(f"{g}/radius", n)
         mass = self.positive(f"{g}/mass", n)
+        self.species(n)
         steps = self.steps(n)
         pile = Pile(
             params=params,
@@ -325,7 +172,7 @@ class _Reader:
             floor=self.floor(n),
             fixed=self.dataset("state/fixed", (n,), _BOOL),
             log=self.log(n),
-            snapshots=Snapshots(steps, _snapshot_loader(self.path, steps)),
+            snapshots=Snapshots(steps, self.snapshot_loader(steps)),
             versions=self.versions(),
             source=self.path,
         )
@@ -333,9 +180,7 @@ class _Reader:
 
     # ----------------------------------------------------------------- attributes
     def json_attr(self, where: str, name: str) -> Any:
-        text = self.h5[where].attrs.get(name)
-        if isinstance(text, bytes):
-            text = text.decode("utf-8", "replace")
+        text = _text(self.h5[where].attrs.get(name))
         if not isinstance(text, str):
             self.fail(f"/{where} attribute {name!r} is {type(text).__name__}, not JSON text")
         try:
@@ -429,40 +274,95 @@ class _Reader:
             self.fail(f"/{name} holds grain indices outside 0..{n - 1}")
         return i.astype(np.int64)
 
+    def pairs(self, name: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(i, j) of a pair list stored as (K, 2) grain indices, each pair once, i < j."""
+        shape = self._id(name).shape
+        if len(shape) != 2 or shape[1] != 2:
+            self.fail(f"/{name} has shape {shape}, expected (pairs, 2)")
+        ij = self.dataset(name, shape, _INT)
+        if shape[0] and (ij.min() < 0 or ij.max() >= n):
+            self.fail(f"/{name} holds grain indices outside 0..{n - 1}")
+        i, j = ij[:, 0].astype(np.int64), ij[:, 1].astype(np.int64)
+        if not (i < j).all():
+            self.fail(f"/{name} lists a pair with i >= j (each pair is stored once, i < j)")
+        return i, j
+
+    def contact_numbers(self, where: str, k: int) -> tuple[np.ndarray, ...]:
+        """overlap (K,), spring (K,) and force (K, 2) of K contacts, all finite."""
+        return (
+            self.finite(f"{where}/overlap", (k,)),
+            self.finite(f"{where}/spring", (k,)),
+            self.finite(f"{where}/force", (k, 2)),
+        )
+
+    def contacts(self, n: int) -> Contacts:
+        i, j = self.pairs("connectivity/contacts", n)
+        return Contacts(i, j, *self.contact_numbers("observables/contacts", len(i)))
+
+    def floor(self, n: int) -> FloorContacts:
+        name = "connectivity/floor_contacts"
+        i = self.indices(name, self.length(name), n)
+        return FloorContacts(i, *self.contact_numbers("observables/floor_contacts", len(i)))
+
+    def log_value(self, name: str, n: int, kinds: str) -> np.ndarray:
+        where = f"observables/growth/{name}"
+        step = self.dataset(f"{where}/step", (n,), _INT)
+        if not np.array_equal(step, np.arange(1, n + 1)):
+            self.fail(f"/{where}/step is not the grain counts 1..{n} (one row per grain)")
+        return self.dataset(f"{where}/value", (n,), kinds)
+
+    def log(self, n: int) -> dict[str, np.ndarray]:
+        # diagnostics of each relaxation: NaN is a value a diverged relaxation may log
+        kinds = {"converged": _BOOL, "stop_reason": _TEXT_OR_NUMBER}
+        log = {name: self.log_value(name, n, kinds.get(name, "biuf")) for name in LOG_FIELDS}
+        if log["stop_reason"].dtype.kind == "S":
+            log["stop_reason"] = np.char.decode(log["stop_reason"], "ascii")
+        return log
+
+    def species(self, n: int) -> None:
+        name = "particles/grains/species"
+        values = self.dataset(name, (n,), _INT)
+        if n and (values.min() < 0 or values.max() > LARGE):
+            self.fail(f"/{name} holds values outside 0..{LARGE} (0 small, 1 large)")
+
+    def steps(self, n: int) -> np.ndarray:
+        where = "particles/grains/position"
+        s = self.length(f"{where}/step")
+        steps = self.dataset(f"{where}/step", (s,), _INT).astype(np.int64)
+        if s and (steps.min() < 0 or steps.max() > n):
+            self.fail(f"/{where}/step holds grain counts outside 0..{n}")
+        self.declared(f"{where}/value", (s, n, 2), _FLOAT)  # read one snapshot at a time
+        self.declared("particles/grains/id/value", (s, n), _INT)
+        if not np.array_equal(self.dataset("particles/grains/id/step", (s,), _INT), steps):
+            self.fail("/particles/grains/id/step differs from /particles/grains/position/step")
+        return steps
+
+    def snapshot_loader(self, steps: np.ndarray) -> Callable[[int], np.ndarray]:
+        return _snapshot_loader(self.path, steps)
+
+
+class _Schema1Reader(_Reader):
+    """Reads a recording of schema 1: contacts under /state, the per-grain log as plain
+    datasets, snapshots padded with NaN (no id, no species)."""
+
     def contacts(self, n: int) -> Contacts:
         c = "state/contacts"
         k = self.length(f"{c}/i")
         i, j = self.indices(f"{c}/i", k, n), self.indices(f"{c}/j", k, n)
         if not (i < j).all():
             self.fail(f"/{c} lists a pair with i >= j (each pair is stored once, i < j)")
-        return Contacts(
-            i,
-            j,
-            self.finite(f"{c}/overlap", (k,)),
-            self.finite(f"{c}/spring", (k,)),
-            self.finite(f"{c}/force", (k, 2)),
-        )
+        return Contacts(i, j, *self.contact_numbers(c, k))
 
     def floor(self, n: int) -> FloorContacts:
         f = "state/floor"
         k = self.length(f"{f}/i")
-        return FloorContacts(
-            self.indices(f"{f}/i", k, n),
-            self.finite(f"{f}/overlap", (k,)),
-            self.finite(f"{f}/spring", (k,)),
-            self.finite(f"{f}/force", (k, 2)),
-        )
+        return FloorContacts(self.indices(f"{f}/i", k, n), *self.contact_numbers(f, k))
 
-    def log(self, n: int) -> dict[str, np.ndarray]:
-        # diagnostics of each relaxation: NaN is a value a diverged relaxation may log
-        kinds = {"converged": _BOOL, "stop_reason": _TEXT_OR_NUMBER}
-        log = {
-            name: self.dataset(f"observables/growth/{name}", (n,), kinds.get(name, "biuf"))
-            for name in LOG_FIELDS
-        }
-        if log["stop_reason"].dtype.kind == "S":
-            log["stop_reason"] = np.char.decode(log["stop_reason"], "ascii")
-        return log
+    def log_value(self, name: str, n: int, kinds: str) -> np.ndarray:
+        return self.dataset(f"observables/growth/{name}", (n,), kinds)
+
+    def species(self, n: int) -> None:
+        pass  # schema 1 has none
 
     def steps(self, n: int) -> np.ndarray:
         where = "particles/grains/position"
@@ -473,15 +373,42 @@ class _Reader:
         self.declared(f"{where}/value", (s, n, 2), _FLOAT)  # read one snapshot at a time
         return steps
 
+    def snapshot_loader(self, steps: np.ndarray) -> Callable[[int], np.ndarray]:
+        return _nan_padded_snapshot_loader(self.path, steps)
 
-def _snapshot_loader(path: Path, steps: np.ndarray):
+
+def _read_rows(path: Path, k: int, *names: str) -> list[np.ndarray]:
+    try:
+        with h5py.File(path, "r") as h5:
+            return [h5[name][k] for name in names]
+    except (OSError, KeyError, ValueError, IndexError) as e:
+        raise RecordingError(f"{path}: snapshot {k} cannot be read ({e})") from e
+
+
+def _snapshot_loader(path: Path, steps: np.ndarray) -> Callable[[int], np.ndarray]:
+    """Snapshot k of a schema-2 recording: its id row names the grains present (0..n-1,
+    then ABSENT), and their positions must be finite; the padding is not looked at."""
+
     def load(k: int) -> np.ndarray:
-        try:
-            with h5py.File(path, "r") as h5:
-                frame = h5["particles/grains/position/value"][k]
-        except (OSError, KeyError, ValueError, IndexError) as e:
-            raise RecordingError(f"{path}: snapshot {k} cannot be read ({e})") from e
-        # the writer keeps the grains present finite and pads the rest with NaN
+        g = "particles/grains"
+        frame, ids = _read_rows(path, k, f"{g}/position/value", f"{g}/id/value")
+        n = steps[k]
+        present = np.array_equal(ids[:n], np.arange(n)) and (ids[n:] == ABSENT).all()
+        if not present or not np.isfinite(frame[:n]).all():
+            raise RecordingError(
+                f"{path}: snapshot {k} is not a recorded one (its ids must be 0..{n - 1} "
+                f"then {ABSENT}, and the positions of those {n} grains finite)"
+            )
+        return frame[:n]
+
+    return load
+
+
+def _nan_padded_snapshot_loader(path: Path, steps: np.ndarray) -> Callable[[int], np.ndarray]:
+    """Snapshot k of a schema-1 recording: the grains present are finite, the rest NaN."""
+
+    def load(k: int) -> np.ndarray:
+        (frame,) = _read_rows(path, k, "particles/grains/position/value")
         present, padding = frame[: steps[k]], frame[steps[k] :]
         if not np.isfinite(present).all() or not np.isnan(padding).all():
             raise RecordingError(
