@@ -128,3 +128,14 @@ def test_independent_reader_pyh5md_reads_the_elements():
         np.testing.assert_array_equal(energy.value[()], pile.log["energy"])
         species = pyh5md.element(grains, "species")
         assert isinstance(species, pyh5md.FixedElement) and species.shape == (pile.n,)
+
+
+def test_grow_names_its_author_in_the_recording(tmp_path, monkeypatch):
+    monkeypatch.setenv("TAICHIPILE_AUTHOR", "not this one")
+    path = tmp_path / "grown.h5"
+    tp.grow(n=6, snapshot_every=2, recording=path, author="Sophie Germain")
+    check_h5md(path)
+    with h5py.File(path, "r") as h5:
+        assert fixed_length(h5["h5md/author"].attrs, "name") == ["Sophie Germain"]
+        np.testing.assert_array_equal(h5["particles/grains/position/step"], [2, 4, 6])
+        np.testing.assert_array_equal(h5["particles/grains/id/value"][0], [0, 1, -1, -1, -1, -1])

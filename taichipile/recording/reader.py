@@ -100,14 +100,16 @@ def recording_progress(path: str | Path) -> tuple[bool, int] | None:
 def read_checkpoint(path: str | Path) -> Checkpoint:
     """Read a recording into a Pile plus the random state stored with it.
 
-    Every piece is checked before it is used (see :class:`_Reader`): a file that is
-    not exactly what :func:`write_recording` writes is a :class:`RecordingError`
-    naming the file and the problem, never a half-read pile.
+    Every piece is checked before it is used (see :class:`Reader`): a file that is
+    not exactly what taichipile writes (schema 2) or wrote (schema 1) is a
+    :class:`RecordingError` naming the file and the problem, never a half-read pile.
     """
+    from .schema1 import Schema1Reader
+
     path = Path(path)
     h5, version = _open(path)
     try:
-        return (_Reader if version >= 2 else _Schema1Reader)(h5, path).checkpoint()
+        return (Reader if version >= 2 else Schema1Reader)(h5, path).checkpoint()
     except RecordingError:
         raise
     except (KeyError, ValueError, TypeError, OSError, RecursionError) as e:
@@ -137,7 +139,7 @@ _INT_PARAMS = {
 }
 
 
-class _Reader:
+class Reader:
     """Reads one open recording of schema 2, checking each piece against the file's own counts
     (n_done, the contact and snapshot counts) before reading it, so that a hostile
     file costs no more memory than a real one of its size. Vectorised numpy only."""
@@ -341,43 +343,7 @@ class _Reader:
         return _snapshot_loader(self.path, steps)
 
 
-class _Schema1Reader(_Reader):
-    """Reads a recording of schema 1: contacts under /state, the per-grain log as plain
-    datasets, snapshots padded with NaN (no id, no species)."""
-
-    def contacts(self, n: int) -> Contacts:
-        c = "state/contacts"
-        k = self.length(f"{c}/i")
-        i, j = self.indices(f"{c}/i", k, n), self.indices(f"{c}/j", k, n)
-        if not (i < j).all():
-            self.fail(f"/{c} lists a pair with i >= j (each pair is stored once, i < j)")
-        return Contacts(i, j, *self.contact_numbers(c, k))
-
-    def floor(self, n: int) -> FloorContacts:
-        f = "state/floor"
-        k = self.length(f"{f}/i")
-        return FloorContacts(self.indices(f"{f}/i", k, n), *self.contact_numbers(f, k))
-
-    def log_value(self, name: str, n: int, kinds: str) -> np.ndarray:
-        return self.dataset(f"observables/growth/{name}", (n,), kinds)
-
-    def species(self, n: int) -> None:
-        pass  # schema 1 has none
-
-    def steps(self, n: int) -> np.ndarray:
-        where = "particles/grains/position"
-        s = self.length(f"{where}/step")
-        steps = self.dataset(f"{where}/step", (s,), _INT).astype(np.int64)
-        if s and (steps.min() < 0 or steps.max() > n):
-            self.fail(f"/{where}/step holds grain counts outside 0..{n}")
-        self.declared(f"{where}/value", (s, n, 2), _FLOAT)  # read one snapshot at a time
-        return steps
-
-    def snapshot_loader(self, steps: np.ndarray) -> Callable[[int], np.ndarray]:
-        return _nan_padded_snapshot_loader(self.path, steps)
-
-
-def _read_rows(path: Path, k: int, *names: str) -> list[np.ndarray]:
+def read_rows(path: Path, k: int, *names: str) -> list[np.ndarray]:
     try:
         with h5py.File(path, "r") as h5:
             return [h5[name][k] for name in names]
@@ -391,7 +357,7 @@ def _snapshot_loader(path: Path, steps: np.ndarray) -> Callable[[int], np.ndarra
 
     def load(k: int) -> np.ndarray:
         g = "particles/grains"
-        frame, ids = _read_rows(path, k, f"{g}/position/value", f"{g}/id/value")
+        frame, ids = read_rows(path, k, f"{g}/position/value", f"{g}/id/value")
         n = steps[k]
         present = np.array_equal(ids[:n], np.arange(n)) and (ids[n:] == ABSENT).all()
         if not present or not np.isfinite(frame[:n]).all():
@@ -400,22 +366,6 @@ def _snapshot_loader(path: Path, steps: np.ndarray) -> Callable[[int], np.ndarra
                 f"then {ABSENT}, and the positions of those {n} grains finite)"
             )
         return frame[:n]
-
-    return load
-
-
-def _nan_padded_snapshot_loader(path: Path, steps: np.ndarray) -> Callable[[int], np.ndarray]:
-    """Snapshot k of a schema-1 recording: the grains present are finite, the rest NaN."""
-
-    def load(k: int) -> np.ndarray:
-        (frame,) = _read_rows(path, k, "particles/grains/position/value")
-        present, padding = frame[: steps[k]], frame[steps[k] :]
-        if not np.isfinite(present).all() or not np.isnan(padding).all():
-            raise RecordingError(
-                f"{path}: snapshot {k} is not a recorded one (its {steps[k]} grains must be "
-                "finite and the rows after them NaN)"
-            )
-        return present
 
     return load
 
