@@ -1,0 +1,375 @@
+"""Reading a recording back into a Pile, for both layouts: schema 2 (H5MD 1.1, see
+docs/recording.md) and schema 1 (the layout before it). Reading checks every piece
+against the file's own counts before using it (a RecordingError otherwise) and never
+touches the snapshot positions until they are asked for (each is checked then)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, NoReturn
+
+import h5py
+import numpy as np
+
+from ..params import Params
+from ..pile import LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
+from .schema import ABSENT, LARGE, SCHEMA, SCHEMA_1, SCHEMA_VERSION, Checkpoint, RecordingError
+
+
+def _text(value: Any) -> Any:
+    """A string attribute as str, whether stored fixed-length (bytes) or variable-length."""
+    if isinstance(value, bytes | np.bytes_):
+        return value.decode("utf-8", "replace")
+    return value
+
+
+def schema_version(h5: h5py.File, path: Path) -> int:
+    """The recording's schema version (1 or 2); RecordingError for a foreign file or one
+    newer than this taichipile reads."""
+    schema = _text(h5.attrs.get("taichipile_schema"))
+    if isinstance(schema, str) and schema == SCHEMA_1:
+        return 1
+    if not isinstance(schema, str) or schema != SCHEMA:
+        raise RecordingError(f"{path}: not a taichipile recording (no '{SCHEMA}' schema tag)")
+    version = h5.attrs.get("taichipile_schema_version")
+    if isinstance(version, bool | np.bool_) or not isinstance(version, int | np.integer):
+        raise RecordingError(
+            f"{path}: attribute 'taichipile_schema_version' is {_shown(version)}, "
+            "expected an integer"
+        )
+    if not 2 <= version <= SCHEMA_VERSION:
+        raise RecordingError(
+            f"{path}: schema version {int(version)} is not one this taichipile reads "
+            f"(1 to {SCHEMA_VERSION}): a newer taichipile wrote it"
+        )
+    return int(version)
+
+
+def _open(path: Path) -> tuple[h5py.File, int]:
+    if not path.exists():
+        raise RecordingError(f"{path}: no such file")
+    try:
+        h5 = h5py.File(path, "r")
+    except OSError as e:
+        raise RecordingError(f"{path}: not a readable HDF5 file ({e.__class__.__name__})") from e
+    try:
+        return h5, schema_version(h5, path)
+    except BaseException:
+        h5.close()
+        raise
+
+
+def _shown(value: Any) -> str:
+    """repr of an attribute's value as a user wrote it (300.0, not np.float64(300.0))."""
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
+
+def _attr_bool(h5: h5py.File, path: Path, name: str) -> bool:
+    value = h5.attrs.get(name)
+    if not isinstance(value, bool | np.bool_):
+        raise RecordingError(f"{path}: attribute {name!r} is {_shown(value)}, expected a boolean")
+    return bool(value)
+
+
+def _attr_count(h5: h5py.File, path: Path, name: str) -> int:
+    value = h5.attrs.get(name)
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer) or value < 0:
+        raise RecordingError(
+            f"{path}: attribute {name!r} is {_shown(value)}, expected an integer >= 0"
+        )
+    return int(value)
+
+
+def recording_progress(path: str | Path) -> tuple[bool, int] | None:
+    """(complete, grains recorded) from a recording's attributes alone; None when there
+    is no file (RecordingError for one that is not a readable recording)."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    h5, _ = _open(path)
+    try:
+        return _attr_bool(h5, path, "complete"), _attr_count(h5, path, "n_done")
+    finally:
+        h5.close()
+
+
+def read_checkpoint(path: str | Path) -> Checkpoint:
+    """Read a recording into a Pile plus the random state stored with it.
+
+    Every piece is checked before it is used (see :class:`Reader`): a file that is
+    not exactly what taichipile writes (schema 2) or wrote (schema 1) is a
+    :class:`RecordingError` naming the file and the problem, never a half-read pile.
+    """
+    from .schema1 import Schema1Reader
+
+    path = Path(path)
+    h5, version = _open(path)
+    try:
+        return (Reader if version >= 2 else Schema1Reader)(h5, path).checkpoint()
+    except RecordingError:
+        raise
+    except (KeyError, ValueError, TypeError, OSError, RecursionError) as e:
+        raise RecordingError(f"{path}: truncated or malformed recording ({e})") from e
+    finally:
+        h5.close()
+
+
+# dtype kinds allowed for each sort of dataset, and their words in errors
+_FLOAT, _INT, _BOOL = "f", "iu", "b"
+_TEXT_OR_NUMBER = "SUbiuf"
+_KIND_WORDS = {
+    _FLOAT: "floats",
+    _INT: "integers",
+    _BOOL: "booleans",
+    "biuf": "numbers",
+    _TEXT_OR_NUMBER: "text or numbers",
+}
+# no deflate stream expands more than about 1032:1, so a compressed dataset declaring
+# more than this per stored byte holds fill values, not data
+_MAX_RATIO = 1100
+_INT_PARAMS = {
+    (group, f.name)
+    for group in ("model", "growth", "relax")
+    for f in dataclasses.fields(getattr(Params(), group))
+    if f.type in ("int", int)
+}
+
+
+class Reader:
+    """Reads one open recording of schema 2, checking each piece against the file's own counts
+    (n_done, the contact and snapshot counts) before reading it, so that a hostile
+    file costs no more memory than a real one of its size. Vectorised numpy only."""
+
+    def __init__(self, h5: h5py.File, path: Path):
+        self.h5, self.path = h5, path
+        self._ids: dict[str, h5py.h5d.DatasetID] = {}
+
+    def fail(self, what: str) -> NoReturn:
+        raise RecordingError(f"{self.path}: {what}")
+
+    def checkpoint(self) -> Checkpoint:
+        complete = _attr_bool(self.h5, self.path, "complete")
+        n = _attr_count(self.h5, self.path, "n_done")
+        params = self.params()
+        if n > params.growth.n or (complete and n != params.growth.n):
+            self.fail(
+                f"n_done={n} (complete={complete}) does not fit its parameters' n={params.growth.n}"
+            )
+        g = "particles/grains"
+        radius = self.positive(f"{g}/radius", n)
+        mass = self.positive(f"{g}/mass", n)
+        self.species(n)
+        steps = self.steps(n)
+        pile = Pile(
+            params=params,
+            x=self.finite("state/position", (n, 2)),
+            theta=self.finite("state/theta", (n,)),
+            radius=radius,
+            mass=mass,
+            contacts=self.contacts(n),
+            floor=self.floor(n),
+            fixed=self.dataset("state/fixed", (n,), _BOOL),
+            log=self.log(n),
+            snapshots=Snapshots(steps, self.snapshot_loader(steps)),
+            versions=self.versions(),
+            source=self.path,
+        )
+        return Checkpoint(pile=pile, rng_state=self.rng_state(), complete=complete)
+
+    # ----------------------------------------------------------------- attributes
+    def json_attr(self, where: str, name: str) -> Any:
+        text = _text(self.h5[where].attrs.get(name))
+        if not isinstance(text, str):
+            self.fail(f"/{where} attribute {name!r} is {type(text).__name__}, not JSON text")
+        try:
+            return json.loads(text)
+        except RecursionError:
+            self.fail(f"/{where} attribute {name!r} is JSON nested too deeply")
+        except ValueError as e:
+            self.fail(f"/{where} attribute {name!r} is not valid JSON ({e})")
+
+    def params(self) -> Params:
+        data = self.json_attr("parameters", "json")
+        if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+            self.fail("its parameters are not a JSON object of parameter groups")
+        for group, name in _INT_PARAMS:
+            value = data.get(group, {}).get(name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+                self.fail(f"parameter {name}={value!r} is stored as a non-integer")
+        try:
+            return Params.from_json(json.dumps(data))
+        except (ValueError, TypeError) as e:
+            self.fail(f"its parameters are invalid ({e})")
+
+    def versions(self) -> dict[str, str]:
+        data = self.json_attr("parameters", "versions")
+        if not isinstance(data, dict) or not all(isinstance(v, str) for v in data.values()):
+            self.fail("/parameters attribute 'versions' is not a JSON object of strings")
+        return data
+
+    def rng_state(self) -> dict:
+        if not self.h5["state"].attrs.get("rng_state"):
+            return {}  # a pile saved outside a growth carries none
+        state = self.json_attr("state", "rng_state")
+        try:
+            np.random.PCG64().state = state  # the generator growth uses
+        except (TypeError, ValueError, KeyError, OverflowError):
+            self.fail("/state attribute 'rng_state' is not a numpy PCG64 state")
+        return state
+
+    # ----------------------------------------------------------------- datasets
+    def _id(self, name: str) -> h5py.h5d.DatasetID:
+        # h5py's low-level handles: the high-level wrappers cost more than the checks
+        if name not in self._ids:
+            try:
+                self._ids[name] = h5py.h5d.open(self.h5.id, name.encode())
+            except (KeyError, ValueError, TypeError):
+                self.fail(f"/{name} is missing or not a dataset")
+        return self._ids[name]
+
+    def declared(self, name: str, shape: tuple[int, ...], kinds: str) -> h5py.h5d.DatasetID:
+        """The dataset, its shape, dtype and stored size checked, nothing read."""
+        ds = self._id(name)
+        if ds.shape != shape:
+            self.fail(f"/{name} has shape {ds.shape}, expected {shape}")
+        if ds.dtype.kind not in kinds:
+            words = _KIND_WORDS.get(kinds, f"dtype kinds {kinds!r}")
+            self.fail(f"/{name} holds {ds.dtype}, expected {words}")
+        declared, stored = math.prod(shape) * ds.dtype.itemsize, ds.get_storage_size()
+        filtered = ds.get_create_plist().get_nfilters() > 0
+        if (stored * _MAX_RATIO + 4096 if filtered else stored) < declared:
+            self.fail(f"/{name} declares {declared} bytes but the file stores {stored}")
+        return ds
+
+    def dataset(self, name: str, shape: tuple[int, ...], kinds: str) -> np.ndarray:
+        ds = self.declared(name, shape, kinds)
+        values = np.empty(shape, dtype=ds.dtype)
+        if values.size:
+            ds.read(h5py.h5s.ALL, h5py.h5s.ALL, values)
+        return values
+
+    def length(self, name: str) -> int:
+        shape = self._id(name).shape
+        if len(shape) != 1:
+            self.fail(f"/{name} has shape {shape}, expected one dimension")
+        return shape[0]
+
+    def finite(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
+        values = self.dataset(name, shape, _FLOAT)
+        if not np.isfinite(values).all():
+            self.fail(f"/{name} holds NaN or infinite values")
+        return values
+
+    def positive(self, name: str, n: int) -> np.ndarray:
+        values = self.finite(name, (n,))
+        if n and values.min() <= 0:
+            self.fail(f"/{name} holds values <= 0 (the smallest is {float(values.min())!r})")
+        return values
+
+    def indices(self, name: str, k: int, n: int) -> np.ndarray:
+        i = self.dataset(name, (k,), _INT)
+        if k and (i.min() < 0 or i.max() >= n):
+            self.fail(f"/{name} holds grain indices outside 0..{n - 1}")
+        return i.astype(np.int64)
+
+    def pairs(self, name: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(i, j) of a pair list stored as (K, 2) grain indices, each pair once, i < j."""
+        shape = self._id(name).shape
+        if len(shape) != 2 or shape[1] != 2:
+            self.fail(f"/{name} has shape {shape}, expected (pairs, 2)")
+        ij = self.dataset(name, shape, _INT)
+        if shape[0] and (ij.min() < 0 or ij.max() >= n):
+            self.fail(f"/{name} holds grain indices outside 0..{n - 1}")
+        i, j = ij[:, 0].astype(np.int64), ij[:, 1].astype(np.int64)
+        if not (i < j).all():
+            self.fail(f"/{name} lists a pair with i >= j (each pair is stored once, i < j)")
+        return i, j
+
+    def contact_numbers(self, where: str, k: int) -> tuple[np.ndarray, ...]:
+        """overlap (K,), spring (K,) and force (K, 2) of K contacts, all finite."""
+        return (
+            self.finite(f"{where}/overlap", (k,)),
+            self.finite(f"{where}/spring", (k,)),
+            self.finite(f"{where}/force", (k, 2)),
+        )
+
+    def contacts(self, n: int) -> Contacts:
+        i, j = self.pairs("connectivity/contacts", n)
+        return Contacts(i, j, *self.contact_numbers("observables/contacts", len(i)))
+
+    def floor(self, n: int) -> FloorContacts:
+        name = "connectivity/floor_contacts"
+        i = self.indices(name, self.length(name), n)
+        return FloorContacts(i, *self.contact_numbers("observables/floor_contacts", len(i)))
+
+    def log_value(self, name: str, n: int, kinds: str) -> np.ndarray:
+        where = f"observables/growth/{name}"
+        step = self.dataset(f"{where}/step", (n,), _INT)
+        if not np.array_equal(step, np.arange(1, n + 1)):
+            self.fail(f"/{where}/step is not the grain counts 1..{n} (one row per grain)")
+        return self.dataset(f"{where}/value", (n,), kinds)
+
+    def log(self, n: int) -> dict[str, np.ndarray]:
+        # diagnostics of each relaxation: NaN is a value a diverged relaxation may log
+        kinds = {"converged": _BOOL, "stop_reason": _TEXT_OR_NUMBER}
+        log = {name: self.log_value(name, n, kinds.get(name, "biuf")) for name in LOG_FIELDS}
+        if log["stop_reason"].dtype.kind == "S":
+            log["stop_reason"] = np.char.decode(log["stop_reason"], "ascii")
+        return log
+
+    def species(self, n: int) -> None:
+        name = "particles/grains/species"
+        values = self.dataset(name, (n,), _INT)
+        if n and (values.min() < 0 or values.max() > LARGE):
+            self.fail(f"/{name} holds values outside 0..{LARGE} (0 small, 1 large)")
+
+    def steps(self, n: int) -> np.ndarray:
+        where = "particles/grains/position"
+        s = self.length(f"{where}/step")
+        steps = self.dataset(f"{where}/step", (s,), _INT).astype(np.int64)
+        if s and (steps.min() < 0 or steps.max() > n):
+            self.fail(f"/{where}/step holds grain counts outside 0..{n}")
+        self.declared(f"{where}/value", (s, n, 2), _FLOAT)  # read one snapshot at a time
+        self.declared("particles/grains/id/value", (s, n), _INT)
+        if not np.array_equal(self.dataset("particles/grains/id/step", (s,), _INT), steps):
+            self.fail("/particles/grains/id/step differs from /particles/grains/position/step")
+        return steps
+
+    def snapshot_loader(self, steps: np.ndarray) -> Callable[[int], np.ndarray]:
+        return _snapshot_loader(self.path, steps)
+
+
+def read_rows(path: Path, k: int, *names: str) -> list[np.ndarray]:
+    try:
+        with h5py.File(path, "r") as h5:
+            return [h5[name][k] for name in names]
+    except (OSError, KeyError, ValueError, IndexError) as e:
+        raise RecordingError(f"{path}: snapshot {k} cannot be read ({e})") from e
+
+
+def _snapshot_loader(path: Path, steps: np.ndarray) -> Callable[[int], np.ndarray]:
+    """Snapshot k of a schema-2 recording: its id row names the grains present (0..n-1,
+    then ABSENT), and their positions must be finite; the padding is not looked at."""
+
+    def load(k: int) -> np.ndarray:
+        g = "particles/grains"
+        frame, ids = read_rows(path, k, f"{g}/position/value", f"{g}/id/value")
+        n = steps[k]
+        present = np.array_equal(ids[:n], np.arange(n)) and (ids[n:] == ABSENT).all()
+        if not present or not np.isfinite(frame[:n]).all():
+            raise RecordingError(
+                f"{path}: snapshot {k} is not a recorded one (its ids must be 0..{n - 1} "
+                f"then {ABSENT}, and the positions of those {n} grains finite)"
+            )
+        return frame[:n]
+
+    return load
+
+
+def load_pile(path: str | Path) -> Pile:
+    """Read a recording (complete, or the last checkpoint of an interrupted run)."""
+    return read_checkpoint(path).pile
