@@ -23,39 +23,39 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import taichi as ti  # noqa: E402
 
 from taichipile.engine import laws as L  # noqa: E402
-from taichipile.engine.kernels import F1, F2, I1, I3  # noqa: E402
+from taichipile.engine.kernels import F1, F2, I1, I3, KC, V3  # noqa: E402
 
 
 @ti.kernel
-def pairs_only(G: F2, PI: I3, PT: F2, ctl: F1, ist: I1, steps: ti.i32):
+def pairs_only(X: V3, F: V3, D: V3, GC: KC, PI: I3, PT: F2, ctl: F1, ist: I1, steps: ti.i32):
     ti.loop_config(serialize=True)
     for _ in range(steps):
-        L.pair_pass(G, PI, PT, ctl, ist, False)
+        L.pair_pass(X, F, D, GC, PI, PT, ctl, ist, False)
 
 
 @ti.kernel
-def spring_only(G: F2, PI: I3, ist: I1, n: ti.i32, steps: ti.i32):
+def spring_only(X: V3, F: V3, GC: KC, PI: I3, ist: I1, n: ti.i32, steps: ti.i32):
     b = ti.cast(ist[L.I_BUF], ti.i32)
     npair = ti.cast(ist[L.I_NPAIR], ti.i32)
     ti.loop_config(serialize=True)
     for _ in range(steps):
         for i in range(n):
-            G[i, L.C_FX] = 0.0
-            G[i, L.C_FY] = 0.0
+            F[i][0] = 0.0
+            F[i][1] = 0.0
         for k in range(npair):
             i = PI[b, k, 0]
             j = PI[b, k, 1]
-            ex = G[j, L.C_X] - G[i, L.C_X]
-            ey = G[j, L.C_Y] - G[i, L.C_Y]
+            ex = X[j][0] - X[i][0]
+            ey = X[j][1] - X[i][1]
             d2 = ex * ex + ey * ey
-            rs = G[i, L.C_RAD] + G[j, L.C_RAD]
+            rs = GC[i][L.K_RAD] + GC[j][L.K_RAD]
             if d2 < rs * rs:
                 dist = ti.sqrt(d2)
                 fn = 0.1 * (rs - dist) / dist
-                G[i, L.C_FX] -= fn * ex
-                G[i, L.C_FY] -= fn * ey
-                G[j, L.C_FX] += fn * ex
-                G[j, L.C_FY] += fn * ey
+                F[i][0] -= fn * ex
+                F[i][1] -= fn * ey
+                F[j][0] += fn * ex
+                F[j][1] += fn * ey
 
 
 def main():
@@ -83,8 +83,10 @@ def main():
             ts.append(time.perf_counter() - t)
         return min(ts) / S
 
-    t_spring = best(spring_only, eng._G, eng._PI, eng._ist, eng.n, S)
-    t_pairs = best(pairs_only, eng._G, eng._PI, eng._PT, eng._ctl, eng._ist, S)
+    t_spring = best(spring_only, eng._X, eng._F, eng._GC, eng._PI, eng._ist, eng.n, S)
+    t_pairs = best(
+        pairs_only, eng._X, eng._F, eng._D, eng._GC, eng._PI, eng._PT, eng._ctl, eng._ist, S
+    )
     ctl = eng._ctl.to_numpy()
     ctl[L.P_TOL] = 0.0
     ctl[L.P_MAXIT] = 1e18

@@ -50,7 +50,7 @@ def grow(n, model, relax, seed=0, threads=None, verbose=False, engine=None):
             print(k + 1, rep.iterations, f"{rep.max_force:.2e}", rep.stop_reason, flush=True)
         if not rep.converged:
             print("NOT CONVERGED", k, rep)
-        st_x = eng._G.to_numpy()[: eng.n, :2]
+        st_x = eng.positions()
         xs, ys = st_x[:, 0], st_x[:, 1]
         rads = np.append(rads, r)
     return eng, reports

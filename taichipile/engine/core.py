@@ -1,4 +1,4 @@
-"""The Engine: grains, contacts and relaxation on packed Taichi ndarrays.
+"""The Engine: grains, contacts and relaxation on Taichi ndarrays.
 
 Python orchestrates (insertion, kernel batches, reallocation); every iteration of
 the solver, and every neighbour-list rebuild during a relaxation, runs inside a
@@ -64,8 +64,20 @@ class Engine:
         self._pcap = max(16, 4 * self._gcap)
         self._ccap = 1024
         L = laws
-        self._G = self._zeros(ti.f64, (self._gcap, L.NG))
-        self._GI = self._zeros(ti.i32, (self._gcap, L.NGI))
+        # per-grain arrays (layout in laws): name -> (dtype, shape past the grain axis);
+        # CB is CG's, (2, n)
+        self._grain_specs = {
+            "_X": (L.vec3, ()),
+            "_V": (L.vec3, ()),
+            "_F": (L.vec3, ()),
+            "_D": (L.vec3, ()),
+            "_GC": (L.gconst, ()),
+            "_GA": (L.vec3, ()),
+            "_GI": (ti.i32, (L.NGI,)),
+        }
+        for name, (dt, tail) in self._grain_specs.items():
+            setattr(self, name, self._zeros(dt, (self._gcap, *tail)))
+        self._CB = self._zeros(L.vec3, (2, self._gcap))
         self._PI = self._zeros(ti.i32, (2, self._pcap, 3))
         self._PT = self._zeros(ti.f64, (2, self._pcap))
         self._PS = self._zeros(ti.i32, (2, self._gcap + 1))
@@ -142,29 +154,29 @@ class Engine:
         a.fill(0)
         return a
 
-    def _regrow(self, name: str, shape: tuple[int, ...]):
-        """Reallocate array `name` to `shape`, keeping its content (zero padded)."""
-        old = getattr(self, name)
-        a = old.to_numpy()
-        b = np.zeros(shape, dtype=a.dtype)
+    def _regrow(self, name: str, dtype, shape: tuple[int, ...]):
+        """Reallocate array `name` (element type `dtype`) to `shape`, keeping its
+        content (zero padded)."""
+        a = getattr(self, name).to_numpy()
+        new = self._zeros(dtype, shape)
+        b = np.zeros(new.to_numpy().shape, dtype=a.dtype)
         b[tuple(slice(0, s) for s in a.shape)] = a
-        new = self._ti.ndarray(old.dtype, shape=shape)
         new.from_numpy(b)
         setattr(self, name, new)
 
     def _grow_grains(self, cap: int) -> None:
-        L = self._L
-        self._regrow("_G", (cap, L.NG))
-        self._regrow("_GI", (cap, L.NGI))
-        self._regrow("_PS", (2, cap + 1))
+        for name, (dt, tail) in self._grain_specs.items():
+            self._regrow(name, dt, (cap, *tail))
+        self._regrow("_CB", self._L.vec3, (2, cap))
+        self._regrow("_PS", self._ti.i32, (2, cap + 1))
         self._gcap = cap
 
     def _grow_pairs(self, need: int) -> None:
         if need > MAX_PAIRS:
             raise EngineError(f"{need} neighbour pairs exceed MAX_PAIRS={MAX_PAIRS}")
         cap = max(need, 2 * self._pcap)
-        self._regrow("_PI", (2, cap, 3))
-        self._regrow("_PT", (2, cap))
+        self._regrow("_PI", self._ti.i32, (2, cap, 3))
+        self._regrow("_PT", self._ti.f64, (2, cap))
         self._pcap = cap
 
     def _grow_cells(self, need: int) -> None:
@@ -208,20 +220,30 @@ class Engine:
         if self._n >= self._gcap:
             self._grow_grains(2 * self._gcap)
         i = self._n
-        self._K.set_grain(self._G, self._GI, self._ctl, i, *vals)
+        self._K.set_grain(*self._grains(), self._ctl, i, *vals)
         self._n += 1
         self._stale = True
         return i
 
     def _rebuild(self) -> None:
         while True:
-            st, need = (int(v) for v in self._K.rebuild_now(*self._arrays(), self._n))
+            st, need = (
+                int(v)
+                for v in self._K.rebuild_now(
+                    self._X, self._GC, self._GA, self._GI, *self._arrays()[7:], self._n
+                )
+            )
             if not self._handle(st, need):
                 break
         self._stale = False
 
+    def _grains(self):
+        """The per-grain arrays in the kernels' order (X, V, F, D, GC, GA, GI)."""
+        return (self._X, self._V, self._F, self._D, self._GC, self._GA, self._GI)
+
     def _arrays(self):
-        return (self._G, self._GI, self._PI, self._PT, self._PS, self._CL, self._ctl, self._ist)
+        """A relaxation kernel's arrays: the grains', then pairs, cells, ctl, ist."""
+        return (*self._grains(), self._PI, self._PT, self._PS, self._CL, self._ctl, self._ist)
 
     # ------------------------------------------------------------------ relaxation
     def relax(self) -> RelaxReport:
@@ -236,10 +258,13 @@ class Engine:
         if n == 0:
             return RelaxReport(0, 0.0, 0.0, 0, 0, 0, 0.0, True, "converged", 0.0, 0)
         batch = int(self.relax_params.batch)
-        run = self._K.cg_run if self.relax_params.solver == "cg" else self._K.fire_run
+        cg = self.relax_params.solver == "cg"
+        run = self._K.cg_run if cg else self._K.fire_run
         fresh = 1
         while True:
-            out = run(*self._arrays(), n, batch, fresh)
+            # the arrays again at each launch: a capacity may have been reallocated
+            args = (*self._arrays(), self._CB) if cg else self._arrays()
+            out = run(*args, n, batch, fresh)
             fresh = 0
             st = int(out[L.O_STATUS])
             if st == L.ST_RUNNING:
@@ -283,7 +308,17 @@ class Engine:
         _, op, og = self._out
         return float(
             self._K.eval_state(
-                self._G, self._GI, self._PI, self._PT, self._ctl, self._ist, self._n, op, og
+                self._X,
+                self._GC,
+                self._GA,
+                self._GI,
+                self._PI,
+                self._PT,
+                self._ctl,
+                self._ist,
+                self._n,
+                op,
+                og,
             )
         )
 
@@ -304,8 +339,7 @@ class Engine:
     def positions(self) -> np.ndarray:
         """Grain centres (n, 2), the same values as ``state().x`` at a fraction of its
         cost: one read-back, no force evaluation (what the next insertion needs)."""
-        L = self._L
-        return self._G.to_numpy()[: self._n][:, [L.C_X, L.C_Y]]
+        return self._X.to_numpy()[: self._n, :2]
 
     def _ist_np(self) -> np.ndarray:
         return self._ist.to_numpy()
@@ -317,7 +351,9 @@ class Engine:
         n = self._n
         ist = self._ist_np()
         b, k = int(ist[L.I_BUF]), int(ist[L.I_NPAIR])
-        G = self._G.to_numpy()[:n]
+        X = self._X.to_numpy()[:n]
+        GC = self._GC.to_numpy()[:n]
+        GA = self._GA.to_numpy()[:n]
         GI = self._GI.to_numpy()[:n]
         PI = self._PI.to_numpy()[b, :k]
         PT = self._PT.to_numpy()[b, :k]
@@ -339,13 +375,13 @@ class Engine:
         force = og[idx, :2].copy()
         force[fx] = -og[idx[fx], 3:5]
         tft = GI[idx, L.J_TFT] != 0
-        spring = np.where(tft & ~fx, G[idx, L.C_TF], 0.0)
+        spring = np.where(tft & ~fx, GA[idx, L.A_TF], 0.0)
         floor = FloorContacts(i=idx, overlap=np.maximum(fo[idx], 0.0), spring=spring, force=force)
         return EngineState(
-            x=G[:, [L.C_X, L.C_Y]].copy(),
-            theta=G[:, L.C_TH].copy(),
-            radius=G[:, L.C_RAD].copy(),
-            mass=G[:, L.C_MASS].copy(),
+            x=X[:, :2].copy(),
+            theta=X[:, 2].copy(),
+            radius=GC[:, L.K_RAD].copy(),
+            mass=GC[:, L.K_MASS].copy(),
             fixed=fixed.copy(),
             contacts=contacts,
             floor=floor,
@@ -374,25 +410,32 @@ class Engine:
             cap *= 2
         if cap != self._gcap:
             self._grow_grains(cap)
-        G = np.zeros((self._gcap, L.NG))
+        # every grain array is rewritten whole: nothing of what was here before stays
+        zero = np.zeros((self._gcap, 3))
+        X = zero.copy()
+        GC = np.zeros((self._gcap, L.NK))
+        GA = zero.copy()
         GI = np.zeros((self._gcap, L.NGI), np.int32)
-        G[:n, L.C_X] = x[:, 0]
-        G[:n, L.C_Y] = x[:, 1]
-        G[:n, L.C_TH] = th
-        G[:n, L.C_RAD] = rad
-        G[:n, L.C_MASS] = mass
-        G[:n, L.C_IM] = 1.0 / mass
-        G[:n, L.C_II] = 1.0 / (0.5 * mass * rad * rad)
-        G[:n, L.C_IR] = 1.0 / rad
+        X[:n, :2] = x
+        X[:n, 2] = th
+        GC[:n, L.K_RAD] = rad
+        GC[:n, L.K_MASS] = mass
+        GC[:n, L.K_IM] = 1.0 / mass
+        GC[:n, L.K_II] = 1.0 / (0.5 * mass * rad * rad)
+        GC[:n, L.K_IR] = 1.0 / rad
         GI[:n, L.J_FIXED] = fixed
         fl = s.floor
         fi = np.asarray(fl.i, np.int64)
         if len(fi):
             free = ~fixed[fi] & (np.asarray(fl.overlap) > 0)
-            G[fi[free], L.C_TF] = np.asarray(fl.spring, np.float64)[free]
+            GA[fi[free], L.A_TF] = np.asarray(fl.spring, np.float64)[free]
             GI[fi[free], L.J_TFT] = 1
-        self._G.from_numpy(G)
+        self._X.from_numpy(X)
+        self._GC.from_numpy(GC)
+        self._GA.from_numpy(GA)
         self._GI.from_numpy(GI)
+        for name in ("_V", "_F", "_D"):
+            getattr(self, name).from_numpy(zero)
         ctl = self._ctl.to_numpy()
         ctl[L.P_CELL] = (
             max(self.relax_params.skin, 2.0 * float(rad.max()) + self.relax_params.skin)
@@ -443,7 +486,20 @@ class Engine:
         D[:n, 2] = dth
         d = self._zeros(self._ti.f64, (self._gcap, 3))
         d.from_numpy(D)
-        self._K.displace(self._G, self._GI, self._PI, self._PT, d, self._ctl, self._ist, n)
+        self._K.displace(
+            self._X,
+            self._F,
+            self._D,
+            self._GC,
+            self._GA,
+            self._GI,
+            self._PI,
+            self._PT,
+            d,
+            self._ctl,
+            self._ist,
+            n,
+        )
 
     def counters(self) -> dict[str, int]:
         """Slip / made / broken counters since the last relax() started (diagnostics)."""

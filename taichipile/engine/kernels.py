@@ -1,8 +1,8 @@
 """Taichi kernels of the engine: the relaxation loop, rebuilds, read-out.
 
-All storage is packed ``ti.ndarray`` arguments (layout in :mod:`.laws`), so
-capacities grow by reallocation without recompiling, and a launch passes few
-arrays. Importing this module imports Taichi but does not start it.
+All storage is ``ti.ndarray`` arguments (layout in :mod:`.laws`: per-grain vec3
+arrays grouped by meaning), so capacities grow by reallocation without recompiling.
+Importing this module imports Taichi but does not start it.
 
 Determinism: every kernel that sums floats runs inside one serialized loop
 (Taichi runs loops nested in a serialized loop serially), so forces are summed in
@@ -17,6 +17,9 @@ import taichi as ti
 
 from . import laws as L
 
+V3 = ti.types.ndarray(dtype=L.vec3, ndim=1)  # X, V, F, D, GA
+V3x2 = ti.types.ndarray(dtype=L.vec3, ndim=2)  # CB
+KC = ti.types.ndarray(dtype=L.gconst, ndim=1)  # GC
 F1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
 F2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
 I1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
@@ -27,30 +30,42 @@ T = ti.template()
 
 
 @ti.kernel
-def set_grain(G: F2, GI: I2, ctl: F1, i: ti.i32, px: ti.f64, py: ti.f64, r: ti.f64, m: ti.f64):
+def set_grain(
+    X: V3,
+    V: V3,
+    F: V3,
+    D: V3,
+    GC: KC,
+    GA: V3,
+    GI: I2,
+    ctl: F1,
+    i: ti.i32,
+    px: ti.f64,
+    py: ti.f64,
+    r: ti.f64,
+    m: ti.f64,
+):
     # serialized: a parallel loop would wake the thread pool (~60 us) for 30 stores
     ti.loop_config(serialize=True)
     for _ in range(1):
-        for c in range(G.shape[1]):
-            G[i, c] = 0.0
+        z = L.vec3(0.0, 0.0, 0.0)
+        X[i] = L.vec3(px, py, 0.0)
+        V[i] = z
+        F[i] = z
+        D[i] = z
+        GA[i] = z
         for c in range(GI.shape[1]):
             GI[i, c] = 0
-        G[i, L.C_X] = px
-        G[i, L.C_Y] = py
-        G[i, L.C_RAD] = r
-        G[i, L.C_MASS] = m
-        G[i, L.C_IM] = 1.0 / m
-        G[i, L.C_II] = 1.0 / (0.5 * m * r * r)
-        G[i, L.C_IR] = 1.0 / r
+        GC[i] = L.gconst(r, m, 1.0 / m, 1.0 / (0.5 * m * r * r), 1.0 / r)
         ctl[L.P_CELL] = ti.max(ctl[L.P_CELL], 2.0 * r + ctl[L.P_SKIN])
 
 
 @ti.func
-def finish(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, status: T):
+def finish(X: T, V: T, GC: T, GA: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, status: T):
     """End of a relaxation (serial): energy and touching pairs; floor='fixed' freezes
     grains on the floor."""
     if status != L.ST_RUNNING and status <= L.ST_DTMIN:
-        ctl[L.S_ENERGY] = L.energy(G, GI, PI, PT, ctl, ist, n)
+        ctl[L.S_ENERGY] = L.energy(X, GC, GA, GI, PI, PT, ctl, ist, n)
         b = ti.cast(ist[L.I_BUF], ti.i32)
         touching = 0
         for k in range(ti.cast(ist[L.I_NPAIR], ti.i32)):
@@ -60,13 +75,11 @@ def finish(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, status: T):
         if status == L.ST_CONVERGED and ctl[L.P_FIXFLOOR] > 0.5:
             c = 0
             for i in range(n):
-                if GI[i, L.J_FIXED] == 0 and G[i, L.C_RAD] - G[i, L.C_Y] > 0.0:
+                if GI[i, L.J_FIXED] == 0 and GC[i][L.K_RAD] - X[i][1] > 0.0:
                     GI[i, L.J_FIXED] = 1
                     GI[i, L.J_TFT] = 0
-                    G[i, L.C_TF] = 0.0
-                    G[i, L.C_VX] = 0.0
-                    G[i, L.C_VY] = 0.0
-                    G[i, L.C_OM] = 0.0
+                    GA[i][L.A_TF] = 0.0
+                    V[i] = L.vec3(0.0, 0.0, 0.0)
                     c += 1
             ist[L.I_FIXED_NEW] = c
 
@@ -92,14 +105,10 @@ def report(ctl: T, ist: T, status: T) -> OUT:
 
 
 @ti.func
-def zero_motion(G: T, i: T):
+def zero_motion(V: T, D: T, i: T):
     """Grain i at rest with no pending increment (every relaxation starts so)."""
-    G[i, L.C_VX] = 0.0
-    G[i, L.C_VY] = 0.0
-    G[i, L.C_OM] = 0.0
-    G[i, L.C_DX] = 0.0
-    G[i, L.C_DY] = 0.0
-    G[i, L.C_DTH] = 0.0
+    V[i] = L.vec3(0.0, 0.0, 0.0)
+    D[i] = L.vec3(0.0, 0.0, 0.0)
 
 
 @ti.func
@@ -114,28 +123,28 @@ def reset_counters(ctl: T, ist: T):
 
 
 @ti.func
-def grain_residual(G: T, i: T) -> ti.types.vector(3, ti.f64):
+def grain_residual(F: T, GC: T, i: T) -> ti.types.vector(3, ti.f64):
     """(|F|^2/m^2, tau^2/(m r)^2, |F|^2 + (tau/r)^2) of grain i: its two residuals
     squared (times g^2) and its share of the generalised |F|^2."""
-    imass = G[i, L.C_IM]
-    ir = G[i, L.C_IR]
-    fx = G[i, L.C_FX]
-    fy = G[i, L.C_FY]
-    tq = G[i, L.C_TQ]
+    imass = GC[i][L.K_IM]
+    ir = GC[i][L.K_IR]
+    fx = F[i][0]
+    fy = F[i][1]
+    tq = F[i][2]
     f2 = fx * fx + fy * fy
     t2 = tq * tq * ir * ir
     return ti.types.vector(3, ti.f64)(f2 * imass * imass, t2 * imass * imass, f2 + t2)
 
 
 @ti.func
-def residuals(G: T, GI: T, ctl: T, n: T) -> ti.types.vector(3, ti.f64):
+def residuals(F: T, GC: T, GI: T, n: T) -> ti.types.vector(3, ti.f64):
     """(max |F|^2/m^2, max tau^2/(m r)^2, sum |F|^2 + (tau/r)^2) over free grains."""
     fmax2 = 0.0
     tmax2 = 0.0
     ff = 0.0
     for i in range(n):
         if GI[i, L.J_FIXED] == 0:
-            res = grain_residual(G, i)
+            res = grain_residual(F, GC, i)
             fmax2 = ti.max(fmax2, res[0])
             tmax2 = ti.max(tmax2, res[1])
             ff += res[2]
@@ -169,57 +178,71 @@ def two_largest(m: T, e2: T) -> ti.types.vector(2, ti.f64):
 
 
 @ti.func
-def set_base(G: T, i: T):
+def set_base(X: T, D: T, CB: T, i: T):
     """CG: grain i's current point becomes the line search's base (no increment left)."""
-    G[i, L.C_X0] = G[i, L.C_X]
-    G[i, L.C_Y0] = G[i, L.C_Y]
-    G[i, L.C_TH0] = G[i, L.C_TH]
-    G[i, L.C_DX] = 0.0
-    G[i, L.C_DY] = 0.0
-    G[i, L.C_DTH] = 0.0
+    CB[L.CB_BASE, i] = X[i]
+    D[i] = L.vec3(0.0, 0.0, 0.0)
 
 
 @ti.func
-def cg_eval(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T, alpha: T, commit: ti.template()):
+def cg_eval(
+    X: T,
+    V: T,
+    F: T,
+    D: T,
+    GC: T,
+    GA: T,
+    GI: T,
+    PI: T,
+    PT: T,
+    ctl: T,
+    ist: T,
+    CB: T,
+    n: T,
+    alpha: T,
+    commit: ti.template(),
+):
     """Forces at x0 + alpha d (springs: anchors + increment); returns F(alpha) . d.
 
     With ``commit`` the point becomes the new base: springs, flags, slips are written.
-    Generalised coordinates (x, y, u = r theta): d = (d_x, d_y, d_u), force (F, tau/r).
+    Generalised coordinates (x, y, u = r theta): d = (d_x, d_y, d_u) (kept in V),
+    force (F, tau/r).
     """
     cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
     for i in range(n):
         if GI[i, L.J_FIXED] == 0:
-            ddx = alpha * G[i, L.C_DIRX]
-            ddy = alpha * G[i, L.C_DIRY]
-            ddt = alpha * G[i, L.C_DIRU] * G[i, L.C_IR]
-            G[i, L.C_X] = G[i, L.C_X0] + ddx
-            G[i, L.C_Y] = G[i, L.C_Y0] + ddy
-            G[i, L.C_TH] = G[i, L.C_TH0] + ddt
-            G[i, L.C_DX] = ddx
-            G[i, L.C_DY] = ddy
-            G[i, L.C_DTH] = ddt
-        cnt += L.floor_one(G, GI, ctl, i, commit)
-    L.pair_pass(G, PI, PT, ctl, ist, commit)
+            d = V[i]
+            x0 = CB[L.CB_BASE, i]
+            ddx = alpha * d[0]
+            ddy = alpha * d[1]
+            ddt = alpha * d[2] * GC[i][L.K_IR]
+            X[i] = L.vec3(x0[0] + ddx, x0[1] + ddy, x0[2] + ddt)
+            D[i] = L.vec3(ddx, ddy, ddt)
+        cnt += L.floor_one(X, F, D, GC, GA, GI, ctl, i, commit)
+    L.pair_pass(X, F, D, GC, PI, PT, ctl, ist, commit)
     if ti.static(commit):
         ist[L.I_SLIPS] += cnt[0]
         ist[L.I_MADE] += cnt[1]
         ist[L.I_BROKEN] += cnt[2]
         for i in range(n):
-            set_base(G, i)
+            set_base(X, D, CB, i)
     gd = 0.0
     for i in range(n):
         if GI[i, L.J_FIXED] == 0:
-            gd += (
-                G[i, L.C_FX] * G[i, L.C_DIRX]
-                + G[i, L.C_FY] * G[i, L.C_DIRY]
-                + G[i, L.C_TQ] * G[i, L.C_IR] * G[i, L.C_DIRU]
-            )
+            f = F[i]
+            d = V[i]
+            gd += f[0] * d[0] + f[1] * d[1] + f[2] * GC[i][L.K_IR] * d[2]
     return gd
 
 
 @ti.kernel
 def cg_run(
-    G: F2,
+    X: V3,
+    V: V3,
+    F: V3,
+    D: V3,
+    GC: KC,
+    GA: V3,
     GI: I2,
     PI: I3,
     PT: F2,
@@ -227,6 +250,7 @@ def cg_run(
     CL: I2,
     ctl: F1,
     ist: I1,
+    CB: V3x2,
     n: ti.i32,
     steps: ti.i32,
     fresh: ti.i32,
@@ -242,6 +266,8 @@ def cg_run(
     (springs updated, Coulomb slips applied); CG restarts (d = F) after a slip, every
     ``cg_restart`` iterations and whenever d is not a descent direction.
     ``ist[I_ITER]`` counts force evaluations (the cost), ``I_CGIT`` CG iterations.
+    The search direction d lives in V (CG has no velocities), the previous
+    generalised force in ``CB[CB_PREV]``.
     """
     status = L.ST_RUNNING
     g = ctl[L.P_G]
@@ -257,21 +283,21 @@ def cg_run(
     for step in range(steps):
         if step == 0 and fresh == 1:
             for i in range(n):
-                set_base(G, i)
-                zero_motion(G, i)  # the direction too: it lives in the velocity columns
+                set_base(X, D, CB, i)
+                zero_motion(V, D, i)  # the direction too: it lives in V
             ctl[L.S_ALPHA] = 1.0
             reset_counters(ctl, ist)
             ist[L.I_NEEDEVAL] = 1
             ist[L.I_RESTART] = 1
         if ist[L.I_PENDING] == 1:
-            status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
+            status = L.rebuild(X, GC, GA, GI, PI, PT, PS, CL, ctl, ist, n)
             if status != L.ST_RUNNING:
                 break
         if ist[L.I_NEEDEVAL] == 1:
-            cg_eval(G, GI, PI, PT, ctl, ist, n, 0.0, True)
+            cg_eval(X, V, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, 0.0, True)
             ist[L.I_ITER] += 1
             ist[L.I_NEEDEVAL] = 0
-        res = residuals(G, GI, ctl, n)
+        res = residuals(F, GC, GI, n)
         publish_residuals(ctl, res[0], res[1], g)
         ff = res[2]
         if not (ff < 1e300):
@@ -289,41 +315,35 @@ def cg_run(
             num = 0.0
             for i in range(n):
                 if GI[i, L.J_FIXED] == 0:
-                    fu = G[i, L.C_TQ] * G[i, L.C_IR]
-                    num += (
-                        G[i, L.C_FX] * (G[i, L.C_FX] - G[i, L.C_GX])
-                        + G[i, L.C_FY] * (G[i, L.C_FY] - G[i, L.C_GY])
-                        + fu * (fu - G[i, L.C_GU])
-                    )
+                    f = F[i]
+                    gp = CB[L.CB_PREV, i]
+                    fu = f[2] * GC[i][L.K_IR]
+                    num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
             beta = ti.max(0.0, num / ctl[L.S_GG])
         gd0 = 0.0
         dm = 0.0
         for i in range(n):
             if GI[i, L.J_FIXED] == 0:
-                fu = G[i, L.C_TQ] * G[i, L.C_IR]
-                G[i, L.C_DIRX] = G[i, L.C_FX] + beta * G[i, L.C_DIRX]
-                G[i, L.C_DIRY] = G[i, L.C_FY] + beta * G[i, L.C_DIRY]
-                G[i, L.C_DIRU] = fu + beta * G[i, L.C_DIRU]
-                gd0 += (
-                    G[i, L.C_FX] * G[i, L.C_DIRX]
-                    + G[i, L.C_FY] * G[i, L.C_DIRY]
-                    + fu * G[i, L.C_DIRU]
-                )
+                f = F[i]
+                fu = f[2] * GC[i][L.K_IR]
+                d = V[i]
+                d = L.vec3(f[0] + beta * d[0], f[1] + beta * d[1], fu + beta * d[2])
+                V[i] = d
+                gd0 += f[0] * d[0] + f[1] * d[1] + fu * d[2]
         if gd0 <= 0.0:
             gd0 = 0.0
             for i in range(n):
                 if GI[i, L.J_FIXED] == 0:
-                    G[i, L.C_DIRX] = G[i, L.C_FX]
-                    G[i, L.C_DIRY] = G[i, L.C_FY]
-                    G[i, L.C_DIRU] = G[i, L.C_TQ] * G[i, L.C_IR]
+                    f = F[i]
+                    V[i] = L.vec3(f[0], f[1], f[2] * GC[i][L.K_IR])
             gd0 = ff
         for i in range(n):
             if GI[i, L.J_FIXED] == 0:
-                G[i, L.C_GX] = G[i, L.C_FX]
-                G[i, L.C_GY] = G[i, L.C_FY]
-                G[i, L.C_GU] = G[i, L.C_TQ] * G[i, L.C_IR]
-                d2 = G[i, L.C_DIRX] ** 2 + G[i, L.C_DIRY] ** 2
-                dm = ti.max(dm, ti.max(d2, G[i, L.C_DIRU] ** 2))
+                f = F[i]
+                CB[L.CB_PREV, i] = L.vec3(f[0], f[1], f[2] * GC[i][L.K_IR])
+                d = V[i]
+                d2 = d[0] ** 2 + d[1] ** 2
+                dm = ti.max(dm, ti.max(d2, d[2] ** 2))
         ctl[L.S_GG] = ff
         ist[L.I_RESTART] = 0
         amax = dmax / ti.sqrt(dm)
@@ -334,7 +354,7 @@ def cg_run(
         gb = 0.0
         alpha = ti.min(ctl[L.S_ALPHA], amax)
         for _ls in range(lsmax):
-            gv = cg_eval(G, GI, PI, PT, ctl, ist, n, alpha, False)
+            gv = cg_eval(X, V, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, False)
             ist[L.I_ITER] += 1
             if ti.abs(gv) <= lstol * gd0:
                 break
@@ -357,7 +377,7 @@ def cg_run(
                 nxt = a + (bnd - a) * ga / (ga - gb)
             alpha = nxt
         s0 = ist[L.I_SLIPS]
-        cg_eval(G, GI, PI, PT, ctl, ist, n, alpha, True)
+        cg_eval(X, V, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, True)
         ist[L.I_ITER] += 1
         ist[L.I_CGIT] += 1
         if ist[L.I_SLIPS] > s0:
@@ -365,21 +385,26 @@ def cg_run(
         ctl[L.S_ALPHA] = ti.max(alpha, 1e-3 * amax)
         m = ti.types.vector(2, ti.f64)(0.0, 0.0)
         for i in range(n):
-            ex = G[i, L.C_X] - G[i, L.C_RX]
-            ey = G[i, L.C_Y] - G[i, L.C_RY]
+            ex = X[i][0] - GA[i][L.A_RX]
+            ey = X[i][1] - GA[i][L.A_RY]
             m = two_largest(m, ex * ex + ey * ey)
         # trial points move each grain by at most dmax from the base: rebuild early
         if ti.sqrt(m[0]) + ti.sqrt(m[1]) > margin:
             ist[L.I_PENDING] = 1
     ti.loop_config(serialize=True)
     for _ in range(1):
-        finish(G, GI, PI, PT, ctl, ist, n, status)
+        finish(X, V, GC, GA, GI, PI, PT, ctl, ist, n, status)
     return report(ctl, ist, status)
 
 
 @ti.kernel
 def fire_run(
-    G: F2,
+    X: V3,
+    V: V3,
+    F: V3,
+    D: V3,
+    GC: KC,
+    GA: V3,
     GI: I2,
     PI: I3,
     PT: F2,
@@ -422,17 +447,17 @@ def fire_run(
     for step in range(steps):
         if step == 0 and fresh == 1:
             for i in range(n):
-                zero_motion(G, i)
+                zero_motion(V, D, i)
             ctl[L.S_DT] = ctl[L.P_DT0]
             ctl[L.S_ALPHA] = alpha0
             ctl[L.S_P] = 0.0
             reset_counters(ctl, ist)
-            L.floor_pass(G, GI, ctl, ist, n)  # later evaluations: fused into the move
+            L.floor_pass(X, F, D, GC, GA, GI, ctl, ist, n)  # later: fused into the move
         if ist[L.I_PENDING] == 1:
-            status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
+            status = L.rebuild(X, GC, GA, GI, PI, PT, PS, CL, ctl, ist, n)
             if status != L.ST_RUNNING:
                 break
-        L.pair_pass(G, PI, PT, ctl, ist, True)
+        L.pair_pass(X, F, D, GC, PI, PT, ctl, ist, True)
         fmax2 = 0.0
         tmax2 = 0.0
         power = 0.0
@@ -440,15 +465,13 @@ def fire_run(
         ff = 0.0
         for i in range(n):  # residuals fused with the FIRE power and |v|^2
             if GI[i, L.J_FIXED] == 0:
-                res = grain_residual(G, i)
+                res = grain_residual(F, GC, i)
                 fmax2 = ti.max(fmax2, res[0])
                 tmax2 = ti.max(tmax2, res[1])
-                fx = G[i, L.C_FX]
-                fy = G[i, L.C_FY]
-                tq = G[i, L.C_TQ]
-                om = G[i, L.C_OM]
-                power += fx * G[i, L.C_VX] + fy * G[i, L.C_VY] + tq * om
-                vv += G[i, L.C_VX] ** 2 + G[i, L.C_VY] ** 2 + (om * G[i, L.C_RAD]) ** 2
+                f = F[i]
+                v = V[i]
+                power += f[0] * v[0] + f[1] * v[1] + f[2] * v[2]
+                vv += v[0] ** 2 + v[1] ** 2 + (v[2] * GC[i][L.K_RAD]) ** 2
                 ff += res[2]
         publish_residuals(ctl, fmax2, tmax2, g)
         ctl[L.S_P] = power
@@ -498,10 +521,12 @@ def fire_run(
         cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
         for i in range(n):
             if GI[i, L.J_FIXED] == 0:
-                r = G[i, L.C_RAD]
-                vx = G[i, L.C_VX]
-                vy = G[i, L.C_VY]
-                om = G[i, L.C_OM]
+                gc = GC[i]
+                r = gc[L.K_RAD]
+                v = V[i]
+                vx = v[0]
+                vy = v[1]
+                om = v[2]
                 bx = 0.0
                 by = 0.0
                 bt = 0.0
@@ -512,13 +537,14 @@ def fire_run(
                     vx = 0.0
                     vy = 0.0
                     om = 0.0
-                fx = G[i, L.C_FX]
-                fy = G[i, L.C_FY]
-                tq = G[i, L.C_TQ]
-                vx = c1 * (vx + dt * fx * G[i, L.C_IM]) + c2 * fx
-                vy = c1 * (vy + dt * fy * G[i, L.C_IM]) + c2 * fy
-                ir = G[i, L.C_IR]
-                om = c1 * (om + dt * tq * G[i, L.C_II]) + c2 * tq * ir * ir
+                f = F[i]
+                fx = f[0]
+                fy = f[1]
+                tq = f[2]
+                vx = c1 * (vx + dt * fx * gc[L.K_IM]) + c2 * fx
+                vy = c1 * (vy + dt * fy * gc[L.K_IM]) + c2 * fy
+                ir = gc[L.K_IR]
+                om = c1 * (om + dt * tq * gc[L.K_II]) + c2 * tq * ir * ir
                 s2 = (vx * vx + vy * vy) * dt * dt
                 if s2 > dmax * dmax:
                     sc = dmax / ti.sqrt(s2)
@@ -530,22 +556,17 @@ def fire_run(
                 ddx = bx + dt * vx
                 ddy = by + dt * vy
                 ddt = bt + dt * om
-                x = G[i, L.C_X] + ddx
-                y = G[i, L.C_Y] + ddy
-                G[i, L.C_X] = x
-                G[i, L.C_Y] = y
-                G[i, L.C_TH] += ddt
-                G[i, L.C_DX] = ddx
-                G[i, L.C_DY] = ddy
-                G[i, L.C_DTH] = ddt
-                G[i, L.C_VX] = vx
-                G[i, L.C_VY] = vy
-                G[i, L.C_OM] = om
-                ex = x - G[i, L.C_RX]
-                ey = y - G[i, L.C_RY]
+                xo = X[i]
+                x = xo[0] + ddx
+                y = xo[1] + ddy
+                X[i] = L.vec3(x, y, xo[2] + ddt)
+                D[i] = L.vec3(ddx, ddy, ddt)
+                V[i] = L.vec3(vx, vy, om)
+                ex = x - GA[i][L.A_RX]
+                ey = y - GA[i][L.A_RY]
                 m = two_largest(m, ex * ex + ey * ey)
             # start the next evaluation: gravity and floor at the new position
-            cnt += L.floor_one(G, GI, ctl, i, True)
+            cnt += L.floor_one(X, F, D, GC, GA, GI, ctl, i, True)
         ist[L.I_SLIPS] += cnt[0]
         ist[L.I_MADE] += cnt[1]
         ist[L.I_BROKEN] += cnt[2]
@@ -556,45 +577,53 @@ def fire_run(
             ist[L.I_PENDING] = 1
     ti.loop_config(serialize=True)
     for _ in range(1):
-        finish(G, GI, PI, PT, ctl, ist, n, status)
+        finish(X, V, GC, GA, GI, PI, PT, ctl, ist, n, status)
     return report(ctl, ist, status)
 
 
 @ti.kernel
 def rebuild_now(
-    G: F2, GI: I2, PI: I3, PT: F2, PS: I2, CL: I2, ctl: F1, ist: I1, n: ti.i32
+    X: V3, GC: KC, GA: V3, GI: I2, PI: I3, PT: F2, PS: I2, CL: I2, ctl: F1, ist: I1, n: ti.i32
 ) -> ti.types.vector(2, ti.i64):
     """Rebuild the neighbour list now; returns (status, need)."""
     status = L.ST_RUNNING
     ti.loop_config(serialize=True)
     for _ in range(1):
-        status = L.rebuild(G, GI, PI, PT, PS, CL, ctl, ist, n)
+        status = L.rebuild(X, GC, GA, GI, PI, PT, PS, CL, ctl, ist, n)
     return ti.types.vector(2, ti.i64)(status, ist[L.I_NEED])
 
 
 @ti.kernel
-def displace(G: F2, GI: I2, PI: I3, PT: F2, D: F2, ctl: F1, ist: I1, n: ti.i32):
-    """Move grains by D[i] = (dx, dy, dtheta) and evaluate forces once (loads springs)."""
+def displace(
+    X: V3,
+    F: V3,
+    D: V3,
+    GC: KC,
+    GA: V3,
+    GI: I2,
+    PI: I3,
+    PT: F2,
+    DD: F2,
+    ctl: F1,
+    ist: I1,
+    n: ti.i32,
+):
+    """Move grains by DD[i] = (dx, dy, dtheta) and evaluate forces once (loads springs)."""
     ti.loop_config(serialize=True)
     for _ in range(1):
         for i in range(n):
-            G[i, L.C_X] += D[i, 0]
-            G[i, L.C_Y] += D[i, 1]
-            G[i, L.C_TH] += D[i, 2]
-            G[i, L.C_DX] = D[i, 0]
-            G[i, L.C_DY] = D[i, 1]
-            G[i, L.C_DTH] = D[i, 2]
-        L.floor_pass(G, GI, ctl, ist, n)
-        L.pair_pass(G, PI, PT, ctl, ist, True)
+            xo = X[i]
+            X[i] = L.vec3(xo[0] + DD[i, 0], xo[1] + DD[i, 1], xo[2] + DD[i, 2])
+            D[i] = L.vec3(DD[i, 0], DD[i, 1], DD[i, 2])
+        L.floor_pass(X, F, D, GC, GA, GI, ctl, ist, n)
+        L.pair_pass(X, F, D, GC, PI, PT, ctl, ist, True)
         for i in range(n):
-            G[i, L.C_DX] = 0.0
-            G[i, L.C_DY] = 0.0
-            G[i, L.C_DTH] = 0.0
+            D[i] = L.vec3(0.0, 0.0, 0.0)
 
 
 @ti.kernel
 def eval_state(
-    G: F2, GI: I2, PI: I3, PT: F2, ctl: F1, ist: I1, n: ti.i32, OP: F2, OG: F2
+    X: V3, GC: KC, GA: V3, GI: I2, PI: I3, PT: F2, ctl: F1, ist: I1, n: ti.i32, OP: F2, OG: F2
 ) -> ti.f64:
     """Forces of the current state, no spring touched; returns the L.energy.
 
@@ -614,16 +643,16 @@ def eval_state(
     ti.loop_config(serialize=True)
     for _ in range(1):
         for i in range(n):
-            r = G[i, L.C_RAD]
-            fo = r - G[i, L.C_Y]
+            r = GC[i][L.K_RAD]
+            fo = r - X[i][1]
             OG[i, 0] = 0.0
             OG[i, 1] = 0.0
             OG[i, 2] = fo
             OG[i, 3] = 0.0
-            OG[i, 4] = -G[i, L.C_MASS] * g
+            OG[i, 4] = -GC[i][L.K_MASS] * g
             OG[i, 5] = 0.0
             if GI[i, L.J_FIXED] == 0 and fo > 0.0:
-                t = G[i, L.C_TF] if GI[i, L.J_TFT] != 0 else 0.0
+                t = GA[i][L.A_TF] if GI[i, L.J_TFT] != 0 else 0.0
                 OG[i, 0] = -ktf * t
                 OG[i, 1] = knf * fo
                 OG[i, 3] += OG[i, 0]
@@ -632,11 +661,11 @@ def eval_state(
         for k in range(npair):
             i = PI[b, k, 0]
             j = PI[b, k, 1]
-            ex = G[j, L.C_X] - G[i, L.C_X]
-            ey = G[j, L.C_Y] - G[i, L.C_Y]
+            ex = X[j][0] - X[i][0]
+            ey = X[j][1] - X[i][1]
             dist = ti.sqrt(ex * ex + ey * ey)
-            ri = G[i, L.C_RAD]
-            rj = G[j, L.C_RAD]
+            ri = GC[i][L.K_RAD]
+            rj = GC[j][L.K_RAD]
             delta = ri + rj - dist
             OP[k, 0] = 0.0
             OP[k, 1] = 0.0
@@ -657,5 +686,5 @@ def eval_state(
                 OG[j, 4] -= fy
                 OG[i, 5] += ri * ft
                 OG[j, 5] += rj * ft
-        e = L.energy(G, GI, PI, PT, ctl, ist, n)
+        e = L.energy(X, GC, GA, GI, PI, PT, ctl, ist, n)
     return e

@@ -39,10 +39,23 @@ tangential floor spring t_f with stiffness K_Tf and friction mu_f, force
 
 The Coulomb rule at the floor is the grains' with mu_f.
 
-Storage (packed so that a kernel launch passes few arrays: Taichi's launch cost
-grows with the number of ndarray arguments):
+Storage. Per grain, vec3-typed ``ti.ndarray`` s grouped by meaning, so that a loop
+loads a grain's values together and the compiler knows each array's stride (a packed
+26-column 2-D array made the contact law ~35% and a per-grain pass ~50% slower; twenty
+separate 1-D arrays were slower still). Each array is reallocated, not recompiled, when
+the capacity grows. Component 0, 1, 2 of X, V, F, D are x, y and the rotation:
 
-* ``G[i, c]`` f64 per grain, columns ``C_*``; ``GI[i, c]`` i32 per grain ``J_*``;
+* ``X[i]`` position and angle (x, y, theta);
+* ``V[i]`` velocity (vx, vy, omega); CG, which has no velocities, keeps its search
+  direction (d_x, d_y, d_u = r d_theta) there;
+* ``F[i]`` force and torque (fx, fy, tau);
+* ``D[i]`` the increment since the last force evaluation (dx, dy, dtheta), which the
+  next evaluation consumes into the springs;
+* ``GC[i]`` constants (``K_*``: radius, mass, 1/m, 1/I, 1/r);
+* ``GA[i]`` bookkeeping (``A_*``: the position at the last rebuild, the floor spring);
+* ``CB[0, i]`` / ``CB[1, i]`` CG only: the line search's base point (x0, y0, theta0) and
+  the previous generalised force (F_x, F_y, tau/r);
+* ``GI[i, c]`` i32 per grain ``J_*``;
 * ``PI[b, k, c]`` i32 pair table of buffer b (two buffers, swapped at each rebuild):
   ``c = 0`` grain i, ``1`` grain j (i < j), ``2`` touching flag; ``PT[b, k]`` the
   tangential spring; ``PS[b, i]`` CSR start of grain i's pairs in buffer b;
@@ -57,15 +70,15 @@ from .types import Status
 vec2 = ti.types.vector(2, ti.f64)
 T = ti.template()
 
-# per-grain f64 columns of G
-(C_X, C_Y, C_VX, C_VY, C_FX, C_FY, C_DX, C_DY, C_RX, C_RY) = range(10)
-(C_TH, C_OM, C_TQ, C_DTH, C_RAD, C_MASS, C_TF, C_IM, C_II, C_IR) = range(10, 20)
-# CG only: base point of the line search and the previous generalised force
-(C_X0, C_Y0, C_TH0, C_GX, C_GY, C_GU) = range(20, 26)
-NG = 26
-# CG's search direction (d_x, d_y, d_u = r d_theta): CG has no velocities, so it uses
-# their columns (the layout, and so every FIRE loop, stays as it is)
-C_DIRX, C_DIRY, C_DIRU = C_VX, C_VY, C_OM
+vec3 = ti.types.vector(3, ti.f64)
+# components of the grain constants GC ...
+K_RAD, K_MASS, K_IM, K_II, K_IR = range(5)
+NK = 5
+gconst = ti.types.vector(NK, ti.f64)
+# ... and of the bookkeeping GA: position at the last rebuild, floor spring
+A_RX, A_RY, A_TF = range(3)
+# CG's two rows of CB
+CB_BASE, CB_PREV = 0, 1
 # per-grain i32 columns of GI
 J_FIXED, J_TFT, J_CELL, J_CGR = range(4)
 NGI = 4
@@ -99,7 +112,9 @@ N_OUT = 13
 
 
 @ti.func
-def floor_one(G: T, GI: T, ctl: T, i: T, commit: ti.template()) -> ti.types.vector(3, ti.i32):
+def floor_one(
+    X: T, F: T, D: T, GC: T, GA: T, GI: T, ctl: T, i: T, commit: ti.template()
+) -> ti.types.vector(3, ti.i32):
     """Gravity and the floor on grain i (free or fixed): overwrites its F and torque.
 
     Consumes (dx, dth) of a free grain into its floor spring and returns the counts
@@ -111,11 +126,11 @@ def floor_one(G: T, GI: T, ctl: T, i: T, commit: ti.template()) -> ti.types.vect
     made = 0
     broken = 0
     fx = 0.0
-    fy = -G[i, C_MASS] * ctl[P_G]
+    fy = -GC[i][K_MASS] * ctl[P_G]
     tq = 0.0
     if GI[i, J_FIXED] == 0:
-        r = G[i, C_RAD]
-        df = r - G[i, C_Y]
+        r = GC[i][K_RAD]
+        df = r - X[i][1]
         if df > 0.0:
             roll = ctl[P_ROLL]
             ktf = ctl[P_KTF]
@@ -123,7 +138,7 @@ def floor_one(G: T, GI: T, ctl: T, i: T, commit: ti.template()) -> ti.types.vect
             t = 0.0
             if GI[i, J_TFT] != 0:
                 if ctl[P_USE_TF] > 0.5:
-                    t = G[i, C_TF] + G[i, C_DX] + roll * r * G[i, C_DTH]
+                    t = GA[i][A_TF] + D[i][0] + roll * r * D[i][2]
             else:
                 made = 1
                 if ti.static(commit):
@@ -139,7 +154,7 @@ def floor_one(G: T, GI: T, ctl: T, i: T, commit: ti.template()) -> ti.types.vect
                 else:
                     ft = lim if ft > 0.0 else -lim
             if ti.static(commit):
-                G[i, C_TF] = t
+                GA[i][A_TF] = t
             fx += ft
             fy += fn
             tq += roll * r * ft
@@ -147,26 +162,24 @@ def floor_one(G: T, GI: T, ctl: T, i: T, commit: ti.template()) -> ti.types.vect
             broken = 1
             if ti.static(commit):
                 GI[i, J_TFT] = 0
-                G[i, C_TF] = 0.0
-    G[i, C_FX] = fx
-    G[i, C_FY] = fy
-    G[i, C_TQ] = tq
+                GA[i][A_TF] = 0.0
+    F[i] = vec3(fx, fy, tq)
     return ti.types.vector(3, ti.i32)(slip, made, broken)
 
 
 @ti.func
-def floor_pass(G: T, GI: T, ctl: T, ist: T, n: T):
+def floor_pass(X: T, F: T, D: T, GC: T, GA: T, GI: T, ctl: T, ist: T, n: T):
     """Start a force evaluation: gravity and the floor on every grain (see floor_one)."""
     cnt = ti.types.vector(3, ti.i32)(0, 0, 0)
     for i in range(n):
-        cnt += floor_one(G, GI, ctl, i, True)
+        cnt += floor_one(X, F, D, GC, GA, GI, ctl, i, True)
     ist[I_SLIPS] += cnt[0]
     ist[I_MADE] += cnt[1]
     ist[I_BROKEN] += cnt[2]
 
 
 @ti.func
-def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.template()):
+def pair_pass(X: T, F: T, D: T, GC: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.template()):
     """Add the grain-grain contact forces (consuming dx, dth into the springs).
 
     With ``commit`` False (a trial point of a CG line search) only forces are written:
@@ -202,23 +215,21 @@ def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.template()):
         j = PI[b, k, 1]
         if i != cur:
             if cur >= 0:
-                G[cur, C_FX] += ax
-                G[cur, C_FY] += ay
-                G[cur, C_TQ] += at
+                F[cur] += vec3(ax, ay, at)
             cur = i
             ax = 0.0
             ay = 0.0
             at = 0.0
-            xi = G[i, C_X]
-            yi = G[i, C_Y]
-            ri = G[i, C_RAD]
-            dxi = G[i, C_DX]
-            dyi = G[i, C_DY]
-            dti = G[i, C_DTH]
-        ex = G[j, C_X] - xi
-        ey = G[j, C_Y] - yi
+            xi = X[i][0]
+            yi = X[i][1]
+            ri = GC[i][K_RAD]
+            dxi = D[i][0]
+            dyi = D[i][1]
+            dti = D[i][2]
+        ex = X[j][0] - xi
+        ey = X[j][1] - yi
         d2 = ex * ex + ey * ey
-        rj = G[j, C_RAD]
+        rj = GC[j][K_RAD]
         rs = ri + rj
         if d2 < rs * rs:
             dist = ti.sqrt(d2)
@@ -229,13 +240,8 @@ def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.template()):
             t = 0.0
             if PI[b, k, 2] != 0:
                 if use_t:
-                    t = (
-                        PT[b, k]
-                        - (G[j, C_DX] - dxi) * ny
-                        + (G[j, C_DY] - dyi) * nx
-                        - ri * dti
-                        - rj * G[j, C_DTH]
-                    )
+                    dj = D[j]
+                    t = PT[b, k] - (dj[0] - dxi) * ny + (dj[1] - dyi) * nx - ri * dti - rj * dj[2]
             else:
                 made += 1
                 if ti.static(commit):
@@ -257,18 +263,15 @@ def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.template()):
             ax += fx
             ay += fy
             at += ri * ft
-            G[j, C_FX] -= fx
-            G[j, C_FY] -= fy
-            G[j, C_TQ] += rj * ft
+            # j's share: F_j - (fx, fy) and tau_j + r_j ft, each component as before
+            F[j] += vec3(-fx, -fy, rj * ft)
         elif PI[b, k, 2] != 0:
             broken += 1
             if ti.static(commit):
                 PI[b, k, 2] = 0
                 PT[b, k] = 0.0
     if cur >= 0:
-        G[cur, C_FX] += ax
-        G[cur, C_FY] += ay
-        G[cur, C_TQ] += at
+        F[cur] += vec3(ax, ay, at)
     if ti.static(commit):
         ist[I_SLIPS] += slips
         ist[I_MADE] += made
@@ -276,7 +279,7 @@ def pair_pass(G: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.template()):
 
 
 @ti.func
-def energy(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T) -> ti.f64:
+def energy(X: T, GC: T, GA: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T) -> ti.f64:
     """Springs (normal and tangential, grains and floor) plus sum m g y."""
     kn = ctl[P_KN]
     kt = ctl[P_KT]
@@ -287,19 +290,19 @@ def energy(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T) -> ti.f64:
     npair = ti.cast(ist[I_NPAIR], ti.i32)
     e = 0.0
     for i in range(n):
-        y = G[i, C_Y]
-        e += G[i, C_MASS] * g * y
-        df = G[i, C_RAD] - y
+        y = X[i][1]
+        e += GC[i][K_MASS] * g * y
+        df = GC[i][K_RAD] - y
         if df > 0.0:
             e += 0.5 * knf * df * df
             if GI[i, J_TFT] != 0:
-                e += 0.5 * ktf * G[i, C_TF] * G[i, C_TF]
+                e += 0.5 * ktf * GA[i][A_TF] * GA[i][A_TF]
     for k in range(npair):
         i = PI[b, k, 0]
         j = PI[b, k, 1]
-        ex = G[j, C_X] - G[i, C_X]
-        ey = G[j, C_Y] - G[i, C_Y]
-        delta = G[i, C_RAD] + G[j, C_RAD] - ti.sqrt(ex * ex + ey * ey)
+        ex = X[j][0] - X[i][0]
+        ey = X[j][1] - X[i][1]
+        delta = GC[i][K_RAD] + GC[j][K_RAD] - ti.sqrt(ex * ex + ey * ey)
         if delta > 0.0:
             e += 0.5 * kn * delta * delta
             if PI[b, k, 2] != 0:
@@ -308,7 +311,7 @@ def energy(G: T, GI: T, PI: T, PT: T, ctl: T, ist: T, n: T) -> ti.f64:
 
 
 @ti.func
-def rebuild(G: T, GI: T, PI: T, PT: T, PS: T, CL: T, ctl: T, ist: T, n: T) -> ti.i32:
+def rebuild(X: T, GC: T, GA: T, GI: T, PI: T, PT: T, PS: T, CL: T, ctl: T, ist: T, n: T) -> ti.i32:
     """Cell list -> Verlet pairs within r_i + r_j + skin into the spare buffer.
 
     Pairs come out sorted by (i, j); the tangential spring and touching flag of each
@@ -326,10 +329,10 @@ def rebuild(G: T, GI: T, PI: T, PT: T, PS: T, CL: T, ctl: T, ist: T, n: T) -> ti
     hix = -1e300
     hiy = -1e300
     for i in range(n):
-        lox = ti.min(lox, G[i, C_X])
-        loy = ti.min(loy, G[i, C_Y])
-        hix = ti.max(hix, G[i, C_X])
-        hiy = ti.max(hiy, G[i, C_Y])
+        lox = ti.min(lox, X[i][0])
+        loy = ti.min(loy, X[i][1])
+        hix = ti.max(hix, X[i][0])
+        hiy = ti.max(hiy, X[i][1])
     ncx = ti.cast((hix - lox) * inv, ti.i32) + 1
     ncy = ti.cast((hiy - loy) * inv, ti.i32) + 1
     ncell = ncx * ncy
@@ -342,8 +345,8 @@ def rebuild(G: T, GI: T, PI: T, PT: T, PS: T, CL: T, ctl: T, ist: T, n: T) -> ti
         for c in range(ncell + 1):
             CL[c, 0] = 0
         for i in range(n):
-            cx = ti.min(ti.cast((G[i, C_X] - lox) * inv, ti.i32), ncx - 1)
-            cy = ti.min(ti.cast((G[i, C_Y] - loy) * inv, ti.i32), ncy - 1)
+            cx = ti.min(ti.cast((X[i][0] - lox) * inv, ti.i32), ncx - 1)
+            cy = ti.min(ti.cast((X[i][1] - loy) * inv, ti.i32), ncy - 1)
             c = cy * ncx + cx
             GI[i, J_CELL] = c
             CL[c + 1, 0] += 1
@@ -366,9 +369,9 @@ def rebuild(G: T, GI: T, PI: T, PT: T, PS: T, CL: T, ctl: T, ist: T, n: T) -> ti
             c = GI[i, J_CELL]
             cx = c % ncx
             cy = c // ncx
-            xi = G[i, C_X]
-            yi = G[i, C_Y]
-            ri = G[i, C_RAD] + skin
+            xi = X[i][0]
+            yi = X[i][1]
+            ri = GC[i][K_RAD] + skin
             for oy in range(-1, 2):
                 for ox in range(-1, 2):
                     qx = cx + ox
@@ -378,9 +381,9 @@ def rebuild(G: T, GI: T, PI: T, PT: T, PS: T, CL: T, ctl: T, ist: T, n: T) -> ti
                         for q in range(CL[cc, 0], CL[cc + 1, 0]):
                             j = GI[q, J_CGR]
                             if j > i:
-                                rc = ri + G[j, C_RAD]
-                                ex = G[j, C_X] - xi
-                                ey = G[j, C_Y] - yi
+                                rc = ri + GC[j][K_RAD]
+                                ex = X[j][0] - xi
+                                ey = X[j][1] - yi
                                 if ex * ex + ey * ey < rc * rc:
                                     if cnt < pcap:
                                         PI[nb, cnt, 0] = i
@@ -430,6 +433,6 @@ def rebuild(G: T, GI: T, PI: T, PT: T, PS: T, CL: T, ctl: T, ist: T, n: T) -> ti
                 ist[I_REBUILDS] += 1
                 ist[I_PENDING] = 0
                 for i in range(n):
-                    G[i, C_RX] = G[i, C_X]
-                    G[i, C_RY] = G[i, C_Y]
+                    GA[i][A_RX] = X[i][0]
+                    GA[i][A_RY] = X[i][1]
     return status
