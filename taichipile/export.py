@@ -64,6 +64,21 @@ def grain_forces(pile: Pile) -> np.ndarray:
     return f
 
 
+SUFFIXES = {"gsd": ".gsd", "lammps": ".dump", "extxyz": ".xyz"}
+
+
+def export_paths(path: str | Path, fmt: str) -> list[Path]:
+    """The files :func:`export` writes for ``path`` in ``fmt`` (lammps: two dumps).
+
+    >>> [p.name for p in export_paths("run/pile.h5", "lammps")]
+    ['pile.dump', 'pile.contacts.dump']
+    """
+    path = Path(path)
+    if fmt == "lammps":
+        return [path.with_suffix(".dump"), path.with_suffix(".contacts.dump")]
+    return [path]
+
+
 def export(pile: Pile, path: str | Path, fmt: str) -> list[Path]:
     """Write ``pile`` in format ``fmt`` (one of FORMATS); returns the files written."""
     if fmt not in FORMATS:
@@ -124,9 +139,7 @@ def _lammps_header(step: int, what: str, count: int, hx: float, hy: float) -> li
 
 def to_lammps(pile: Pile, path: str | Path) -> list[Path]:
     """LAMMPS ``dump custom`` (snapshots) and ``dump local`` (final contacts) text files."""
-    path = Path(path)
-    atoms = path.with_suffix(".dump")
-    local = path.with_suffix(".contacts.dump")
+    atoms, local = export_paths(path, "lammps")
     hx, hy = _box(pile)
     types = _types(pile) + 1
     lines: list[str] = []

@@ -5,7 +5,8 @@ appends a line with the grains done, the iterations of the block's relaxations (
 and max), the last residual, the Coulomb slips of the block (slip events are summed over
 iterations: one contact slipping for 100 iterations counts 100), the contacts and a quick
 angle of repose from the current surface. The file is opened, appended and closed for
-each line, so a killed run keeps every line written; a resumed run appends to it.
+each line, so a killed run keeps every line written; a resumed run appends to it
+(``append=True``), a fresh one (``append=False``) starts the file anew at its first line.
 
 >>> import io
 >>> from types import SimpleNamespace as NS
@@ -69,19 +70,23 @@ def quick_tan_phi(x: np.ndarray | None, r: np.ndarray | None) -> str:
 
 class ThermoLog:
     """Growth callback writing one line every ``every`` grains to ``target`` (a path,
-    appended to, or an open text stream)."""
+    appended to, or an open text stream). With ``append=False`` a path is emptied when the
+    first line is written (a fresh run), not before: a run refused at its start leaves
+    the previous log alone."""
 
-    def __init__(self, target: str | Path | io.TextIOBase, every: int = 50):
+    def __init__(self, target: str | Path | io.TextIOBase, every: int = 50, *, append: bool = True):
         if isinstance(every, bool) or int(every) != every or every < 1:
             raise ValueError(f"every={every!r} is invalid: expected an integer >= 1")
         self.every = int(every)
         self.target = target
         self._block: list[Any] = []
         self._started = False
+        self._mode = "a" if append else "w"
 
     def _write(self, line: str) -> None:
         if isinstance(self.target, (str, Path)):
-            with open(self.target, "a", encoding="utf-8") as fh:
+            with open(self.target, self._mode, encoding="utf-8") as fh:
+                self._mode = "a"
                 fh.write(line + "\n")
         else:
             self.target.write(line + "\n")

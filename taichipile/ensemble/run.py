@@ -285,6 +285,18 @@ def _error_text(exc: BaseException, tb: Any = None) -> str:
     return text
 
 
+def local_workers(workers: int | None, scheduler: str | None, arch: str) -> int | None:
+    """How many workers a local cluster starts: ``workers`` when given; one on a GPU
+    (``arch`` other than ``"cpu"``: one GPU, one worker); else None (one per core).
+
+    >>> local_workers(None, None, "cuda"), local_workers(None, None, "cpu")
+    (1, None)
+    """
+    if workers is None and scheduler is None and arch != "cpu":
+        return 1
+    return workers
+
+
 def run_campaign(
     campaign: Campaign | None,
     out: str | Path,
@@ -302,6 +314,8 @@ def run_campaign(
     one stored in ``out``'s index.
 
     Every task whose recording is not complete is submitted; complete ones are skipped.
+    A local cluster (no ``client``, no ``scheduler``) on a GPU (``arch`` other than
+    ``"cpu"``) gets one worker unless ``workers`` says otherwise: one GPU, one worker.
     Returns when all tasks have ended (done or failed). Ctrl-C cancels the tasks,
     leaves every finished pile and checkpoint in place, saves the index and re-raises.
     """
@@ -327,7 +341,9 @@ def run_campaign(
             ended = True
             return RunResult(index, prog)
         if client is None:
-            client, own = connect(scheduler, workers, connect_timeout)
+            client, own = connect(
+                scheduler, local_workers(workers, scheduler, arch), connect_timeout
+            )
             own = (client, own)
         prog.workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
         prog.where = scheduler or ("LocalCluster" if own else str(client.scheduler.address))
