@@ -13,17 +13,12 @@ that pile, each as a serialized in-kernel loop of S iterations:
 
 import argparse
 import json
-import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+import taichi as ti
 
-import taichi as ti  # noqa: E402
-
-from taichipile.engine import laws as L  # noqa: E402
-from taichipile.engine.kernels import F1, F2, I1, I3  # noqa: E402
+from taichipile.engine import laws as L
+from taichipile.engine.kernels import F1, F2, I1, I3
 
 
 @ti.kernel

@@ -1,8 +1,8 @@
 """The base-pressure dip of campaign points three ways, from their summaries.
 
-    python apps/ensemble.py run --grid mu=1 n=2000 --seeds 24 --set snapshot_every=100 \\
+    taichipile ensemble run --grid mu=1 n=2000 --seeds 24 --set snapshot_every=100 \\
         --name dip-n2000 --out campaigns/dip2000
-    python apps/ensemble.py aggregate campaigns/dip2000
+    taichipile ensemble aggregate campaigns/dip2000
     python benchmarks/dip_study.py campaigns/laptop campaigns/dip2000 --mu 1 \\
         --out docs/dip_study
 
@@ -17,15 +17,13 @@ profiles against |x| / x_max) into ``--out``.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from taichipile.figures import extract as ex
 
-from taichipile.figures import extract as ex  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]  # the checkout (results, docs)
 
 METHODS = ("footprint", "small", "cell_sum")
 

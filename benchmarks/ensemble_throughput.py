@@ -34,11 +34,10 @@ import time
 import tracemalloc
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from taichipile import ensemble as ens
+from taichipile.ensemble.index import Index
 
-from taichipile import ensemble as ens  # noqa: E402
-from taichipile.ensemble.index import Index  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]  # the checkout (results, docs)
 
 
 def loop_child(spec: str) -> None:

@@ -20,12 +20,11 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import taichipile as tp
+from taichipile import analysis as an
+from taichipile.render import render_scene
 
-import taichipile as tp  # noqa: E402
-from taichipile import analysis as an  # noqa: E402
-from taichipile.render import render_scene  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]  # the checkout (results, docs)
 
 
 def pade(mu: float, c1: float = 2.5, phi_max_deg: float = 24.0) -> float:
@@ -34,11 +33,13 @@ def pade(mu: float, c1: float = 2.5, phi_max_deg: float = 24.0) -> float:
 
 
 def grow_one(out: Path, limit: float, **params) -> dict:
-    """Grow one pile in a subprocess (apps/grow.py) under a wall-clock limit, then measure
+    """Grow one pile in a subprocess (taichipile grow) under a wall-clock limit, then measure
     it: grains kept, convergence, footprint, angle of repose, and a picture beside it."""
     cmd = [
         sys.executable,
-        str(ROOT / "apps/grow.py"),
+        "-m",
+        "taichipile",
+        "grow",
         "--quiet",
         "--no-render",
         "--out",

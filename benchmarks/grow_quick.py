@@ -11,16 +11,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's taichipile
-
-from taichipile.growth import insertion_height  # noqa: E402
-from taichipile.params import GrainModel, Relaxation  # noqa: E402
+from taichipile.growth import insertion_height
+from taichipile.params import GrainModel, Relaxation
 
 
 def grow(n, model, relax, seed=0, threads=None, verbose=False, engine=None):

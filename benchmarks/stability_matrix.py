@@ -4,7 +4,7 @@ N grains in a subprocess under a time limit; what happened, as a markdown table.
     python benchmarks/stability_matrix.py --n 200 --out docs/stability
     python benchmarks/stability_matrix.py --only "g = 1" "g = 100"   # rerun some, keep the rest
 
-A case's own ``n`` replaces ``--n``; ``_limit`` its time limit. "refused" means apps/grow.py
+A case's own ``n`` replaces ``--n``; ``_limit`` its time limit. "refused" means taichipile grow
 exited 2 with one line (parameters or a state outside the contact law), given in the JSON.
 """
 
@@ -13,12 +13,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from floor_study import grow_one  # noqa: E402
+from floor_study import grow_one
 
 KN, KT = 0.1, 0.05
 CASES = {

@@ -151,7 +151,7 @@ class _HeldSignals:
 
     A signal only sets ``pending``; the loop acts on it at the next grain boundary, where
     the engine holds a finished grain: it checkpoints that grain, then runs the handler
-    that was installed before (SIGINT's default raises KeyboardInterrupt; apps/grow.py
+    that was installed before (SIGINT's default raises KeyboardInterrupt; taichipile grow
     turns SIGTERM into an exception). So no signal lands between the parts of a grain's
     record, and a second one (a double Ctrl-C) cannot interrupt the checkpoint's write.
     Only the main thread receives signals and may install handlers: elsewhere this

@@ -170,6 +170,29 @@ def _table(tmp: Path, silent: int, http_port: int) -> dict[str, tuple[str, list[
         "bench scaling n 0": ("bench.py", ["scaling", "--n", "0"]),
         "bench tol nan": ("bench.py", ["tolerance", "--tol", "nan"]),
         "bench solver unknown": ("bench.py", ["scaling", "--solver", "newton"]),
+        # the installed console script, one case per subcommand
+        "taichipile grow tol nan": ("taichipile", ["grow", *grow, "--tol", "nan"]),
+        "taichipile render dpi nan": (
+            "taichipile",
+            ["render", str(REC), "--scene", "pile", "--dpi", "nan"],
+        ),
+        "taichipile theory N nan": ("taichipile", ["theory", "--N", "nan"]),
+        "taichipile ensemble out read-only": (
+            "taichipile",
+            ["ensemble", *sched[:3], "--out", READ_ONLY],
+        ),
+        "taichipile figures dpi nan": ("taichipile", ["figures", "--dpi", "nan"]),
+        "taichipile bench n 0": ("taichipile", ["bench", "scaling", "--n", "0"]),
+        "taichipile export unknown format": (
+            "taichipile",
+            ["export", str(REC), "--format", "pdb", "--out", str(tmp / "e.pdb")],
+        ),
+        "taichipile export out exists": (
+            "taichipile",
+            ["export", str(REC), "--format", "extxyz", "--out", str(a_file)],
+        ),
+        "taichipile explore port 0": ("taichipile", ["explore", "--port", "0", str(REC)]),
+        "taichipile unknown subcommand": ("taichipile", ["grwo"]),
     }
 
 
@@ -221,14 +244,28 @@ EXPECT = {
     "bench scaling n 0": "--n",
     "bench tol nan": "--tol",
     "bench solver unknown": "--solver",
+    "taichipile grow tol nan": "tol=nan is out of range",
+    "taichipile render dpi nan": "--dpi",
+    "taichipile theory N nan": "--N",
+    "taichipile ensemble out read-only": "cannot write",
+    "taichipile figures dpi nan": "--dpi",
+    "taichipile bench n 0": "--n",
+    "taichipile export unknown format": "--format",
+    "taichipile export out exists": "pass --force",
+    "taichipile explore port 0": "--port 0",
+    "taichipile unknown subcommand": "unknown subcommand 'grwo'",
 }
 
 
 def _run(program: str, args: list[str], cwd: Path) -> tuple[int, str, float]:
     env = {**os.environ, "ENABLE_TAICHI_HEADER_PRINT": "0"}
     t0 = time.monotonic()
+    if program == "taichipile":  # the console script installed beside this interpreter
+        cmd = [str(Path(sys.executable).parent / "taichipile"), *args]
+    else:
+        cmd = [sys.executable, str(ROOT / "apps" / program), *args]
     p = subprocess.run(
-        [sys.executable, str(ROOT / "apps" / program), *args],
+        cmd,
         cwd=cwd,
         capture_output=True,
         text=True,
@@ -286,6 +323,7 @@ def test_nothing_was_written_where_the_output_was_refused(outcomes):
     assert (tmp / "a_file").read_text() == "x"
     assert list((tmp / "a_dir").iterdir()) == []
     assert not (tmp / "g.h5").exists() and not (tmp / "c").exists()
+    assert not (tmp / "e.pdb").exists()
 
 
 @pytest.mark.parametrize("n, text", [("1", "power model needs S_m"), ("5", "power S_m=0.4933")])

@@ -246,11 +246,9 @@ def test_unreachable_scheduler_errors_within_seconds(tmp_path):
 def test_live_view_renders():
     from rich.console import Console
 
-    spec = importlib.util.spec_from_file_location("ensemble_app", ROOT / "apps/ensemble.py")
-    app = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(app)
+    from taichipile.cli.ensemble import View
 
-    view = app.View("campaign t")
+    view = View("campaign t")
     prog = ens.Progress(total=10, done=3, workers=2, where="LocalCluster")
     prog.running["p-s1"] = {"since": time.time() - 5, "worker": "w1", "n_done": 4, "n_total": 9}
     prog.failed["p-s2"] = "RuntimeError: boom"

@@ -343,7 +343,7 @@ def test_without_bokeh_the_command_says_how_to_install_it(monkeypatch, capsys):
     with pytest.raises(SystemExit) as exit_:
         cli.main([str(REFERENCE)])
     assert exit_.value.code == 2
-    assert capsys.readouterr().err.strip() == f"explore: error: {MISSING_BOKEH}"
+    assert capsys.readouterr().err.strip() == f"taichipile explore: error: {MISSING_BOKEH}"
 
 
 def test_sigterm_stops_the_live_growth_after_a_checkpoint(tmp_path):

@@ -2,7 +2,6 @@
 stuck), unusable paths refused before any work, a failed final write keeps the pile,
 and saving never replaces a recording by mistake."""
 
-import importlib.util
 import os
 import re
 import shutil
@@ -157,10 +156,9 @@ def test_save_refuses_an_existing_recording_unless_overwrite(tmp_path):
 
 
 def grow_app():
-    spec = importlib.util.spec_from_file_location("grow_app", ROOT / "apps/grow.py")
-    app = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(app)
-    return app
+    from taichipile.cli import grow
+
+    return grow
 
 
 def test_interrupted_grow_app_says_what_its_recording_really_holds(tmp_path, monkeypatch, capsys):
@@ -176,8 +174,9 @@ def test_interrupted_grow_app_says_what_its_recording_really_holds(tmp_path, mon
     assert "nothing was written" in said and "every finished grain" not in said
     assert not (tmp_path / "a.h5").exists()
 
-    def after_seven(*args, **kwargs):
+    def after_seven(*args, callback=None, **kwargs):
         def stop(ev):
+            callback(ev)  # the program's own (the growth log)
             if ev.n_done == 7:
                 raise KeyboardInterrupt
 
@@ -187,6 +186,8 @@ def test_interrupted_grow_app_says_what_its_recording_really_holds(tmp_path, mon
     assert app.main(argv + ["--out", str(tmp_path / "b.h5")]) == 130
     said = " ".join(capsys.readouterr().err.split())
     assert "the 7 finished grains are in" in said and tp.load(tmp_path / "b.h5").n == 7
+    assert "taichipile grow --out" in said and "--resume" in said
+    assert (tmp_path / "b.h5.log").read_text().startswith("# grains")  # written beside it
 
 
 def test_grow_app_keeps_going_when_an_image_cannot_be_written(tmp_path, capsys):

@@ -1,7 +1,6 @@
 """Every scene renders a non-blank image of the requested size; the render app refuses
 bad recordings with one line and exit 2, overwriting nothing."""
 
-import importlib.util
 import struct
 import subprocess
 import sys
@@ -94,10 +93,9 @@ def test_no_module_switches_the_backend(tmp_path):
 
 @pytest.fixture(scope="module")
 def app():
-    spec = importlib.util.spec_from_file_location("render_app", ROOT / "apps" / "render.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    from taichipile.cli import render
+
+    return render
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +134,9 @@ def test_app_refuses_bad_recordings(app, recording, tmp_path, capsys):
     for bad in (tmp_path / "missing.h5", truncated, foreign, text):
         code, err = run_app(app, [recording, bad, "--scene", "pile", "--out", out], capsys)
         assert code == 2
-        assert err.count("\n") == 1 and str(bad) in err and err.startswith("render.py: error:")
+        assert (
+            err.count("\n") == 1 and str(bad) in err and err.startswith("taichipile render: error:")
+        )
     assert out.read_bytes() == b"old"
 
 

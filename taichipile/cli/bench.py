@@ -1,16 +1,23 @@
-"""Benchmarks (never timed tests): error against run time, cost against N, memory, and
-taichipile against LAMMPS GRANULAR on the same machine.
+"""``taichipile bench``: benchmarks (never timed tests): error against run time, cost
+against N, memory, and taichipile against LAMMPS GRANULAR on the same machine.
 
-    python apps/bench.py tolerance            # N=500, mu=1, seed 0: tol 1e-2..1e-7 x FIRE, CG
-    python apps/bench.py scaling              # N = 250, 500, 1000, 2000: cost per grain, exponent
-    python apps/bench.py memory --n 4000      # peak resident memory of a growth (subprocess)
-    python apps/bench.py lammps --n 200 800   # against ../shared/peers/lammps, equal residual
+    taichipile bench tolerance            # N=500, mu=1, seed 0: tol 1e-2..1e-7 x FIRE, CG
+    taichipile bench scaling              # N = 250, 500, 1000, 2000: cost per grain, exponent
+    taichipile bench memory --n 4000      # peak resident memory of a growth (subprocess)
+    taichipile bench lammps --n 200 800   # against ../shared/peers/lammps, equal residual
 
-Each writes JSON, a markdown table and a PNG under benchmarks/results/.
+The runners live here, in the package, so that the installed command finds them from any
+directory; each writes JSON and a markdown table (tolerance also a PNG) into
+``--results`` (default ``benchmarks/results`` under the current directory, the checkout's
+own when run from its root). The studies in ``benchmarks/`` (contact cost, floor study,
+...) are scripts of their own. A progress bar on stderr counts grains grown (runs, for
+memory).
 """
 
 from __future__ import annotations
 
+import argparse
+import functools
 import json
 import math
 import os
@@ -18,34 +25,50 @@ import resource
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-RESULTS = ROOT / "benchmarks" / "results"
+from .. import cli
+from .progress import counting_bar
 
-import taichipile as tp  # noqa: E402
-from taichipile import cli  # noqa: E402
+PROG = "taichipile bench"
+BENCHMARKS = ("tolerance", "scaling", "memory", "lammps")
+DEFAULT_N = {
+    "tolerance": [500],
+    "scaling": [250, 500, 1000, 2000],
+    "memory": [500, 4000, 16000],
+    "lammps": [200, 800],
+}
+DEFAULT_RESULTS = Path("benchmarks") / "results"
 
 
-def _save(name: str, rows: list[dict], table: list[str]) -> None:
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{name}.json").write_text(json.dumps(rows, indent=1))
-    (RESULTS / f"{name}.md").write_text("\n".join(table) + "\n")
+def _save(results: Path, name: str, rows: list[dict], table: list[str]) -> None:
+    results.mkdir(parents=True, exist_ok=True)
+    (results / f"{name}.json").write_text(json.dumps(rows, indent=1))
+    (results / f"{name}.md").write_text("\n".join(table) + "\n")
     print("\n".join(table))
 
 
-def _grow_measured(**kw) -> tuple[tp.Pile, float, np.ndarray]:
-    """Grow, returning the pile, wall seconds and the contact count after each grain."""
+def _grow_measured(advance: Callable[..., None], **kw) -> tuple[Any, float, np.ndarray]:
+    """Grow, returning the pile, wall seconds and the contact count after each grain;
+    ``advance`` is called after each grain (the progress bar)."""
+    import taichipile as tp
+
     contacts: list[int] = []
+
+    def each(ev) -> None:
+        contacts.append(ev.contacts)
+        advance()
+
     t0 = time.perf_counter()
-    pile = tp.grow(callback=lambda ev: contacts.append(ev.contacts), **kw)
+    pile = tp.grow(callback=each, **kw)
     return pile, time.perf_counter() - t0, np.asarray(contacts)
 
 
-def residuals(pile: tp.Pile) -> tuple[float, float]:
+def residuals(pile) -> tuple[float, float]:
     """Largest |F|/(m g) over free grains, from the stored forces; global balance error."""
     g = pile.params.model.g
     f = pile.net_forces()
@@ -55,13 +78,15 @@ def residuals(pile: tp.Pile) -> tuple[float, float]:
     return fmax, abs(float(pile.floor.force[:, 1].sum()) - mg) / mg
 
 
-def tolerance(args) -> None:
+def tolerance(args, advance: Callable[..., None]) -> None:
     from taichipile import analysis as an
 
     rows = []
     for solver in args.solver:
         for tol in args.tol if solver == "fire" else args.cg_tol:
-            pile, wall, contacts = _grow_measured(n=args.n, mu=1.0, seed=0, tol=tol, solver=solver)
+            pile, wall, contacts = _grow_measured(
+                advance, n=args.n[0], mu=1.0, seed=0, tol=tol, solver=solver
+            )
             fmax, balance = residuals(pile)
             bp = an.base_pressure(pile)
             rows.append(
@@ -99,8 +124,8 @@ def tolerance(args) -> None:
                 f"{r['tan_phi']:.4f} | {abs(r['tan_phi'] - ref['tan_phi']):.4f} | "
                 f"{shift:.3f} |"
             )
-    _save("tolerance", rows, table)
-    _plot_tolerance(rows)
+    _save(args.results, "tolerance", rows, table)
+    _plot_tolerance(rows, args.results)
 
 
 def _profile_shift(r: dict, ref: dict) -> float:
@@ -110,13 +135,11 @@ def _profile_shift(r: dict, ref: dict) -> float:
     return max((abs(a[x] - b[x]) for x in common), default=float("nan"))
 
 
-def _plot_tolerance(rows: list[dict]) -> None:
-    import matplotlib
+def _plot_tolerance(rows: list[dict], results: Path) -> None:
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    fig = Figure(figsize=(10, 4))
+    ax = fig.subplots(1, 2)
     for solver in sorted({r["solver"] for r in rows}):
         mine = [r for r in rows if r["solver"] == solver]
         ax[0].loglog([r["tol"] for r in mine], [r["wall_s"] for r in mine], "o-", label=solver)
@@ -136,13 +159,13 @@ def _plot_tolerance(rows: list[dict]) -> None:
         a.legend()
         a.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(RESULTS / "tolerance.png", dpi=90)
+    fig.savefig(results / "tolerance.png", dpi=90)
 
 
-def scaling(args) -> None:
+def scaling(args, advance: Callable[..., None]) -> None:
     rows = []
     for n in args.n:
-        pile, wall, contacts = _grow_measured(n=n, mu=1.0, seed=0, solver=args.solver[0])
+        pile, wall, contacts = _grow_measured(advance, n=n, mu=1.0, seed=0, solver=args.solver[0])
         it = pile.log["iterations"].astype(float)
         relax_s = pile.log["seconds"]
         contact_iters = float(np.sum(it * np.maximum(contacts, 1)))
@@ -175,10 +198,10 @@ def scaling(args) -> None:
             f"{r['ns_per_contact_iter']:.1f} | {r['unconverged']} |"
         )
     table.append(f"\nfitted exponent: wall time ~ N^{slope:.2f}")
-    _save("scaling", rows + [{"exponent": slope}], table)
+    _save(args.results, "scaling", rows + [{"exponent": slope}], table)
 
 
-def memory(args) -> None:
+def memory(args, advance: Callable[..., None]) -> None:
     """Peak resident memory at N grains, in a child process (ru_maxrss of the children).
 
     A full growth to N = 4000 takes about 20 minutes here, while the memory of a pile
@@ -189,7 +212,7 @@ def memory(args) -> None:
     rows = []
     for n in args.n:
         code = (
-            f"import sys, time, tempfile; sys.path.insert(0, {str(ROOT)!r})\n"
+            "import time, tempfile\n"
             "import numpy as np, taichipile as tp\n"
             "from taichipile.engine import Engine\n"
             "from taichipile.growth import pile_from_state\n"
@@ -232,24 +255,28 @@ def memory(args) -> None:
             }
         )
         print(json.dumps(rows[-1]), flush=True)
+        advance()
     table = ["| N | contacts | peak RSS MB |", "|---|---|---|"]
     table += [f"| {r['n']} | {r['contacts']} | {r['peak_rss_mb']:.0f} |" for r in rows]
-    _save("memory", rows, table)
+    _save(args.results, "memory", rows, table)
 
 
-def lammps(args) -> None:
+def lammps(args, advance: Callable[..., None]) -> None:
     """Both codes one after the other on this machine, at equal residual, each growing one
     pile to max(n) and reporting the cumulative wall time at every n. LAMMPS stops at
     |F| < 1e-7 absolute (= 1e-4 m_small g) and |T|/r < 1e-7; taichipile at tol = 1e-4 / 1.96
     per m_i g (and m_i g r_i), so its absolute bound is below LAMMPS' for every grain. Both
     use the LAMMPS model's floor (contact-point slip, 'rolling') and Coulomb cap."""
+    import taichipile as tp
+
     venv = Path(args.lammps_venv)
-    peer = ROOT.parent / "shared" / "peers" / "lammps" / "sandpile_lammps.py"
+    peer = Path(args.lammps_peer)
     marks = sorted(args.n)
     ours: dict[int, float] = {}
     t0 = time.perf_counter()
 
     def mark(ev) -> None:
+        advance()
         if ev.n_done in marks:
             ours[ev.n_done] = time.perf_counter() - t0
 
@@ -263,7 +290,7 @@ def lammps(args) -> None:
         callback=mark,
     )
     fmax = float(np.max(np.hypot(*pile.net_forces()[~pile.fixed].T)))  # absolute
-    outdir = RESULTS / "lammps_runs"
+    outdir = args.results / "lammps_runs"
     outdir.mkdir(parents=True, exist_ok=True)
     cmd = [
         str(venv / "bin" / "python"),
@@ -289,6 +316,7 @@ def lammps(args) -> None:
     ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=args.limit)
+    advance()
     theirs = {}
     for line in proc.stdout.splitlines():
         if line.startswith("{"):
@@ -324,10 +352,10 @@ def lammps(args) -> None:
         f"\ntaichipile final max |F| (absolute) at N={marks[-1]}: {fmax:.1e}; "
         f"tan(phi) {_tan_phi(pile):.3f}"
     )
-    _save("lammps", rows, table)
+    _save(args.results, "lammps", rows, table)
 
 
-def _tan_phi(pile: tp.Pile) -> float:
+def _tan_phi(pile) -> float:
     from taichipile import analysis as an
 
     try:
@@ -336,59 +364,145 @@ def _tan_phi(pile: tp.Pile) -> float:
         return float("nan")
 
 
-def build_parser() -> cli.Parser:
-    ap = cli.Parser(prog="bench.py", description=__doc__.split("\n")[0])
-    ap.add_argument("what", choices=("tolerance", "scaling", "memory", "lammps"))
-    ap.add_argument(
+RUNNERS: dict[str, Callable[[argparse.Namespace, Callable[..., None]], None]] = {
+    "tolerance": tolerance,
+    "scaling": scaling,
+    "memory": memory,
+    "lammps": lammps,
+}
+SUMMARIES = {
+    "tolerance": "N grains (the first --n), mu = 1, seed 0, at each tolerance and solver: "
+    "wall time, iterations, residuals, tan(phi) and base pressure against the tightest",
+    "scaling": "N = --n (default 250 500 1000 2000), mu = 1, seed 0: wall time, iterations "
+    "per grain, ns per contact-iteration, fitted exponent of wall time against N",
+    "memory": "peak resident memory of an N-grain heap relaxed and written, in a child "
+    "process per N (default 500 4000 16000)",
+    "lammps": "one pile to max(--n) by each code, LAMMPS through --lammps-venv, at equal "
+    "residual: cumulative wall time at every --n (default 200 800)",
+}
+
+
+def _add_common(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument(
         "--n",
         type=cli.number(1, 10_000_000, integer=True),
         nargs="+",
-        help="grain counts (tolerance: the first only)",
+        default=DEFAULT_N[what],
+        metavar="N",
+        help=f"grain counts, [1, 1e7] (default {' '.join(map(str, DEFAULT_N[what]))})",
     )
+    p.add_argument(
+        "--results",
+        type=Path,
+        default=DEFAULT_RESULTS,
+        metavar="DIR",
+        help=f"where the JSON, markdown and PNG go (default {DEFAULT_RESULTS})",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar (results still printed)")
+
+
+def _add_solver(p: argparse.ArgumentParser, default: list[str]) -> None:
+    p.add_argument(
+        "--solver",
+        nargs="+",
+        choices=("fire", "cg"),
+        default=default,
+        help=f"relaxation solvers (default {' '.join(default)})",
+    )
+
+
+def build_parser(prog: str = PROG) -> cli.Parser:
+    ap = cli.Parser(
+        prog=prog,
+        description="Benchmarks (never timed tests): error against run time, cost against "
+        "N, memory, and taichipile against LAMMPS GRANULAR on the same machine. "
+        "'%(prog)s BENCHMARK --help' lists a benchmark's options.",
+    )
+    sub = ap.add_subparsers(
+        dest="what", required=True, metavar="BENCHMARK", parser_class=cli.Parser
+    )
+    parsers = {
+        w: sub.add_parser(w, help=SUMMARIES[w], description=SUMMARIES[w]) for w in BENCHMARKS
+    }
+    for what, p in parsers.items():
+        _add_common(p, what)
     tol = cli.number(0, 1, lo_open=True, hi_open=True)
-    ap.add_argument("--tol", type=tol, nargs="+", default=[1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7])
-    ap.add_argument(
+    t = parsers["tolerance"]
+    t.add_argument(
+        "--tol",
+        type=tol,
+        nargs="+",
+        default=[1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7],
+        help="FIRE tolerances, each in (0, 1) (default 1e-2 ... 1e-7)",
+    )
+    t.add_argument(
         "--cg-tol",
         type=tol,
         nargs="+",
         default=[1e-2, 1e-3, 1e-4, 1e-5],
-        help="tolerances for CG (slower: the tightest are left to --cg-tol)",
+        help="CG tolerances, each in (0, 1) (default 1e-2 ... 1e-5: CG is slower at the tightest)",
     )
-    ap.add_argument("--solver", nargs="+", choices=("fire", "cg"), default=["fire", "cg"])
-    ap.add_argument("--floor", choices=("rolling", "gripping", "fixed"), default=None)
-    ap.add_argument(
-        "--limit", type=cli.number(0, 86400, lo_open=True), default=3600, help="seconds per run"
-    )
-    ap.add_argument(
+    _add_solver(t, ["fire", "cg"])
+    _add_solver(parsers["scaling"], ["fire"])
+    m = parsers["memory"]
+    m.add_argument(
         "--iters",
         type=cli.number(1, 10**9, integer=True),
         default=20000,
-        help="memory: relaxation iterations",
+        help="relaxation iterations of the heap, [1, 1e9] (default 20000)",
     )
-    ap.add_argument("--lammps-venv", default=str(ROOT.parent / "lammps-venv"))
+    for what in ("memory", "lammps"):
+        parsers[what].add_argument(
+            "--limit",
+            type=cli.number(0, 86400, lo_open=True),
+            default=3600,
+            help="seconds per child run, (0, 86400] (default 3600)",
+        )
+    lam = parsers["lammps"]
+    lam.add_argument(
+        "--floor",
+        choices=("rolling", "gripping", "fixed"),
+        default="rolling",
+        help="floor reading of both codes (default rolling, the LAMMPS model's)",
+    )
+    lam.add_argument(
+        "--lammps-venv",
+        default=str(Path("..") / "lammps-venv"),
+        help="virtual environment with the LAMMPS Python module (default ../lammps-venv)",
+    )
+    lam.add_argument(
+        "--lammps-peer",
+        default=str(Path("..") / "shared" / "peers" / "lammps" / "sandpile_lammps.py"),
+        help="the LAMMPS peer's script (default ../shared/peers/lammps/sandpile_lammps.py)",
+    )
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    defaults = {
-        "tolerance": [500],
-        "scaling": [250, 500, 1000, 2000],
-        "memory": [500, 4000, 16000],
-        "lammps": [200, 800],
-    }
-    args.n = args.n or defaults[args.what]
+def _total_steps(args: argparse.Namespace) -> int:
+    """What the progress bar counts: grains grown (runs, for memory)."""
     if args.what == "tolerance":
-        args.n = args.n[0]
+        return args.n[0] * (
+            len(args.tol) * ("fire" in args.solver) + len(args.cg_tol) * ("cg" in args.solver)
+        )
+    if args.what == "scaling":
+        return sum(args.n)
+    if args.what == "memory":
+        return len(args.n)
+    return max(args.n) + 1  # our growth, then the LAMMPS run
+
+
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """``taichipile bench``: exit 0 done, 2 bad input, 130 interrupted."""
+    return cli.run(prog, functools.partial(_main, prog=prog), argv)
+
+
+def _main(argv: Sequence[str] | None, prog: str) -> int:
+    parser = build_parser(prog)
+    args = parser.parse_args(argv)
     try:
-        cli.output_dir(RESULTS, "results")  # before any growth
+        cli.output_dir(args.results, "--results")  # before any growth
     except cli.UserError as e:
-        build_parser().error(str(e))
-    {"tolerance": tolerance, "scaling": scaling, "memory": memory, "lammps": lammps}[args.what](
-        args
-    )
+        parser.error(str(e))
+    with counting_bar(f"bench {args.what}", _total_steps(args), args.quiet) as advance:
+        RUNNERS[args.what](args, advance)
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(cli.run("bench.py", main))

@@ -12,6 +12,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from ..extras import MissingExtra
+
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
@@ -129,11 +131,12 @@ def on_sigterm_raise() -> None:
 
 
 def run(prog: str, main: Callable[[Sequence[str] | None], int], argv=None) -> int:
-    """``main(argv)`` with user errors as one line and exit 2, and Ctrl-C / SIGTERM that
-    reach here as one line and exit 130 (programs that checkpoint say more first)."""
+    """``main(argv)`` with user errors and missing optional dependencies as one line and
+    exit 2, and Ctrl-C / SIGTERM that reach here as one line and exit 130 (programs that
+    checkpoint say more first)."""
     try:
         return main(argv)
-    except UserError as e:
+    except (UserError, MissingExtra) as e:
         sys.stderr.write(f"{prog}: error: {one_line(e)}\n")
         return EXIT_USAGE
     except (KeyboardInterrupt, Terminated):

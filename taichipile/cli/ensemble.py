@@ -1,11 +1,12 @@
-"""Campaigns of piles on dask.distributed: run (or resume), status, aggregate.
+"""``taichipile ensemble``: campaigns of piles on dask.distributed: run (or resume),
+status, aggregate.
 
-    python apps/ensemble.py run campaign.toml --out campaigns/mu          # LocalCluster
-    python apps/ensemble.py run --grid mu=0.1,1 n=100,200 --seeds 8 --out campaigns/demo
-    python apps/ensemble.py run --out campaigns/demo                      # resume it
-    python apps/ensemble.py run campaign.toml --out /shared/c --scheduler tcp://HOST:8786
-    python apps/ensemble.py status campaigns/demo
-    python apps/ensemble.py aggregate campaigns/demo                      # -> summary.h5
+    taichipile ensemble run campaign.toml --out campaigns/mu          # LocalCluster
+    taichipile ensemble run --grid mu=0.1,1 n=100,200 --seeds 8 --out campaigns/demo
+    taichipile ensemble run --out campaigns/demo                      # resume it
+    taichipile ensemble run campaign.toml --out /shared/c --scheduler tcp://HOST:8786
+    taichipile ensemble status campaigns/demo
+    taichipile ensemble aggregate campaigns/demo                      # -> summary.h5
 
 Rerunning ``run`` on the same directory skips finished piles and resumes interrupted
 ones from their checkpoints. Exit status: 0 all done, 1 some piles failed (listed with
@@ -16,24 +17,27 @@ their errors) or some recordings were unreadable in ``aggregate``, 2 bad argumen
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from .. import cli
+from ..ensemble.address import SchedulerAddressError, probe
+from ..ensemble.aggregate import SummaryError
+from ..ensemble.campaign import Campaign, CampaignError
+from ..ensemble.index import CampaignDirError, CampaignLock, Index
+from ..extras import require
+from .progress import counting_bar
 
-from taichipile import cli  # noqa: E402
-from taichipile.ensemble.address import SchedulerAddressError, probe  # noqa: E402
-from taichipile.ensemble.aggregate import SummaryError  # noqa: E402
-from taichipile.ensemble.campaign import Campaign, CampaignError  # noqa: E402
-from taichipile.ensemble.index import CampaignDirError, CampaignLock, Index  # noqa: E402
-
+PROG = "taichipile ensemble"
 STATUSES_SHOWN = ("done", "running", "pending", "failed")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = cli.Parser(prog="ensemble.py", description=__doc__.split("\n")[0])
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    p = cli.Parser(prog=prog, description="Campaigns of piles on dask.distributed.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=cli.Parser)
     r = sub.add_parser("run", help="run or resume a campaign")
     r.add_argument("campaign", nargs="?", type=Path, help="campaign TOML file")
@@ -138,12 +142,10 @@ class View:
 
 
 def cmd_run(args, parser) -> int:
-    from taichipile.ensemble.run import SchedulerUnreachable, run_campaign
+    from ..ensemble.run import SchedulerUnreachable, run_campaign
 
     if args.campaign is not None and args.grid:
         parser.error("give a campaign file or --grid, not both")
-    if args.workers is not None and args.workers < 1:
-        parser.error(f"--workers={args.workers}: expected an integer >= 1")
     if args.scheduler is not None and args.workers is not None:
         parser.error("--workers applies to the local cluster only, not with --scheduler")
     try:
@@ -171,9 +173,7 @@ def cmd_run(args, parser) -> int:
             Index.load(out).stored_campaign()  # readable before anything starts
     except (CampaignError, CampaignDirError, cli.UserError) as e:
         parser.error(str(e))
-    workers = args.workers
-    if workers is None and args.scheduler is None and args.arch != "cpu":
-        workers = 1  # one GPU: one worker
+    require("distributed", "ensemble")  # one line before the live view, not inside it
     from rich.console import Console
 
     console = Console(stderr=True)
@@ -184,7 +184,7 @@ def cmd_run(args, parser) -> int:
     try:
         kw = dict(
             scheduler=args.scheduler,
-            workers=workers,
+            workers=args.workers,
             arch=args.arch,
             connect_timeout=args.connect_timeout,
         )
@@ -200,7 +200,7 @@ def cmd_run(args, parser) -> int:
     except (KeyboardInterrupt, cli.Terminated):
         console.print(
             f"interrupted: finished piles and checkpoints are kept in {out}; "
-            f"resume with: python apps/ensemble.py run --out {out}"
+            f"resume with: taichipile ensemble run --out {out}"
         )
         return 130
     idx, prog = res.index, res.progress
@@ -217,7 +217,7 @@ def cmd_run(args, parser) -> int:
     for name, err in sorted(res.failed.items()):
         print(f"FAILED {name}: {err}", file=sys.stderr)
     if c["failed"]:
-        print(f"rerun to retry: python apps/ensemble.py run --out {out}", file=sys.stderr)
+        print(f"rerun to retry: taichipile ensemble run --out {out}", file=sys.stderr)
     return 0 if not c["failed"] and not c["pending"] else 1
 
 
@@ -273,7 +273,7 @@ def cmd_aggregate(args, parser) -> int:
 
 
 def _aggregate(args, parser) -> int:
-    from taichipile.ensemble.aggregate import Summary, aggregate
+    from ..ensemble.aggregate import Summary, aggregate
 
     try:
         Index.load(args.dir)
@@ -286,28 +286,15 @@ def _aggregate(args, parser) -> int:
     fn = _load_measures(args.measures, parser) if args.measures else None
     mid = args.measures if args.measures else None
     n_total = len(Index.load(args.dir).tasks)
-    from rich.console import Console
-
-    console = Console(stderr=True)
-    if args.quiet:
+    with counting_bar("aggregating", n_total, args.quiet) as advance:
         rep = aggregate(
-            args.dir, summary=args.summary, measures=fn, measures_id=mid, rebuild=args.rebuild
+            args.dir,
+            summary=args.summary,
+            measures=fn,
+            measures_id=mid,
+            rebuild=args.rebuild,
+            on_pile=advance,
         )
-    else:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-        with Progress(
-            TextColumn("aggregating"), BarColumn(), MofNCompleteColumn(), console=console
-        ) as bar:
-            task = bar.add_task("agg", total=n_total)
-            rep = aggregate(
-                args.dir,
-                summary=args.summary,
-                measures=fn,
-                measures_id=mid,
-                rebuild=args.rebuild,
-                on_pile=lambda name, outcome: bar.advance(task),
-            )
     print(
         f"{rep.summary}: {len(rep.added)} piles added, {rep.already} already in, "
         f"{len(rep.pending)} not finished, {len(rep.skipped)} skipped"
@@ -316,6 +303,7 @@ def _aggregate(args, parser) -> int:
     for name, why in sorted(rep.skipped.items()):
         print(f"SKIPPED {name}: {why}", file=sys.stderr)
     if not args.quiet and rep.summary.exists():
+        from rich.console import Console
         from rich.table import Table
 
         s = Summary(rep.summary)
@@ -331,13 +319,14 @@ def _aggregate(args, parser) -> int:
     return 1 if rep.skipped else 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """``taichipile ensemble``: exit 0 all done, 1 some failed, 2 bad input, 130 interrupted."""
+    return cli.run(prog, functools.partial(_main, prog=prog), argv)
+
+
+def _main(argv: Sequence[str] | None, prog: str) -> int:
+    parser = build_parser(prog)
     args = parser.parse_args(argv)
     return {"run": cmd_run, "status": cmd_status, "aggregate": cmd_aggregate}[args.command](
         args, parser
     )
-
-
-if __name__ == "__main__":
-    sys.exit(cli.run("ensemble.py", main))

@@ -1,10 +1,11 @@
-"""The paper's figures and a report against its numbers, from a campaign at one scale.
+"""``taichipile figures``: the paper's figures and a report against its numbers, from a
+campaign at one scale.
 
-    python apps/figures.py --scale quick                     # grow, aggregate, draw (minutes)
-    python apps/figures.py --scale laptop                    # about 1-2 hours on 2 cores
-    python apps/figures.py --scale paper --scheduler tcp://HOST:8786 --campaign /shared/c
-    python apps/figures.py --scale laptop --no-grow          # draw from what has finished
-    python apps/figures.py --scale quick --show-campaign     # print the campaign (TOML)
+    taichipile figures --scale quick                     # grow, aggregate, draw (minutes)
+    taichipile figures --scale laptop                    # about 1-2 hours on 2 cores
+    taichipile figures --scale paper --scheduler tcp://HOST:8786 --campaign /shared/c
+    taichipile figures --scale laptop --no-grow          # draw from what has finished
+    taichipile figures --scale quick --show-campaign     # print the campaign (TOML)
 
 Grows the scale's campaign with taichipile.ensemble into ``--campaign`` (default
 campaigns/<scale>; rerunning resumes it), aggregates it into DIR/summary.h5, then writes
@@ -17,22 +18,28 @@ were skipped, or some figure could not be drawn (each says why, in the report to
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from .. import cli
+from ..ensemble.address import SchedulerAddressError, probe
+from ..ensemble.campaign import CampaignError
+from ..ensemble.index import CampaignDirError, Index
+from ..extras import require
+from ..figures import scales
+from .progress import counting_bar
 
-from taichipile import cli  # noqa: E402
-from taichipile.ensemble.address import SchedulerAddressError, probe  # noqa: E402
-from taichipile.ensemble.campaign import CampaignError  # noqa: E402
-from taichipile.ensemble.index import CampaignDirError, Index  # noqa: E402
-from taichipile.figures import scales  # noqa: E402
+PROG = "taichipile figures"
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = cli.Parser(prog="figures.py", description=__doc__.split("\n")[0])
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    p = cli.Parser(
+        prog=prog, description="The paper's figures and a report, from a campaign at one scale."
+    )
     p.add_argument("--scale", choices=scales.scale_names(), default="quick")
     p.add_argument("--campaign", type=Path, help="campaign directory (default campaigns/<scale>)")
     p.add_argument("--out", type=Path, help="figures and report (default docs/figures/<scale>)")
@@ -55,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=110.0,
         help="PNG resolution, (0, 1200] (default 110)",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--show-campaign", action="store_true", help="print the campaign and exit")
     return p
 
@@ -103,11 +110,15 @@ def _progress_printer(quiet: bool):
     return bar, update
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """``taichipile figures``: exit 0 all drawn, 1 something failed, 2 bad input, 130
+    interrupted."""
+    return cli.run(prog, functools.partial(_main, prog=prog), argv)
+
+
+def _main(argv: Sequence[str] | None, prog: str) -> int:
+    parser = build_parser(prog)
     args = parser.parse_args(argv)
-    if args.workers is not None and args.workers < 1:
-        parser.error(f"--workers={args.workers}: expected an integer >= 1")
     if args.scheduler is not None and args.workers is not None:
         parser.error("--workers applies to the local cluster only, not with --scheduler")
     if args.show_campaign:
@@ -130,14 +141,16 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(e))
 
     from taichipile import figures as tf
-    from taichipile.ensemble import aggregate
+
+    from ..ensemble import aggregate
 
     cli.on_sigterm_raise()
     timings: dict[str, float] = {}
     status = 0
     if not args.no_grow:
-        from taichipile.ensemble.run import SchedulerUnreachable
+        from ..ensemble.run import SchedulerUnreachable
 
+        require("distributed", "ensemble")  # one line before the progress bar
         bar, update = _progress_printer(args.quiet)
         t0 = time.perf_counter()
         try:
@@ -179,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
         if res.failed:
             status = 1
     t0 = time.perf_counter()
-    rep = aggregate(root)
+    with counting_bar("aggregating", len(Index.load(root).tasks), args.quiet) as advance:
+        rep = aggregate(root, on_pile=advance)
     timings["aggregate"] = time.perf_counter() - t0
     print(
         f"{rep.summary}: {len(rep.added)} piles added, {rep.already} already in, "
@@ -191,12 +205,17 @@ def main(argv: list[str] | None = None) -> int:
     if rep.skipped:
         status = 1
     if not rep.summary.exists():
-        print(f"figures.py: no finished pile in {root}: nothing to draw", file=sys.stderr)
+        print(f"{prog}: no finished pile in {root}: nothing to draw", file=sys.stderr)
         return 1
+    from taichipile.figures.plots import FIGURE_NAMES
+
     try:
-        res = tf.make_figures(root, out, scale=args.scale, dpi=args.dpi, timings=timings)
+        with counting_bar("drawing", len(FIGURE_NAMES), args.quiet) as advance:
+            res = tf.make_figures(
+                root, out, scale=args.scale, dpi=args.dpi, timings=timings, on_figure=advance
+            )
     except (tf.Unavailable, FileNotFoundError) as e:
-        print(f"figures.py: {e}", file=sys.stderr)
+        print(f"{prog}: {e}", file=sys.stderr)
         return 1
     print(
         f"{out}: {sum(v == 'ok' for v in res.figures.values())}/{len(res.figures)} figures, "
@@ -207,7 +226,3 @@ def main(argv: list[str] | None = None) -> int:
     if res.failed:
         status = 1
     return status
-
-
-if __name__ == "__main__":
-    sys.exit(cli.run("figures.py", main))

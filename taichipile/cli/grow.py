@@ -1,39 +1,56 @@
-"""Grow one pile with a live terminal view, write its recording, render its images.
+"""``taichipile grow``: grow one pile with a live terminal view, write its recording and
+its growth log, render its images.
 
-    python apps/grow.py                       # the default pile (about a minute here)
-    python apps/grow.py --n 2000 --mu 0.1 --floor fixed --out recordings/big.h5
-    python apps/grow.py --out recordings/big.h5 --resume    # continue after Ctrl-C / a kill
+    taichipile grow                           # the default pile (about a minute here)
+    taichipile grow --n 2000 --mu 0.1 --floor fixed --out recordings/big.h5
+    taichipile grow --out recordings/big.h5 --resume    # continue after Ctrl-C / a kill
 
 Every model, growth and relaxation parameter is an option (``--help`` lists them).
+Beside the recording goes ``<recording>.log``, a plain text table with one line every
+``--log-every`` grains (:mod:`taichipile.thermo`); a resumed run appends to it.
 Ctrl-C (or SIGTERM) checkpoints the last finished grain and exits with status 130.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import signal
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from .. import cli
+from ..params import Params, describe
 
-from taichipile import cli  # noqa: E402
-from taichipile.params import Params, describe  # noqa: E402
-
+PROG = "taichipile grow"
 DEFAULT_N = 1000
+DEFAULT_LOG_EVERY = 50
 SCENES = ("pile", "chains", "psi")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = cli.Parser(prog="grow.py", description=__doc__.split("\n")[0])
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    p = cli.Parser(
+        prog=prog,
+        description="Grow one pile with a live terminal view, write its recording "
+        "and growth log, render its images.",
+    )
     p.add_argument("--out", type=Path, help="recording path (default recordings/<name>.h5)")
     p.add_argument("--resume", action="store_true", help="continue the run stored in --out")
     p.add_argument("--quiet", action="store_true", help="no live view; one line at the end")
     p.add_argument("--no-render", action="store_true", help="do not render images")
     p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
+    p.add_argument(
+        "--log-every",
+        type=cli.number(1, 10**9, integer=True),
+        default=DEFAULT_LOG_EVERY,
+        metavar="K",
+        help=f"one line of <recording>.log every K grains, [1, 1e9] (default {DEFAULT_LOG_EVERY})",
+    )
     for _group, name, default, doc in describe():
         flag = "--" + name.replace("_", "-")
         if name == "n":
@@ -125,7 +142,8 @@ class LiveView:
         state = "converged" if rep.converged else f"NOT converged ({rep.stop_reason})"
         self.info.plain = (
             f"last relaxation: {rep.iterations} iterations, |F|/mg {rep.max_force:.1e}, "
-            f"|τ|/mgr {rep.max_torque:.1e}, {rep.slips} slips, {state}\n"
+            f"|τ|/mgr {rep.max_torque:.1e}, {rep.slips} slips (summed over iterations), "
+            f"{state}\n"
             f"contacts {ev.contacts}   angle of repose {self.repose}   "
             f"relaxations not converged so far: {self.unconverged}"
         )
@@ -151,6 +169,22 @@ def render_images(recording: Path, console) -> list[Path]:
     return out
 
 
+def log_path(recording: Path) -> Path:
+    """The growth log beside ``recording``: ``<recording>.log``."""
+    return recording.with_name(recording.name + ".log")
+
+
+def chain(*callbacks: Callable[[Any], None] | None) -> Callable[[Any], None]:
+    """One growth callback calling each of ``callbacks`` (None ones left out) in turn."""
+    given = [c for c in callbacks if c is not None]
+
+    def call(event: Any) -> None:
+        for c in given:
+            c(event)
+
+    return call
+
+
 def interrupted_text(out: Path) -> str:
     """What an interrupted run left, as read back from the recording (only what is true)."""
     from taichipile.recording import RecordingError, recording_progress
@@ -163,12 +197,17 @@ def interrupted_text(out: Path) -> str:
         return f"interrupted before the first grain was kept: nothing was written ({out})"
     return (
         f"interrupted: the {progress[1]} finished grains are in {out}; "
-        f"continue with: python apps/grow.py --out {out} --resume"
+        f"continue with: taichipile grow --out {out} --resume"
     )
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """``taichipile grow``: exit 0 grown, 1 the engine stopped, 2 bad input, 130 interrupted."""
+    return cli.run(prog, functools.partial(_main, prog=prog), argv)
+
+
+def _main(argv: Sequence[str] | None, prog: str) -> int:
+    parser = build_parser(prog)
     args = parser.parse_args(argv)
     import taichipile as tp
     from taichipile.outputs import OutputPathError, check_recording
@@ -183,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(e))
     from rich.console import Console
 
+    from taichipile.thermo import ThermoLog
     from taichipile.validity import check_memory
 
     console = Console(stderr=True)
@@ -190,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     try:  # before anything slow: can the recording be written, is no run on it, and
         # does the machine have the memory?
         cli.output_file(out)
+        cli.output_file(log_path(out), "--out's log")
         check_recording(out, label=f"--out {out}")
         check_memory(params.growth.n)
     except (cli.UserError, OutputPathError, ValueError) as e:
@@ -204,15 +245,15 @@ def main(argv: list[str] | None = None) -> int:
     except BackendError as e:
         parser.error(str(e))
     view = None if args.quiet else LiveView(params, console)
+    thermo = ThermoLog(log_path(out), every=args.log_every, append=args.resume)
+    grow = functools.partial(tp.grow, params, recording=out, resume=args.resume, arch=args.arch)
     t0 = time.perf_counter()
     try:
         if view is None:
-            pile = tp.grow(params, recording=out, resume=args.resume, arch=args.arch)
+            pile = grow(callback=thermo)
         else:
             with view:
-                pile = tp.grow(
-                    params, recording=out, resume=args.resume, arch=args.arch, callback=view
-                )
+                pile = grow(callback=chain(thermo, view))
     except (KeyboardInterrupt, cli.Terminated):
         # the checkpoint is on disk; a repeated Ctrl-C must not cut the message short
         signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -225,24 +266,21 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"{e} (the grains before it are in {out})" if out.exists() else str(e))
     except EngineError as e:
         print(
-            f"grow.py: the engine stopped: {cli.one_line(e)}; grains before it: {out}",
+            f"{prog}: the engine stopped: {cli.one_line(e)}; grains before it: {out}",
             file=sys.stderr,
         )
         return 1
     seconds = time.perf_counter() - t0
     bad = int((~pile.log["converged"]).sum())
     print(
-        f"grew {pile.n} grains in {seconds:.1f} s; {bad} relaxations not converged; recording {out}"
+        f"grew {pile.n} grains in {seconds:.1f} s; {bad} relaxations not converged; "
+        f"recording {out}; log {log_path(out)}"
     )
     if not args.no_render:
         try:
             for path in render_images(out, console):
                 print(f"wrote {path}")
         except (KeyboardInterrupt, cli.Terminated):  # the pile is safe: say so, in one line
-            print(f"grow.py: interrupted while rendering; {out} is complete", file=sys.stderr)
+            print(f"{prog}: interrupted while rendering; {out} is complete", file=sys.stderr)
             return 130
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(cli.run("grow.py", main))

@@ -1,7 +1,7 @@
-"""Render a scene of one recording or of an ensemble of recordings, headless.
+"""``taichipile render``: render a scene of one recording or of an ensemble of recordings, headless.
 
-    python apps/render.py recordings/pile.h5 --scene chains
-    python apps/render.py runs/*.h5 --scene psi --out psi.svg --size 10 5 --dpi 200
+    taichipile render recordings/pile.h5 --scene chains
+    taichipile render runs/*.h5 --scene psi --out psi.svg --size 10 5 --dpi 200
 
 Several recordings make an ensemble (averaged scenes average over them; single-pile
 scenes show the first). The default output is ``<first recording>_<scene>.png`` next to
@@ -11,20 +11,21 @@ the scene, gives a one-line error naming the file, exit status 2, and no file wr
 
 from __future__ import annotations
 
-import sys
+import functools
+from collections.abc import Sequence
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from .. import cli
 
-from taichipile import cli  # noqa: E402
+PROG = "taichipile render"
 
 LOAD_ERRORS = (FileNotFoundError, OSError, ValueError, KeyError)
 MAX_PIXELS = 2**16 - 1  # matplotlib's Agg canvas limit per side (1e9 dpi was a TypeError)
 MAX_AREA = 2**28  # 1 GB of RGBA canvas: beyond it the machine runs out before the image
 
 
-def build_parser(scenes: tuple[str, ...]) -> cli.Parser:
-    p = cli.Parser(prog="render.py", description=__doc__.split("\n")[0])
+def build_parser(scenes: tuple[str, ...], prog: str = PROG) -> cli.Parser:
+    p = cli.Parser(prog=prog, description="Render a scene of one recording or of an ensemble.")
     p.add_argument("recordings", nargs="+", type=Path, metavar="RECORDING")
     p.add_argument("--scene", required=True, choices=scenes, help="what to draw")
     p.add_argument("--out", type=Path, help="image path: .png (default), .svg or .pdf")
@@ -54,18 +55,24 @@ def build_parser(scenes: tuple[str, ...]) -> cli.Parser:
     return p
 
 
-def _one_line(path: Path, e: BaseException) -> str:
+def load_error_text(path: Path, e: BaseException) -> str:
+    """A load error of ``path`` as one line naming the file."""
     msg = " ".join(str(e).split()) or e.__class__.__name__
     if isinstance(e, KeyError):
         msg = f"malformed recording (missing {msg})"
     return msg if msg.startswith(str(path)) else f"{path}: {msg}"
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """``taichipile render``: exit 0 written, 2 bad input, 130 interrupted."""
+    return cli.run(prog, functools.partial(_main, prog=prog), argv)
+
+
+def _main(argv: Sequence[str] | None, prog: str) -> int:
     import taichipile
     from taichipile.render import FORMATS, SCENES, render_scene
 
-    parser = build_parser(tuple(SCENES))
+    parser = build_parser(tuple(SCENES), prog)
     args = parser.parse_args(argv)
     out = args.out or args.recordings[0].with_name(f"{args.recordings[0].stem}_{args.scene}.png")
     if out.suffix.lower() not in FORMATS:
@@ -102,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             piles.append(taichipile.load(path))
         except LOAD_ERRORS as e:
-            parser.error(_one_line(path, e))
+            parser.error(load_error_text(path, e))
     try:
         render_scene(args.scene, piles, out, size=tuple(args.size), dpi=args.dpi, **options)
     except (ValueError, OSError, KeyError) as e:
@@ -110,7 +117,3 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"scene {args.scene!r} of {where}: {' '.join(str(e).split())}")
     print(f"wrote {out}")
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(cli.run("render.py", main))

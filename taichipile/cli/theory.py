@@ -1,6 +1,6 @@
-"""Key numbers of the continuum theory, and the paper's theory figures.
+"""``taichipile theory``: key numbers of the continuum theory, and the paper's theory figures.
 
-    python apps/theory.py --phi 0.36 --beta 3 [--N 1000] [--plots DIR]
+    taichipile theory --phi 0.36 --beta 3 [--N 1000] [--plots DIR]
 
 Prints s_ij at the axis (inward integration and propagator), the naive exponential of the
 paper's eq. (M) for comparison, the singular points, Y^2 extremes and where Y^2 > 1, the centre
@@ -12,14 +12,16 @@ and psifit2.png. A bad argument prints one line and exits with status 2.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from .. import cli
 
-from taichipile import cli  # noqa: E402
+PROG = "taichipile theory"
 
 
 def _fmt(v: Any) -> str:
@@ -44,14 +46,23 @@ def _print(d: dict[str, Any], indent: int = 0) -> None:
             print(f"{pad}{k}: {_fmt(v)}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = cli.Parser(prog="theory.py", description=__doc__.split("\n")[0])
+def build_parser(prog: str = PROG) -> cli.Parser:
+    ap = cli.Parser(prog=prog, description="Key numbers of the continuum theory, and its figures.")
     num = cli.number()  # finite; the ranges are key_numbers' (one home, in the library)
     ap.add_argument("--phi", type=num, default=0.36, help="angle of repose [rad], [1e-6, pi/4)")
     ap.add_argument("--beta", type=num, default=3.0, help="beta of eq. (psifit), (0, 1000]")
     ap.add_argument("--N", type=num, default=1000.0, help="number of grains, [1, 1e15]")
     ap.add_argument("--plots", type=Path, default=None, help="write the PNG figures here")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """``taichipile theory``: exit 0 printed, 2 bad input, 130 interrupted."""
+    return cli.run(prog, functools.partial(_main, prog=prog), argv)
+
+
+def _main(argv: Sequence[str] | None, prog: str) -> int:
+    args = build_parser(prog).parse_args(argv)
     if args.plots is not None:
         cli.output_dir(args.plots, "--plots")  # before the computation, not after it
 
@@ -60,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         numbers = key_numbers(args.phi, args.beta, args.N)
     except ValueError as exc:
-        sys.stderr.write(f"theory.py: error: {exc}\n")
+        sys.stderr.write(f"{prog}: error: {cli.one_line(exc)}\n")
         return 2
     print(
         f"# taichipile theory: phi = {args.phi:g} rad ({math.degrees(args.phi):.4g} deg), "
@@ -74,7 +85,3 @@ def main(argv: list[str] | None = None) -> int:
         for p in theory_figures(args.plots, phi_values=phis, beta=args.beta, N=args.N):
             print(f"wrote {p}")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(cli.run("theory.py", main))

@@ -1,8 +1,8 @@
-"""The explorer's command line: ``main(argv) -> int``.
+"""The explorer's command line, ``taichipile explore``: ``main(argv, prog) -> int``.
 
-    python apps/explore.py recordings/a.h5 [recordings/b.h5 ...]   # recordings
-    python apps/explore.py --grow --n 300 --mu 0.1 [--out rec.h5]   # live growth
-    python apps/explore.py --watch recordings/a.h5                  # follow a grow run
+    taichipile explore recordings/a.h5 [recordings/b.h5 ...]   # recordings
+    taichipile explore --grow --n 300 --mu 0.1 [--out rec.h5]   # live growth
+    taichipile explore --watch recordings/a.h5                  # follow a grow run
 
 Every growth parameter is an option (``--help``). Errors (a missing or corrupt
 recording, a port in use, bad growth parameters, Bokeh not installed) are one line on
@@ -13,20 +13,20 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
+from ..cli import Parser
 from ..params import Params, describe
 
 DEFAULT_PORT = 5006  # also server.DEFAULT_PORT; here so that --help needs no Bokeh
 
 
-class _OneLineParser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2, no traceback
-        self.exit(2, f"{self.prog}: error: {message}\n")
+PROG = "taichipile explore"
 
 
-def build_parser(prog: str = "explore") -> argparse.ArgumentParser:
-    p = _OneLineParser(prog=prog, description="The interactive explorer (a local web page).")
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    p = Parser(prog=prog, description="The interactive explorer (a local web page).")
     p.add_argument("recordings", nargs="*", type=Path, metavar="RECORDING")
     p.add_argument("--grow", action="store_true", help="grow a pile beside the page")
     p.add_argument("--watch", type=Path, metavar="RECORDING", help="follow a grow run")
@@ -57,13 +57,14 @@ def growth_params(args: argparse.Namespace) -> dict:
 
 
 def default_out(params: Params) -> Path:
-    """The recording path apps/grow.py would choose, marked as the explorer's."""
+    """The recording path ``taichipile grow`` would choose, marked as the explorer's."""
     m, g = params.model, params.growth
     return Path("recordings") / f"explore_n{g.n}_mu{m.mu:g}_{m.floor}_s{g.seed}.h5"
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """``taichipile explore``: serves until Ctrl-C; exit 0, or 2 on bad input (one line)."""
+    parser = build_parser(prog)
     args = parser.parse_args(argv)
     given = growth_params(args)
     modes = sum([bool(args.recordings), args.grow, args.watch is not None])

@@ -8,7 +8,7 @@
 
 Modules: :mod:`.scales` (the campaign of each scale), :mod:`.extract` (numbers and
 curves from a summary), :mod:`.plots` (one PNG per figure label of the paper),
-:mod:`.report` (report.md). ``apps/figures.py`` is the command line. Importing this
+:mod:`.report` (report.md). ``taichipile figures`` is the command line. Importing this
 package imports neither Taichi, dask nor matplotlib. See docs/figures.md.
 """
 

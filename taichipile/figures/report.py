@@ -863,7 +863,7 @@ def render_markdown(
         f"# taichipile against the paper: campaign `{data.label}` (scale `{scale}`)",
         "",
         f"Generated {time.strftime('%Y-%m-%d %H:%M', time.localtime())} by "
-        f"`python apps/figures.py --scale {scale}` from `{data.root}/summary.h5` "
+        f"`taichipile figures --scale {scale}` from `{data.root}/summary.h5` "
         f"(updated {time.strftime('%Y-%m-%d %H:%M', time.localtime(s.updated))}): "
         f"{data.n_piles()} piles in {len(data.all_points())} parameter points"
         + (f", {len(s.skipped)} recordings skipped (unreadable)" if s.skipped else "")

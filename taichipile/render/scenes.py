@@ -208,7 +208,7 @@ def _field_title(piles: list[Pile], what: str) -> str:
     if len(piles) == 1:
         return (
             f"{what}: single pile ({_label(piles[0])}) - noisy; average an ensemble "
-            "(apps/render.py A.h5 B.h5 ...)"
+            "(taichipile render A.h5 B.h5 ...)"
         )
     return f"{what}: from the mean stress of {len(piles)} piles ({_ens(piles)})"
 

@@ -3,7 +3,7 @@
 One ``draw_<name>(fig, ...)`` per figure draws on any Figure or SubFigure (a notebook's
 too); :func:`theory_figures` writes numsol.png, stab.png, szzxxfig.png, half.png,
 dip.png, fit.png and psifit2.png (named after the paper's figure labels) and returns
-their paths; ``apps/theory.py --plots DIR`` and the paper's figures call it.
+their paths; ``taichipile theory --plots DIR`` and the paper's figures call it.
 """
 
 from __future__ import annotations

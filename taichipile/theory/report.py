@@ -1,5 +1,5 @@
 """The key numbers of the theory for one angle of repose, closure and pile size, as a plain
-dict (what ``apps/theory.py`` prints and docs/theory.md quotes).
+dict (what ``taichipile theory`` prints and docs/theory.md quotes).
 
 This module owns no physics: it calls the others and collects their answers, including the
 ones that say a quantity does not exist.
@@ -70,7 +70,7 @@ def _taylor_abg(psi: TanhPsi) -> tuple[float, float, float, float]:
 
 
 def key_numbers(phi: float, beta: float = 3.0, N: float = 1000.0) -> dict[str, Any]:
-    """Everything ``apps/theory.py`` prints, for the tanh closure at (phi, beta) and N grains."""
+    """Everything ``taichipile theory`` prints, for the tanh closure at (phi, beta) and N grains."""
     phi, beta, N = V.phi(phi), V.positive("beta", beta), V.at_least("N", N, 1.0)
     if phi < PHI_MIN:
         raise ValueError(f"phi={phi!r} is out of range: allowed range is [{PHI_MIN:g}, pi/4)")

@@ -1,0 +1,63 @@
+"""The ``taichipile`` console script: ``taichipile SUBCOMMAND [OPTIONS]``.
+
+Only the chosen subcommand's module is imported (``taichipile --help`` and each
+``taichipile SUB --help`` stay fast, and an argument error comes before Taichi, dask or
+matplotlib start). Each subcommand's ``main(argv, prog)`` does the rest.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Sequence
+
+from .common import EXIT_USAGE
+
+PROG = "taichipile"
+# name -> (module, one line for --help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "grow": ("taichipile.cli.grow", "grow one pile (live view), write its recording and log"),
+    "render": ("taichipile.cli.render", "render a scene of recordings to PNG, SVG or PDF"),
+    "theory": ("taichipile.cli.theory", "key numbers and figures of the continuum theory"),
+    "ensemble": ("taichipile.cli.ensemble", "campaigns of piles on dask: run, status, aggregate"),
+    "figures": ("taichipile.cli.figures", "the paper's figures and report from a campaign"),
+    "bench": ("taichipile.cli.bench", "benchmarks: tolerance, scaling, memory, lammps"),
+    "export": ("taichipile.cli.export", "a recording as GSD, LAMMPS dumps or extended XYZ"),
+    "explore": ("taichipile.explore.cli", "the interactive explorer, a local web page"),
+}
+
+
+def usage() -> str:
+    width = max(map(len, SUBCOMMANDS))
+    rows = "\n".join(f"  {name:<{width}}  {doc}" for name, (_, doc) in SUBCOMMANDS.items())
+    return (
+        f"usage: {PROG} SUBCOMMAND [OPTIONS]   ({PROG} SUBCOMMAND --help for its options)\n\n"
+        "Quasi-static growth, measurement and theory of 2-D frictional sandpiles.\n\n"
+        f"subcommands:\n{rows}\n\noptions:\n  -h, --help  show this message and exit\n"
+        "  --version   show the version and exit\n"
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "--help"):
+        (sys.stdout if args else sys.stderr).write(usage())
+        return 0 if args else EXIT_USAGE
+    if args[0] == "--version":
+        from .. import __version__
+
+        print(f"{PROG} {__version__}")
+        return 0
+    name = args[0]
+    if name not in SUBCOMMANDS:
+        sys.stderr.write(
+            f"{PROG}: error: unknown subcommand {name!r}: expected one of "
+            f"{', '.join(SUBCOMMANDS)}\n"
+        )
+        return EXIT_USAGE
+    module = importlib.import_module(SUBCOMMANDS[name][0])
+    return module.main(args[1:], prog=f"{PROG} {name}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
