@@ -136,6 +136,18 @@ class RecordingLock:
         self.release()
 
 
+def default_recording(params: Any, prefix: str = "pile") -> Path:
+    """Where a run of ``params`` (a :class:`taichipile.Params`) records by default:
+    ``recordings/<prefix>_n<N>_mu<mu>_<floor>_s<seed>.h5`` under the current directory.
+
+    >>> from taichipile import Params
+    >>> str(default_recording(Params.from_kwargs(n=300, mu=0.1), "explore"))
+    'recordings/explore_n300_mu0.1_gripping_s0.h5'
+    """
+    m, g = params.model, params.growth
+    return Path("recordings") / f"{prefix}_n{g.n}_mu{m.mu:g}_{m.floor}_s{g.seed}.h5"
+
+
 def check_recording(recording: str | Path, label: str | None = None) -> None:
     """Raise OutputPathError now if ``recording`` cannot be written or another run holds
     it (for programs that want the error before they start anything slow)."""

@@ -73,11 +73,6 @@ def params_from_args(args: argparse.Namespace, base: Params | None = None) -> Pa
     return Params.from_kwargs(**{"n": DEFAULT_N, **given})
 
 
-def default_out(params: Params) -> Path:
-    m, g = params.model, params.growth
-    return Path("recordings") / f"pile_n{g.n}_mu{m.mu:g}_{m.floor}_s{g.seed}.h5"
-
-
 def quick_repose(x: np.ndarray, r: np.ndarray) -> str:
     """Angle of repose from the current positions, for the live view only."""
     from taichipile.analysis.repose import fit_triangle
@@ -210,7 +205,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     parser = build_parser(prog)
     args = parser.parse_args(argv)
     import taichipile as tp
-    from taichipile.outputs import OutputPathError, check_recording
+    from taichipile.outputs import OutputPathError, check_recording, default_recording
     from taichipile.recording import RecordingError, read_checkpoint
 
     if args.resume and args.out is None:
@@ -226,7 +221,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     from taichipile.validity import check_memory
 
     console = Console(stderr=True)
-    out = args.out or default_out(params)
+    out = args.out or default_recording(params)
     try:  # before anything slow: can the recording be written, is no run on it, and
         # does the machine have the memory?
         cli.output_file(out)

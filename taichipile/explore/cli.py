@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..cli import Parser
+from ..outputs import default_recording
 from ..params import Params, describe
 
 DEFAULT_PORT = 5006  # also server.DEFAULT_PORT; here so that --help needs no Bokeh
@@ -56,12 +57,6 @@ def growth_params(args: argparse.Namespace) -> dict:
     return {n: getattr(args, n) for _, n, _, _ in describe() if getattr(args, n) is not None}
 
 
-def default_out(params: Params) -> Path:
-    """The recording path ``taichipile grow`` would choose, marked as the explorer's."""
-    m, g = params.model, params.growth
-    return Path("recordings") / f"explore_n{g.n}_mu{m.mu:g}_{m.floor}_s{g.seed}.h5"
-
-
 def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     """``taichipile explore``: serves until Ctrl-C; exit 0, or 2 on bad input (one line)."""
     parser = build_parser(prog)
@@ -94,7 +89,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         serve(
             args.recordings,
             grow=params,
-            out=args.out or (default_out(params) if params is not None else None),
+            out=args.out or (default_recording(params, "explore") if params is not None else None),
             resume=args.resume,
             arch=args.arch,
             delay=args.delay,
