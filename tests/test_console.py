@@ -193,3 +193,41 @@ def test_one_gpu_means_one_local_worker():
     assert local_workers(None, None, "cpu") is None
     assert local_workers(3, None, "cuda") == 3
     assert local_workers(None, "tcp://h:1", "cuda") is None
+
+
+def test_figures_shows_progress_while_aggregating_and_drawing(tmp_path, monkeypatch, capsys):
+    from types import SimpleNamespace as NS
+
+    import taichipile.ensemble as ens
+    import taichipile.figures as tf
+    from taichipile.cli import figures
+    from taichipile.ensemble.campaign import Campaign
+    from taichipile.ensemble.index import Index
+    from taichipile.figures.plots import FIGURE_NAMES
+
+    camp = tmp_path / "camp"
+    Index.open(camp, Campaign.from_cli(["mu=1,0.1"], "1")).save()  # two piles
+    summary = camp / "summary.h5"
+    summary.write_bytes(b"")
+
+    def aggregate(root, on_pile=None, **kw):
+        for name in ("a", "b"):
+            on_pile(name, "added")
+        return NS(summary=summary, added=["a", "b"], already=0, pending=[], skipped={})
+
+    def make_figures(root, out, on_figure=None, **kw):
+        for name in FIGURE_NAMES:
+            on_figure(name, "ok")
+        figs = dict.fromkeys(FIGURE_NAMES, "ok")
+        return NS(figures=figs, report=tmp_path / "report.md", seconds=0.0, failed={})
+
+    monkeypatch.setattr(ens, "aggregate", aggregate)
+    monkeypatch.setattr(tf, "make_figures", make_figures)
+    argv = ["--no-grow", "--campaign", str(camp), "--out", str(tmp_path / "figs")]
+    assert figures.main(argv) == 0
+    err = capsys.readouterr().err
+    assert "aggregating" in err and "2/2" in err, err
+    n = len(FIGURE_NAMES)
+    assert "drawing" in err and f"{n}/{n}" in err, err
+    assert figures.main([*argv, "--quiet"]) == 0
+    assert "aggregating" not in capsys.readouterr().err
