@@ -12,6 +12,7 @@ pile is relaxed until force and torque vanish on every grain to the tolerance.
 
 from __future__ import annotations
 
+import logging
 import signal
 import threading
 import time
@@ -407,4 +408,22 @@ def grow(
         held.deliver()  # held during the final write: the caller still asked to stop
     if recording is not None:
         pile.source = Path(recording)
+    _warn_unconverged(pile)
     return pile
+
+
+def _warn_unconverged(pile: Pile) -> None:
+    """A logging warning (logger "taichipile") when some relaxation hit its cap or stalled:
+    the pile is kept, but those grains are not in balance to the tolerance."""
+    bad = ~np.asarray(pile.log["converged"], bool)
+    if bad.any():
+        first = int(np.argmax(bad))
+        reasons = sorted(set(np.asarray(pile.log["stop_reason"])[bad].tolist()))
+        logging.getLogger("taichipile").warning(
+            "%d of %d relaxations did not converge (first at grain %d: %s); raise max_iter "
+            "or loosen tol",
+            int(bad.sum()),
+            len(bad),
+            first,
+            ", ".join(reasons),
+        )

@@ -145,3 +145,20 @@ def test_grain_event_pile_is_the_pile_so_far_and_only_during_its_callback(small_
     with pytest.raises(RuntimeError, match="callback"):
         events[16].pile()  # the growth has moved on: no stale or wrong pile
     np.testing.assert_array_equal(events[16].positions()[0], mid.x)  # positions stay valid
+
+
+def test_unconverged_relaxations_are_logged(ti_backend, caplog):
+    """A growth whose relaxations hit their cap still returns its pile, and says so."""
+    import logging
+
+    import taichipile as tp
+
+    with caplog.at_level(logging.WARNING, logger="taichipile"):
+        pile = tp.grow(n=6, seed=0, max_iter=5)
+    bad = int((~pile.log["converged"]).sum())
+    assert bad > 0
+    assert any(f"{bad} of 6 relaxations did not converge" in r.getMessage() for r in caplog.records)
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="taichipile"):
+        tp.grow(n=6, seed=0)
+    assert not caplog.records
