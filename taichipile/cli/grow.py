@@ -153,7 +153,7 @@ def render_images(recording: Path, console) -> list[Path]:
     for scene in SCENES:
         path = recording.with_name(f"{recording.stem}_{scene}.png")
         try:
-            render_scene(scene, [pile], path, size=(10, 4.5), dpi=120)
+            render_scene(scene, [pile], path, size=None, dpi=120)  # sized to the pile
         except ValueError as e:  # e.g. a pile too small for a triangle fit
             console.print(f"skipped the {scene} image: {e}")
             continue

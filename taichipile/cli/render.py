@@ -34,8 +34,8 @@ def build_parser(scenes: tuple[str, ...], prog: str = PROG) -> cli.Parser:
         nargs=2,
         type=cli.number(0, 200, lo_open=True),
         metavar=("W", "H"),
-        default=(6.4, 4.8),
-        help="image size in inches (default 6.4 4.8)",
+        default=None,
+        help="image size in inches (default: pile scenes fit the pile, 8 wide; others 6.4 4.8)",
     )
     p.add_argument(
         "--dpi",
@@ -77,10 +77,11 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     out = args.out or args.recordings[0].with_name(f"{args.recordings[0].stem}_{args.scene}.png")
     if out.suffix.lower() not in FORMATS:
         parser.error(f"{out}: unknown image format {out.suffix!r}; use .png, .svg or .pdf")
-    w, h = (s * args.dpi for s in args.size)
+    size = args.size or (8.0, 9.6)  # the largest a fitted pile scene gets
+    w, h = (s * args.dpi for s in size)
     if max(w, h) > MAX_PIXELS or w * h > MAX_AREA:
         parser.error(
-            f"--size {args.size[0]:g} {args.size[1]:g} at --dpi {args.dpi:g} is {w:.0f} x "
+            f"--size {size[0]:g} {size[1]:g} at --dpi {args.dpi:g} is {w:.0f} x "
             f"{h:.0f} pixels: at most {MAX_PIXELS} a side and {MAX_AREA:.3g} in all"
         )
     try:
@@ -111,7 +112,14 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         except LOAD_ERRORS as e:
             parser.error(load_error_text(path, e))
     try:
-        render_scene(args.scene, piles, out, size=tuple(args.size), dpi=args.dpi, **options)
+        render_scene(
+            args.scene,
+            piles,
+            out,
+            size=tuple(args.size) if args.size else None,
+            dpi=args.dpi,
+            **options,
+        )
     except (ValueError, OSError, KeyError) as e:
         where = ", ".join(str(p) for p in args.recordings)
         parser.error(f"scene {args.scene!r} of {where}: {' '.join(str(e).split())}")
