@@ -20,6 +20,7 @@ import h5py
 import numpy as np
 import pytest
 from ensemble_fakes import die_once_fake, die_once_real, fail_for_seed, fake_grow
+from recording_helpers import assert_same_recording
 
 import taichipile as tp
 from taichipile import ensemble as ens
@@ -43,33 +44,6 @@ def client():
 
 def _camp(n=30, seeds=3, mus="0.1,1"):
     return Campaign.from_cli([f"mu={mus}", f"n={n}"], seeds=seeds, base=TINY)
-
-
-# the one dataset that differs between two growths of one pile: wall-clock seconds
-WALL_CLOCK = "observables/growth/seconds/value"
-
-
-def _datasets(path: Path) -> dict[str, np.ndarray]:
-    out = {}
-    with h5py.File(path, "r") as h5:
-
-        def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and not name.endswith(WALL_CLOCK):
-                out[name] = obj[()]
-
-        h5.visititems(visit)
-        out["@rng"] = h5["state"].attrs["rng_state"]
-        out["@params"] = h5["parameters"].attrs["json"]
-        out["@complete"] = h5.attrs["complete"]
-    return out
-
-
-def assert_same_recording(a: Path, b: Path) -> None:
-    """Bit-identical arrays (everything but the wall-clock seconds of each relaxation)."""
-    da, db = _datasets(a), _datasets(b)
-    assert sorted(da) == sorted(db)
-    for k in da:
-        np.testing.assert_array_equal(da[k], db[k], err_msg=f"{a.name}: {k}")
 
 
 def _plain_loop(camp: Campaign, root: Path, grow) -> dict[str, Path]:

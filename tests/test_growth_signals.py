@@ -12,6 +12,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+from recording_helpers import assert_same_recording
 
 import taichipile as tp
 
@@ -63,32 +64,6 @@ while True:
 signal.signal(signal.SIGINT, signal.SIG_IGN)  # kept through shutdown (a Python handler is not)
 print("done", flush=True)
 """
-
-
-# the one dataset that differs between two growths of one pile: wall-clock seconds
-WALL_CLOCK = "observables/growth/seconds/value"
-
-
-def _datasets(path: Path) -> dict[str, np.ndarray]:
-    out = {}
-    with h5py.File(path, "r") as h5:
-
-        def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and not name.endswith(WALL_CLOCK):
-                out[name] = obj[()]
-
-        h5.visititems(visit)
-        out["@rng"] = h5["state"].attrs["rng_state"]
-        out["@complete"] = h5.attrs["complete"]
-    return out
-
-
-def assert_same_recording(a: Path, b: Path) -> None:
-    """Bit-identical arrays (everything but the wall-clock seconds of each relaxation)."""
-    da, db = _datasets(a), _datasets(b)
-    assert sorted(da) == sorted(db)
-    for k in da:
-        np.testing.assert_array_equal(da[k], db[k], err_msg=k)
 
 
 def assert_consistent(seen: dict, snapshot_every: int) -> None:

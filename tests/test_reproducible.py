@@ -10,9 +10,9 @@ warning that the bits are not comparable here.
 import warnings
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pytest
+from recording_helpers import assert_same_recording
 
 import taichipile as tp
 from taichipile import analysis as an
@@ -56,25 +56,6 @@ def test_machine_kind_is_recorded():
     assert not same_kind({**here, "arithmetic": None}, {**here, "arithmetic": None})
 
 
-# the one dataset that differs between two growths of one pile: wall-clock seconds
-WALL_CLOCK = "observables/growth/seconds/value"
-
-
-def _arrays(path: Path) -> dict[str, np.ndarray]:
-    """Every dataset (but the wall-clock seconds), the random state and the parameters."""
-    out = {}
-    with h5py.File(path, "r") as h5:
-
-        def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and not name.endswith(WALL_CLOCK):
-                out[name] = obj[()]
-
-        h5.visititems(visit)
-        out["@rng"] = h5["state"].attrs["rng_state"]
-        out["@params"] = h5["parameters"].attrs["json"]
-    return out
-
-
 def _statistics(pile: tp.Pile) -> dict[str, float]:
     return {
         "contacts per grain": len(pile.contacts.i) / pile.n,
@@ -91,10 +72,7 @@ def test_reference_regrows_from_its_stored_parameters(ti_backend, tmp_path):
     pile = tp.grow(ref.params, recording=out)
     here = tp.load(out).versions
     if same_kind(ref.versions, here):
-        a, b = _arrays(REFERENCE), _arrays(out)
-        assert sorted(a) == sorted(b)
-        for key in a:
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        assert_same_recording(REFERENCE, out)
         return
     keys = ("cpu_model", "isa", "taichi", "numpy")
     warnings.warn(

@@ -484,20 +484,13 @@ class Curves:
         """These curves without the ``bottom_rows`` plaquette rows next to the floor (row
         indices below it): the floor row carries the bottom function (Psi ~ 0.2-0.3), not
         the bulk's, and its small error bars would dominate any pooled fit."""
-        keep = self.row >= bottom_rows
-        return Curves(
-            self.name,
-            self.z[keep],
-            self.row[keep],
-            self.S[keep],
-            self.value[keep],
-            self.err[keep],
-            self.n_piles,
-        )
+        return self._rows(self.row >= bottom_rows)
 
     def bottom(self, bottom_rows: int = 1) -> Curves:
         """Only the ``bottom_rows`` rows next to the floor (the bottom function)."""
-        keep = self.row < bottom_rows
+        return self._rows(self.row < bottom_rows)
+
+    def _rows(self, keep: np.ndarray) -> Curves:
         return Curves(
             self.name,
             self.z[keep],
