@@ -233,6 +233,20 @@ def test_critical_size():
         piles += [_floor_pile(prof, n, 1.0, seed) for seed in range(3)]
     piles += [_floor_pile(flat, n, 0.1, s) for n in (60, 100) for s in range(3)]
     (low, high) = an.critical_size(piles)
-    assert low.mu == 0.1 and np.isnan(low.n_c)
+    assert low.mu == 0.1 and np.isnan(low.n_c) and low.n_below == 100  # N_c > 100
     assert high.n.tolist() == [60, 100, 200] and high.n_c == 100 and high.n_below == 60
     assert high.significance[1] > 5 and high.significance[0] < 0
+
+
+def test_one_n_c_rule_for_piles_and_summaries():
+    """The N_c bounds: a dip from some size on, from the smallest, at none, or one that
+    comes and goes (only an unbroken run up to the largest size counts)."""
+    from taichipile.analysis.basepressure import n_c_bounds
+
+    n = np.array([100.0, 200.0, 400.0])
+    assert n_c_bounds(n, [0.5, 3.0, 4.0], 2.0) == (200.0, 100.0)
+    c, below = n_c_bounds(n, [3.0, 3.0, 4.0], 2.0)
+    assert c == 100.0 and np.isnan(below)
+    c, below = n_c_bounds(n, [0.5, 1.0, 1.5], 2.0)
+    assert np.isnan(c) and below == 400.0
+    assert n_c_bounds(n, [3.0, 1.0, 4.0], 2.0) == (400.0, 200.0)

@@ -318,8 +318,9 @@ class CriticalSize:
     """N_c at one mu: the smallest N from which on every larger N shows a significant dip.
 
     ``n`` (k,) sizes, ``significance`` (k,) dip depth / error at each, ``n_c`` (NaN when no
-    size qualifies), ``n_below``: the largest size without a dip below n_c (NaN if none),
-    so that N_c lies in (n_below, n_c].
+    size qualifies: N_c > the largest size), ``n_below``: the largest size below N_c
+    without a dip (NaN when the smallest size already shows one: N_c <= min(n)), so that
+    N_c lies in (n_below, n_c]; :func:`n_c_bounds` is the one rule.
     """
 
     mu: float
@@ -346,13 +347,20 @@ def critical_size(
             sizes.append(n)
             sig.append(base_pressure(sub, component=component, method=method).dip().significance)
         sizes_a, sig_a = np.array(sizes, float), np.array(sig, float)
-        seen = np.isfinite(sig_a) & (sig_a > threshold)
-        n_c, n_below = np.nan, np.nan
-        # the smallest index from which every larger size shows the dip
-        for k in range(len(seen)):
-            if seen[k:].all():
-                n_c = sizes_a[k]
-                n_below = sizes_a[k - 1] if k > 0 else np.nan
-                break
-        out.append(CriticalSize(mu, sizes_a, sig_a, float(n_c), float(n_below)))
+        n_c, n_below = n_c_bounds(sizes_a, sig_a, threshold)
+        out.append(CriticalSize(mu, sizes_a, sig_a, n_c, n_below))
     return tuple(out)
+
+
+def n_c_bounds(sizes: np.ndarray, significance: np.ndarray, threshold: float) -> tuple:
+    """(n_c, n_below) from dip significances at increasing sizes: n_c the smallest size
+    from which every larger one shows a dip (> threshold), n_below the size before it.
+    No size qualifies: (NaN, the largest size), N_c lies beyond the sizes; the smallest
+    already qualifies: (its size, NaN)."""
+    sizes = np.asarray(sizes, float)
+    sig = np.asarray(significance, float)
+    seen = np.isfinite(sig) & (sig > threshold)
+    for k in range(len(seen)):
+        if seen[k:].all():
+            return float(sizes[k]), float(sizes[k - 1]) if k > 0 else float("nan")
+    return float("nan"), float(sizes[-1]) if len(sizes) else float("nan")

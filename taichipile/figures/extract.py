@@ -40,7 +40,7 @@ import numpy as np
 from .. import analysis as an
 from .. import theory as th
 from ..analysis._util import weighted_linear_fit
-from ..analysis.basepressure import DIP_WINDOW
+from ..analysis.basepressure import DIP_WINDOW, n_c_bounds
 from ..analysis.roughness import ALPHA_MIN_N
 from ..ensemble.aggregate import PointSummary, Summary
 
@@ -515,15 +515,7 @@ def critical_sizes(
         ns = data.sizes(mu)
         dips = [dip(data.standard[(mu, n)], method) for n in ns]
         sig = np.array([d.significance for d in dips], dtype=float)
-        seen = np.isfinite(sig) & (sig > threshold)
-        n_c = n_below = np.nan
-        for k in range(len(seen)):
-            if seen[k:].all():
-                n_c = float(ns[k])
-                n_below = float(ns[k - 1]) if k > 0 else np.nan
-                break
-        else:
-            n_below = float(ns[-1])
+        n_c, n_below = n_c_bounds(np.array(ns, float), sig, threshold)  # the analysis' rule
         out[mu] = CriticalSize(
             mu,
             np.array(ns, dtype=float),
