@@ -327,13 +327,20 @@ class Reader:
         if n and (values.min() < 0 or values.max() > LARGE):
             self.fail(f"/{name} holds values outside 0..{LARGE} (0 small, 1 large)")
 
-    def steps(self, n: int) -> np.ndarray:
+    def position_steps(self, n: int) -> np.ndarray:
+        """The snapshots' grain counts, checked, and their positions' declared shape (both
+        schemas store them alike)."""
         where = "particles/grains/position"
         s = self.length(f"{where}/step")
         steps = self.dataset(f"{where}/step", (s,), _INT).astype(np.int64)
         if s and (steps.min() < 0 or steps.max() > n):
             self.fail(f"/{where}/step holds grain counts outside 0..{n}")
         self.declared(f"{where}/value", (s, n, 2), _FLOAT)  # read one snapshot at a time
+        return steps
+
+    def steps(self, n: int) -> np.ndarray:
+        steps = self.position_steps(n)
+        s = len(steps)
         self.declared("particles/grains/id/value", (s, n), _INT)
         if not np.array_equal(self.dataset("particles/grains/id/step", (s,), _INT), steps):
             self.fail("/particles/grains/id/step differs from /particles/grains/position/step")

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..pile import Contacts, FloorContacts
-from .reader import _FLOAT, _INT, Reader, read_rows
+from .reader import Reader, read_rows
 from .schema import RecordingError
 
 
@@ -38,13 +38,7 @@ class Schema1Reader(Reader):
         pass  # schema 1 has none
 
     def steps(self, n: int) -> np.ndarray:
-        where = "particles/grains/position"
-        s = self.length(f"{where}/step")
-        steps = self.dataset(f"{where}/step", (s,), _INT).astype(np.int64)
-        if s and (steps.min() < 0 or steps.max() > n):
-            self.fail(f"/{where}/step holds grain counts outside 0..{n}")
-        self.declared(f"{where}/value", (s, n, 2), _FLOAT)  # read one snapshot at a time
-        return steps
+        return self.position_steps(n)  # schema 1 has no id element
 
     def snapshot_loader(self, steps: np.ndarray) -> Callable[[int], np.ndarray]:
         return nan_padded_snapshot_loader(self.path, steps)
