@@ -1,6 +1,7 @@
 """The report's quantities, in the order of its table: one module each under
 :mod:`.quantities` (``NAME``, ``FIGURES``, ``rows(data)``, ``discussion(data)``, and
-optionally ``ROW_LABELS``, the labels its rows always start with).
+optionally ``ROW_LABELS``, the labels its rows always start with, and ``caveat(data)``,
+lines the report puts at its top).
 
 A new quantity is one new module and one line (its file name) in :data:`MODULES`. The report's rows
 and discussion follow this order; its figures follow the paper's order of figures
@@ -44,6 +45,7 @@ MODULES = (
     "theory",
     "closures",
     "bottom_closure",
+    "robustness",
 )
 QUANTITIES: tuple[ModuleType, ...] = tuple(
     import_module(f"{__package__}.quantities.{name}") for name in MODULES
@@ -56,6 +58,11 @@ ROW_LABELS: tuple[str, ...] = tuple(
 )
 
 Drawer = Callable[[Data, Path, float], Path]
+
+
+def caveats(data: Data) -> list[str]:
+    """The lines of every quantity's ``caveat(data)``, in the registry's order."""
+    return [line for q in QUANTITIES if hasattr(q, "caveat") for line in q.caveat(data)]
 
 
 def figures() -> dict[str, Drawer]:

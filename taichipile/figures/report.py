@@ -165,6 +165,12 @@ def render_markdown(
         "the combined uncertainty, the paper's read as half a unit of its last quoted digit.",
         "",
     ]
+    from .registry import caveats
+
+    try:
+        lines += [*caveats(data), ""]
+    except FAILURES as e:
+        lines += [f"(caveats: none drawn, {type(e).__name__}: {e})", ""]
     gt = ex.growth_time(data)
     if gt is not None:
         lines += [

@@ -7,7 +7,8 @@ mu_f study reuses the plain mu = 1 point for mu_f = 2 mu = 2).
 
 * ``quick``: a smoke run that finishes in a few minutes on two cores (CI runs it): N up
   to 240, 4 seeds per point, 5 values of mu (52 piles).
-* ``laptop``: under 2 hours on two cores: N up to 1000, 16 to 48 seeds per point.
+* ``laptop``: under 2 hours on two cores: N up to 1000, 16 to 48 seeds per point, with the
+  robustness studies (floor readings, FIRE against CG) and the floor-row artefact.
 * ``paper``: the paper's sizes and counts (718, 1123 and 555 piles at mu = 0.01, 0.1, 1 and
   N = 4000, the mu sweep at N = 3000, the N sweep, mu_f = 1, 2, 4, N = 600 at mu = 0.35);
   meant for a cluster (``--scheduler``).
@@ -50,7 +51,8 @@ SCALES: dict[str, dict[str, Any]] = {
     },
     "laptop": {
         "name": "figures-laptop",
-        "description": "laptop run: N <= 1000, 16-48 seeds per point (about 1 h on 2 cores)",
+        "description": "laptop run: N <= 1000, 16-48 seeds per point, the floor, solver and "
+        "floor-row studies (about 1.5 h on 2 cores)",
         "seeds": 16,
         "base": {"snapshot_every": 25},
         "grid": [
@@ -61,6 +63,22 @@ SCALES: dict[str, dict[str, Any]] = {
             {"mu": [0.01, 0.1, 1.0], "n": [125, 250, 500]},
             {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [1000], "seeds": 24},
             {"mu": [0.35], "n": [600], "seeds": 2},
+            # issue 10 section 3: the mu sweep under the other floor readings (same seeds as
+            # the default's); 'rolling' spreads without end at mu = 0.1 and 0.35 (a pile of
+            # 500 takes over 10 min: docs/floor_study), so it is grown at mu = 0.01 and 1
+            {"mu": [0.01, 0.1, 0.35, 1.0], "n": [500], "floor": ["fixed"]},
+            {"mu": [0.01, 1.0], "n": [500], "floor": ["rolling"]},
+            # FIRE against CG, the same seeds relaxed by each
+            {"mu": [0.1, 1.0], "n": [200], "solver": ["fire", "cg"]},
+            # the floor-row artefact: which grain sits on the axis (docs/figures/artefact)
+            {
+                "mu": [1.0],
+                "n": [500],
+                "size_order": ["alternate", "alternate-large", "random"],
+                "snapshot_every": [50],
+                "seeds": 24,
+                "seed_start": 7_500_000,
+            },
         ],
     },
     "paper": {

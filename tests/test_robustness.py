@@ -1,0 +1,123 @@
+"""The robustness study (issue 10, section 3): Welch's test from moments against scipy on
+the raw samples, and the conclusions table on ensembles of designed moments."""
+
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from taichipile import paper
+from taichipile.analysis.robustness import welch
+from taichipile.figures.extract import Point, Unavailable
+from taichipile.figures.quantities import robustness as rb
+
+REST = {"floor": "gripping", "solver": "fire", "snapshot_every": 25}
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_welch_from_moments_is_scipys_test_on_the_samples(seed):
+    rng = np.random.default_rng(seed)
+    a = rng.normal(0.5, 0.04, 12 + seed)
+    b = rng.normal(0.47, 0.09, 20)
+    d = welch(a.mean(), stats.sem(a), a.size, b.mean(), stats.sem(b), b.size)
+    ref = stats.ttest_ind(a, b, equal_var=False)
+    assert d.t == pytest.approx(ref.statistic, rel=1e-12)
+    assert d.p == pytest.approx(ref.pvalue, rel=1e-9)
+    assert d.differs == (ref.pvalue < 0.05)
+
+
+def test_welch_is_undefined_for_a_single_pile():
+    d = welch(1.0, 0.1, 1, 0.0, 0.1, 16)
+    assert np.isnan(d.p) and not d.differs
+
+
+class FakeSummary:
+    """The moments a summary point gives (mean, sem, count) and a flat folded profile."""
+
+    def __init__(self, moments, n_piles=16):
+        self.moments, self.n_piles, self.name = moments, n_piles, "fake"
+
+    def mean(self, name):
+        return self.moments[name][0]
+
+    def sem(self, name):
+        return self.moments[name][1]
+
+    def count(self, name):
+        return self.n_piles
+
+    def base_pressure(self, folded=True, method="footprint"):
+        return {"p": np.ones(8)}
+
+
+def point(mu, n, tan, dip, floor_share=0.1, **rest):
+    moments = {
+        "tan_phi": (tan, 0.01 * tan),
+        "dip_window": (dip, 0.05),
+        "floor_grains": (floor_share * n, 1.0),
+        "x_max": (50.0, 0.5),
+    }
+    r = json.dumps({**REST, **rest}, sort_keys=True)
+    return Point(FakeSummary(moments), mu, n, 2 * mu, False, r)
+
+
+def data(points_):
+    std = [p for p in points_ if json.loads(p.rest) == REST]
+    other = [p for p in points_ if json.loads(p.rest) != REST]
+    return SimpleNamespace(standard={(p.mu, p.n): p for p in std}, other=other, cache={})
+
+
+def law(mu, n=500):
+    return paper.tan_phi(mu, n)
+
+
+def campaign():
+    """Default floor: the paper's law, a dip at mu = 1 only. 'fixed': piles too steep at
+    small mu. 'rolling': no pile at mu = 0.01, no dip at mu = 1."""
+    pts = []
+    for mu in (0.01, 0.1, 1.0):
+        pts.append(point(mu, 500, law(mu), 0.4 if mu == 1 else 0.0))
+        pts.append(point(mu, 500, 10 * law(0.01) + law(mu), 0.4 if mu == 1 else 0.0, floor="fixed"))
+    pts.append(point(0.01, 500, 0.001, 0.0, floor_share=0.95, floor="rolling"))
+    pts.append(point(1.0, 500, law(1.0), 0.0, floor="rolling"))
+    return data(pts)
+
+
+def test_the_floor_study_is_found_with_the_default_first():
+    s = rb.study(campaign(), "floor")
+    assert s.n == 500 and list(s.variants) == ["gripping", "fixed", "rolling"]
+    assert sorted(s.variants["rolling"]) == [0.01, 1.0]
+    with pytest.raises(Unavailable):
+        rb.study(campaign(), "solver")
+
+
+def test_conclusions_follow_the_designed_moments():
+    t = rb.table(rb.study(campaign(), "floor"))
+    verdicts = {c: {v: r[0] for v, r in by.items()} for c, by in t.items()}
+    forms, rises, small, large, dip, nodip = verdicts.values()
+    assert forms == {"gripping": "holds", "fixed": "holds", "rolling": "fails"}
+    assert rises["gripping"] == "holds" and rises["rolling"] == "n/a"  # one mu forms a pile
+    assert small == {"gripping": "holds", "fixed": "fails", "rolling": "n/a"}
+    assert dip == {"gripping": "holds", "fixed": "holds", "rolling": "fails"}
+    assert nodip["gripping"] == "holds" and nodip["rolling"] == "n/a"
+
+
+def test_the_caveat_names_what_fails_off_the_default():
+    d = campaign()
+    fragile = {(s.what, c): bad for s, c, bad in rb.fragile(d)}
+    assert fragile[("floor", "a pile forms at every mu")] == ["rolling"]
+    assert fragile[("floor", "a base-pressure dip at the largest mu")] == ["rolling"]
+    assert not any("rises" in c for _, c in fragile)
+    text = rb.caveat(d)[0]
+    assert "rolling" in text and "fixed" in text
+
+
+def test_rows_compare_each_variant_with_the_default_at_the_same_mu():
+    rows = rb.rows(campaign())
+    by = {r.label: r for r in rows}
+    same = by["robustness: tan phi with floor = rolling (mu = 1, N = 500)"]
+    steep = by["robustness: tan phi with floor = fixed (mu = 0.01, N = 500)"]
+    assert same.verdict.startswith("same") and steep.verdict.startswith("**differs**")
+    assert not any("mu = 0.1," in label and "rolling" in label for label in by)
