@@ -240,3 +240,23 @@ def test_show_campaign_prints_the_stress_campaign(tmp_path, capsys):
     f.write_text(capsys.readouterr().out)
     back = [t.name for t in Campaign.from_toml(f).tasks()]
     assert back == [t.name for t in scales.campaign("stress").tasks()]
+
+
+def test_the_papers_rows_are_drawn_where_the_pile_is_the_papers_height():
+    from types import SimpleNamespace
+
+    from taichipile.figures import extract as ex
+
+    side = 2.4
+    y = side * (np.arange(16) + 0.5)  # row centres above the floor
+
+    def field(h):
+        return SimpleNamespace(grid=SimpleNamespace(side=side), z=h - y, apex_height=h)
+
+    want = np.array(paper.STRESS_ROW_Z[1.0])
+    rows = ex.paper_rows(field(want[0] + side / 2), 1.0)
+    assert rows is not None and len(rows) == len(want)
+    assert np.max(np.abs(rows - want)) <= side / 2 + 1e-9
+    assert rows[0] == pytest.approx(want[0])  # the deepest is the floor row
+    assert ex.paper_rows(field(want[0] + 6 * side), 1.0) is None  # a taller pile
+    assert ex.paper_rows(field(want[0] + side / 2), 0.35) is None  # no rows at this mu

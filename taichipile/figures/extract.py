@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from .. import analysis as an
+from .. import paper
 from .. import theory as th
 from ..analysis._util import weighted_linear_fit
 from ..analysis.basepressure import DIP_WINDOW, n_c_bounds
@@ -677,6 +678,31 @@ def curve_heights(field: an.StressField, max_curves: int = MAX_CURVES) -> np.nda
         return z
     pick = np.unique(np.round(np.linspace(0, len(z) - 1, max_curves)).astype(int))
     return z[pick]
+
+
+def paper_rows(field: an.StressField, mu: float) -> np.ndarray | None:
+    """The field's rows nearest the depths the paper plots at ``mu`` (its captions,
+    ``paper.STRESS_ROW_Z``), deepest first, where the pile is the paper's height: its apex
+    within two plaquettes of the paper's deepest row plus half a plaquette (the floor
+    row's centre, :func:`taichipile.analysis.height_from_row`). None otherwise (another mu,
+    another size)."""
+    z_paper = paper.STRESS_ROW_Z.get(float(mu))
+    if z_paper is None:
+        return None
+    side = field.grid.side
+    if abs(field.apex_height - (max(z_paper) + side / 2)) > 2 * side:
+        return None
+    nearest = [float(field.z[np.argmin(np.abs(field.z - z))]) for z in z_paper]
+    return np.array(sorted(set(nearest), reverse=True))
+
+
+def plotted_rows(point: Point, field: an.StressField) -> tuple[np.ndarray, str]:
+    """(rows, how they were chosen) for the Psi and s_ij curves: the paper's rows where
+    the pile is the paper's height (:func:`paper_rows`), else :func:`curve_heights`."""
+    rows = paper_rows(field, point.mu)
+    if rows is not None:
+        return rows, "the rows nearest the paper's (its captions' z)"
+    return curve_heights(field), "rows spread evenly in z"
 
 
 @dataclass(frozen=True, eq=False)

@@ -57,7 +57,8 @@ def fig_psilines(data: Data, path: Path, dpi: float) -> Path:
     for ax, mu in zip(axes, mus):
         pt = data.largest(mu)
         sf = ex.stress_field(pt)
-        curves = an.psi_curves(sf, ex.curve_heights(sf))
+        heights, chosen = ex.plotted_rows(pt, sf)
+        curves = an.psi_curves(sf, heights)
         _curves(ax, curves, "\u03a8 (rad)")
         a = (np.pi - 2 * sf.phi) / 4
         for s in (a, -a):
@@ -68,7 +69,7 @@ def fig_psilines(data: Data, path: Path, dpi: float) -> Path:
         _title(
             ax,
             f"\u03bc = {mu:g}, N = {pt.n}: \u03a8(S, z) along plaquette rows, from the mean "
-            f"stress of {pt.n_piles} piles; \u03c6 = {sf.phi:.3f}; z from the apex",
+            f"stress of {pt.n_piles} piles; \u03c6 = {sf.phi:.3f}; z from the apex; {chosen}",
         )
     _suptitle(fig, f"\u03a8(S, z) (fig. psilines) - campaign {data.label}")
     return _save(fig, path, dpi)

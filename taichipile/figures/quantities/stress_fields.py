@@ -85,7 +85,7 @@ def fig_simsol(data: Data, path: Path, dpi: float) -> Path:
     mu = data.nearest_mu(1.0)
     pt = data.largest(mu)
     sf = ex.stress_field(pt)
-    heights = ex.curve_heights(sf)
+    heights, chosen = ex.plotted_rows(pt, sf)
     fig = _fig(6.4, 9.0)
     axes = fig.subplots(3, 1, sharex=True)
     for ax, name in zip(axes, ("zz", "xz", "xx")):
@@ -95,7 +95,8 @@ def fig_simsol(data: Data, path: Path, dpi: float) -> Path:
         fig,
         f"scaled stresses s_ij(S, z) = \u03c3_ij/(\u03c1 g z) (fig. simsol) at \u03bc = {mu:g}, "
         f"N = {pt.n}: mean stress of {pt.n_piles} piles, \u03c6 = {sf.phi:.3f}, "
-        f"\u03c1 = M / triangle area = {sf.density:.3f} m/\u03bb\u00b2 - campaign {data.label}",
+        f"\u03c1 = M / triangle area = {sf.density:.3f} m/\u03bb\u00b2; {chosen} - campaign "
+        f"{data.label}",
     )
     return _save(fig, path, dpi)
 
