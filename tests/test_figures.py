@@ -221,7 +221,12 @@ def test_every_figure_and_report_row_from_a_synthetic_campaign(synthetic, tmp_pa
     )
     assert sorted(told) == sorted(res.figures.items())  # progress: each figure once
     text = check_output(tmp_path / "out", res.figures)
-    assert "figures-synthetic" in text and "56 piles" in text
+    n_piles = len(ens.Campaign.from_dict(ff.CAMPAIGN).tasks())
+    assert "figures-synthetic" in text and f"{n_piles} piles" in text
+    # the robustness caveat opens the report, before the table (the floor study is there)
+    caveat = text.index("**Caveat")
+    assert caveat < text.index("## Measured against the paper")
+    assert "floor (gripping, fixed) at N = 80" in text[caveat:]
 
 
 def test_a_figure_the_campaign_cannot_give_says_why(tmp_path):
@@ -243,8 +248,10 @@ def test_a_figure_the_campaign_cannot_give_says_why(tmp_path):
     assert "mu_floor" in res.failed["muf"]
     assert "mu_floor" in res.failed["floor_friction"]  # the mu_f mechanism's figure
     assert "two sizes" in res.failed["size_collapse"]  # one N only
-    assert set(res.failed) == {"muf", "floor_friction", "size_collapse"}
+    assert "no floor or solver study" in res.failed["robustness"]
+    assert set(res.failed) == {"muf", "floor_friction", "size_collapse", "robustness"}
     text = check_output(tmp_path / "o")
+    assert "**Caveat.** The model's ambiguities were not varied in this campaign" in text
     assert "Not drawn: the summary has no points with an explicit floor friction" in text
     row = next(ln for ln in text.splitlines() if ln.startswith("| floor friction mu_f"))
     assert "not measured" in row

@@ -6,7 +6,7 @@ parameters with the same seed (the N sweep at N = 500 reuses the mu sweep's pile
 mu_f study reuses the plain mu = 1 point for mu_f = 2 mu = 2).
 
 * ``quick``: a smoke run that finishes in a few minutes on two cores (CI runs it): N up
-  to 240, 4 seeds per point, 5 values of mu (52 piles).
+  to 240, 4 seeds per point, 5 values of mu, a floor and a solver variant (68 piles).
 * ``laptop``: under 2 hours on two cores: N up to 1000, 16 to 48 seeds per point, with the
   robustness studies (floor readings, FIRE against CG) and the floor-row artefact.
 * ``paper``: the paper's sizes and counts (718, 1123 and 555 piles at mu = 0.01, 0.1, 1 and
@@ -47,6 +47,9 @@ SCALES: dict[str, dict[str, Any]] = {
             {"mu": [0.01, 0.1, 1.0], "n": [120, 180]},
             # floor friction mu_f = 1, 4 (mu_f = 2 is the plain mu = 1 point)
             {"mu": [1.0], "mu_floor": [1.0, 4.0], "n": [240]},
+            # robustness: another floor reading and the other solver (the N sweep's seeds)
+            {"mu": [0.1, 1.0], "n": [120], "floor": ["fixed"]},
+            {"mu": [0.1, 1.0], "n": [120], "solver": ["cg"]},
         ],
     },
     "laptop": {
