@@ -326,6 +326,17 @@ def draw(data: Data, path: Path, dpi: float) -> Path:
             kw = dict(color=colours[k], marker="os^"[k % 3], capsize=3, ls="-", lw=1)
             top.errorbar(mus * shift, tan[:, 0], tan[:, 1], label=_label(s, value), **kw)
             bottom.errorbar(mus * shift, [d.depth for d in dips], [d.err for d in dips], **kw)
+            flat = [m for m in mus if floor_share(pts[m]) >= FLOOR_SHARE_MAX]
+            if flat:  # no pile: its "angle" is a monolayer's, marked by a cross
+                t = np.array([moment(pts[m], "tan_phi")[0] for m in flat])
+                top.plot(np.array(flat) * shift, t, "x", color="k", ms=11, mew=1.5, zorder=5)
+                top.annotate(
+                    "no pile",
+                    (flat[0] * shift, t[0]),
+                    xytext=(8, 4),
+                    textcoords="offset points",
+                    fontsize=style.NOTE_SIZE,
+                )
         all_mu = [mu for pts in s.variants.values() for mu in pts]
         grid = np.geomspace(min(all_mu), 1.2 * max(all_mu), 60)
         top.plot(
