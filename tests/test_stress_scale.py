@@ -260,3 +260,39 @@ def test_the_papers_rows_are_drawn_where_the_pile_is_the_papers_height():
     assert rows[0] == pytest.approx(want[0])  # the deepest is the floor row
     assert ex.paper_rows(field(want[0] + 6 * side), 1.0) is None  # a taller pile
     assert ex.paper_rows(field(want[0] + side / 2), 0.35) is None  # no rows at this mu
+
+
+def test_the_stress_ensembles_are_found_by_their_seeds_and_checked_for_height():
+    from types import SimpleNamespace
+
+    from taichipile.figures.quantities import stress_ensembles as se
+
+    class Summary:
+        def __init__(self, seeds, h):
+            self.seeds, self.h, self.n_piles = np.asarray(seeds), h, len(seeds)
+
+        def per_pile(self, name):
+            return self.seeds
+
+        def mean(self, name):
+            return self.h
+
+        def sem(self, name):
+            return 0.01
+
+    def data(seeds, h):
+        n = ss.STRESS_N[1.0]
+        pt = SimpleNamespace(summary=Summary(seeds, h), n=n, n_piles=len(seeds))
+        return SimpleNamespace(standard={(1.0, n): pt})
+
+    start = ss.seed_start(ss.STRESS_N[1.0])
+    h_paper = paper.STRESS_DEEPEST_Z[1.0].value + ph.SIDE / 2
+    count, height = se.rows(data(range(start, start + 10), h_paper + 0.05))
+    assert count.verdict == f"**short**: 10 of {paper.STRESS_ENSEMBLES[1.0]}"
+    assert height.verdict.startswith("consistent")
+    (_, tall) = se.rows(data(range(start, start + 10), h_paper + 3.0))
+    assert tall.verdict.startswith("**differs**")
+    assert "10 of 555" in se.caveat(data(range(start, start + 10), h_paper))[0]
+    # the laptop's mu = 1 point at this N (other seeds) is not the paper's ensemble
+    assert se.rows(data(range(430_000, 430_016), h_paper)) == []
+    assert se.caveat(data(range(430_000, 430_016), h_paper)) == []

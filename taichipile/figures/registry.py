@@ -25,6 +25,7 @@ from .extract import Data
 
 #: the quantity modules of :mod:`.quantities` by file name, in the report's order
 MODULES = (
+    "stress_ensembles",
     "sandpiles",
     "angle",
     "forcechains",
