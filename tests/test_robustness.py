@@ -12,8 +12,14 @@ from taichipile import paper
 from taichipile.analysis.robustness import welch
 from taichipile.figures.extract import Point, Unavailable
 from taichipile.figures.quantities import robustness as rb
+from taichipile.params import Params
 
-REST = {"floor": "gripping", "solver": "fire", "snapshot_every": 25}
+# what extract's Point.rest holds: every parameter but mu, N, mu_f, the seed
+REST = {
+    k: v
+    for k, v in Params().flat().items()
+    if k not in ("mu", "n", "mu_floor", "seed", "checkpoint_every")
+}
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -121,3 +127,23 @@ def test_rows_compare_each_variant_with_the_default_at_the_same_mu():
     steep = by["robustness: tan phi with floor = fixed (mu = 0.01, N = 500)"]
     assert same.verdict.startswith("same") and steep.verdict.startswith("**differs**")
     assert not any("mu = 0.1," in label and "rolling" in label for label in by)
+
+
+def test_piles_the_measures_skipped_fail_the_pile_forms_conclusion(tmp_path):
+    from taichipile.ensemble import Campaign
+    from taichipile.ensemble.index import Index
+
+    camp = Campaign.from_dict(
+        {"name": "r", "seeds": 3, "grid": [{"mu": [0.01], "n": [500], "floor": ["rolling"]}]}
+    )
+    Index.open(tmp_path, camp).save()
+    # the summary keeps no point of these piles, only why each was skipped
+    why = "x.h5: MeasureError: too small for a triangle fit: 0 surface points off the floor"
+    d = campaign()
+    d.root, d.summary = tmp_path, SimpleNamespace(skipped={t.name: why for t in camp.tasks()})
+    s = rb.study(d, "floor")
+    assert s.unmeasured == {
+        "rolling": {0.01: (3, "too small for a triangle fit: 0 surface points off the floor")}
+    }
+    forms = rb.table(s)["a pile forms at every mu"]["rolling"]
+    assert forms[0] == "fails" and "3 piles not measurable" in forms[1]

@@ -158,7 +158,11 @@ def render_markdown(
         f"`taichipile figures --scale {scale}` from `{data.root}/summary.h5` "
         f"(updated {time.strftime('%Y-%m-%d %H:%M', time.localtime(s.updated))}): "
         f"{data.n_piles()} piles in {len(data.all_points())} parameter points"
-        + (f", {len(s.skipped)} recordings skipped (unreadable)" if s.skipped else "")
+        + (
+            f", {len(s.skipped)} recordings skipped (not measurable: listed at the end)"
+            if s.skipped
+            else ""
+        )
         + ". Every measured number below comes from that summary; the paper's are quoted from "
         "its text. Errors are one standard error over piles (fits: one standard deviation of "
         "the fitted parameter). A row is *consistent* when the two differ by less than twice "

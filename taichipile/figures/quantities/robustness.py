@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +47,9 @@ class Study:
     what: str  # "floor" or "solver"
     n: int
     variants: dict[str, dict[float, Point]]
+    #: value -> mu -> (piles, reason) of finished piles the measures could not take (a
+    #: pile that never formed: every grain on the floor), from the summary's skipped list
+    unmeasured: dict[str, dict[float, tuple[int, str]]] = field(default_factory=dict)
 
     @property
     def default(self) -> str:
@@ -54,11 +57,48 @@ class Study:
 
 
 def _rest_without(p: Point, key: str) -> tuple[str, str]:
-    rest = json.loads(p.rest)
+    return _split_rest(json.loads(p.rest), key)
+
+
+def _split_rest(rest: dict, key: str) -> tuple[str, str]:
+    rest = dict(rest)
     value = rest.pop(key, None)
     if value is None:
         value = Study(key, 0, {}).default
     return json.dumps(rest, sort_keys=True), str(value)
+
+
+def _skipped(data: Data) -> list[tuple[dict, str]]:
+    """(flat parameters, reason) of every pile the summary skipped, from the index."""
+    skipped = getattr(getattr(data, "summary", None), "skipped", None) or {}
+    if not skipped:
+        return []
+    from ...ensemble.index import Index
+
+    try:
+        tasks = Index.load(data.root).tasks
+    except Exception:  # noqa: BLE001 - no readable index: nothing to add
+        return []
+    return [
+        (Params.from_kwargs(**tasks[name].overrides).flat(), why)
+        for name, why in skipped.items()
+        if name in tasks
+    ]
+
+
+def _unmeasured(data: Data, what: str, n: int, std_rest: str):
+    """value -> mu -> (piles, reason) of the skipped piles of the study at ``n``."""
+    out: dict[str, dict[float, tuple[int, str]]] = {}
+    for flat, why in _skipped(data):
+        rest = {k: v for k, v in flat.items() if k not in ("mu", "n", "mu_floor", "seed")}
+        rest.pop("checkpoint_every", None)
+        rest_json, value = _split_rest(rest, what)
+        if rest_json != std_rest or int(flat["n"]) != n or flat["mu_floor"] is not None:
+            continue
+        mu = float(flat["mu"])
+        count = out.setdefault(value, {}).get(mu, (0, ""))[0]
+        out[value][mu] = (count + 1, why.split(": ", 2)[-1])
+    return out
 
 
 def study(data: Data, what: str) -> Study:
@@ -79,8 +119,11 @@ def study(data: Data, what: str) -> Study:
     n = max(by_n, key=lambda k: (len(by_n[k]), sum(map(len, by_n[k].values())), k))
     default = Study(what, n, {}).default
     groups = by_n[n]
+    lost = _unmeasured(data, what, n, std_rest)
+    for value in lost:
+        groups.setdefault(value, {})
     order = sorted(groups, key=lambda v: (v != default, v))
-    out = Study(what, n, {v: dict(sorted(groups[v].items())) for v in order})
+    out = Study(what, n, {v: dict(sorted(groups[v].items())) for v in order}, lost)
     data.cache[key] = out
     return out
 
@@ -202,10 +245,27 @@ def conclusions(n: int) -> dict[str, Callable[[dict[float, Point]], Verdict]]:
 
 
 def table(s: Study) -> dict[str, dict[str, Verdict]]:
-    """conclusion -> variant -> (verdict, why)."""
-    return {
-        c: {v: judge(pts) for v, pts in s.variants.items()} for c, judge in conclusions(s.n).items()
-    }
+    """conclusion -> variant -> (verdict, why); piles the measures could not take (no pile
+    formed) fail 'a pile forms'."""
+    out: dict[str, dict[str, Verdict]] = {}
+    for c, judge in conclusions(s.n).items():
+        row: dict[str, Verdict] = {}
+        for v, pts in s.variants.items():
+            lost = s.unmeasured.get(v, {})
+            if judge is _pile_forms and lost:
+                row[v] = (
+                    "fails",
+                    "; ".join(
+                        f"mu = {mu:g}: {k} piles not measurable ({why})"
+                        for mu, (k, why) in lost.items()
+                    ),
+                )
+            elif not pts:
+                row[v] = "n/a", "no pile measured"
+            else:
+                row[v] = judge(pts)
+        out[c] = row
+    return out
 
 
 def _label(s: Study, value: str) -> str:
@@ -319,6 +379,8 @@ def draw(data: Data, path: Path, dpi: float) -> Path:
         top, bottom = axes[0][col], axes[1][col]
         colours = _colors(len(s.variants))
         for k, (value, pts) in enumerate(s.variants.items()):
+            if not pts:  # nothing measurable (no pile formed): in the table only
+                continue
             mus = np.array(sorted(pts))
             shift = 1.0 + 0.04 * (k - (len(s.variants) - 1) / 2)  # side by side
             tan = np.array([moment(pts[m], "tan_phi")[:2] for m in mus])
