@@ -349,7 +349,7 @@ def caveat(data: Data) -> list[str]:
     return [
         f"**Caveat: some conclusions rest on the model's choices.** Varied: {varied}. "
         f"Holding under the defaults but not under all: {text}. The default floor, "
-        "`gripping`, was chosen because it reproduces the paper's small-mu angles "
+        "`gripping`, is the reading closest to the paper's small-mu angles "
         "(docs/floor_study); *robustness* below has the whole table."
     ]
 
