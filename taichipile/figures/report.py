@@ -172,7 +172,7 @@ def render_markdown(
     from .registry import caveats
 
     try:
-        lines += [*caveats(data), ""]
+        lines += [part for line in caveats(data) for part in (line, "")]  # paragraphs
     except FAILURES as e:
         lines += [f"(caveats: none drawn, {type(e).__name__}: {e})", ""]
     gt = ex.growth_time(data)

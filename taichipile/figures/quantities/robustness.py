@@ -338,7 +338,11 @@ def caveat(data: Data) -> list[str]:
         weak = fragile(data)
         ss = studies(data)
     except Unavailable as e:
-        return [f"**Caveat.** The model's ambiguities were not varied in this campaign ({e})."]
+        return [
+            f"**Caveat.** The model's ambiguities were not varied in this campaign ({e}); "
+            "the laptop scale's robustness studies vary the floor reading and the solver "
+            "(docs/figures/laptop/report.md)."
+        ]
     text = "; ".join(f"*{c}* fails with {s.what} = {', '.join(bad)}" for s, c, bad in weak)
     varied = ", ".join(f"{s.what} ({', '.join(s.variants)}) at N = {s.n}" for s in ss)
     if not weak:
