@@ -66,7 +66,7 @@ def synthetic(tmp_path_factory):
 def test_scales_are_valid_campaigns_with_the_stated_sizes():
     quick, laptop, paper = (tf.campaign(s) for s in ("quick", "laptop", "paper"))
     qn = [t.params.growth.n for t in quick.tasks()]
-    assert max(qn) <= 300 and len(qn) <= 60
+    assert max(qn) <= 300 and len(qn) <= 80  # a smoke run: CI grows it
     assert max(t.params.growth.n for t in laptop.tasks()) == 1000
     counts: dict[tuple, int] = {}  # (mu, N, mu_floor) -> seeds, from the grids
     for g in paper.grids:
