@@ -147,3 +147,11 @@ def test_piles_the_measures_skipped_fail_the_pile_forms_conclusion(tmp_path):
     }
     forms = rb.table(s)["a pile forms at every mu"]["rolling"]
     assert forms[0] == "fails" and "3 piles not measurable" in forms[1]
+
+
+def test_the_default_is_judged_at_the_other_variants_mu_only():
+    d = campaign()
+    d.standard[(0.35, 500)] = point(0.35, 500, 0.5, 0.0, floor_share=0.9)  # default only
+    s = rb.study(d, "floor")
+    assert sorted(s.variants["gripping"]) == [0.01, 0.1, 1.0]
+    assert rb.table(s)["a pile forms at every mu"]["gripping"][0] == "holds"

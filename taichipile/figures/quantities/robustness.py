@@ -103,7 +103,8 @@ def _unmeasured(data: Data, what: str, n: int, std_rest: str):
 
 def study(data: Data, what: str) -> Study:
     """The study of ``what`` ('floor' or 'solver'): the N with the most values of it (the
-    most points on a tie); Unavailable with fewer than two values at any N."""
+    most points on a tie), the default's points kept at the mu the other values were grown
+    at; Unavailable with fewer than two values at any N."""
     key = ("robustness", what)
     if key in data.cache:
         return data.cache[key]
@@ -123,6 +124,10 @@ def study(data: Data, what: str) -> Study:
     for value in lost:
         groups.setdefault(value, {})
     order = sorted(groups, key=lambda v: (v != default, v))
+    # like for like: the default only at the mu the other variants were grown at
+    mus = {mu for v in order[1:] for mu in (*groups[v], *lost.get(v, {}))}
+    if default in groups:
+        groups[default] = {mu: p for mu, p in groups[default].items() if mu in mus}
     out = Study(what, n, {v: dict(sorted(groups[v].items())) for v in order}, lost)
     data.cache[key] = out
     return out
