@@ -32,12 +32,18 @@ PHI_MAX_TEXT = f"{paper.PHI_MAX_DEG.text}\u00b0"
 N_EXPONENT_TEXT = f"\u2248 {paper.N_EXPONENT.text}"
 
 
-def matched_tan_row(label: str, mu: float, n: int, phi: float, phi_err: float, src: str) -> Row:
-    """tan(phi) measured at (mu, n) against the paper's law carried to the same n: eq.
-    (pade) at N = 3000 times (n / 3000)^-0.12, with the law's own printed precision."""
-    tan, tan_err = math.tan(phi), phi_err / math.cos(phi) ** 2
+def law_pull(mu: float, n: int, tan: float, tan_err: float) -> tuple[float, float, float]:
+    """(the paper's tan phi at (mu, n), its printed precision, |tan - law| in combined
+    uncertainties): eq. (pade) at N = 3000 carried to ``n`` by (n / 3000)^-0.12."""
     law, prec = paper.tan_phi(mu, n), paper.tan_phi_precision(mu, n)
-    k = abs(tan - law) / math.hypot(tan_err if np.isfinite(tan_err) else 0.0, prec)
+    return law, prec, abs(tan - law) / math.hypot(tan_err if np.isfinite(tan_err) else 0.0, prec)
+
+
+def matched_tan_row(label: str, mu: float, n: int, phi: float, phi_err: float, src: str) -> Row:
+    """tan(phi) measured at (mu, n) against the paper's law carried to the same n
+    (:func:`law_pull`)."""
+    tan, tan_err = math.tan(phi), phi_err / math.cos(phi) ** 2
+    law, prec, k = law_pull(mu, n, tan, tan_err)
     verdict_text = f"consistent ({k:.1f}\u03c3)" if k <= 2 else f"**differs** ({k:.1f}\u03c3)"
     return Row(
         label,

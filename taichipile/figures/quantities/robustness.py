@@ -15,7 +15,6 @@ of which conclusions hold under all variants, and the caveat the report puts at 
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +29,7 @@ from .. import extract as ex
 from ..extract import Data, Point, Unavailable
 from ..plots import _colors, _fig, _plain_log, _save, _suptitle, _title
 from ..report import Row, fmt
+from .angle import law_pull
 
 NAME = "robustness"
 ROW_LABELS = ("robustness",)
@@ -210,8 +210,7 @@ def _matched(n: int, which: str) -> Callable[[dict[float, Point]], Verdict]:
         if (which == "small") != (mu <= SMALL_MU):
             return "n/a", f"no pile at mu {'<=' if which == 'small' else '>'} {SMALL_MU:g}"
         m, e, _ = moment(pts[mu], "tan_phi")
-        law, prec = paper.tan_phi(mu, n), paper.tan_phi_precision(mu, n)
-        k = abs(m - law) / math.hypot(e, prec)
+        law, _, k = law_pull(mu, n, m, e)
         text = f"mu = {mu:g}: {fmt(m, e)} against {law:.3f} ({k:.1f}\u03c3)"
         return ("holds" if k <= 2 else "fails"), text
 
