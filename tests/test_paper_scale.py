@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from taichipile.figures import paper_report as pr
@@ -174,6 +175,25 @@ def test_the_report_gives_each_points_statistic_verdict_and_cost(tmp_path):
         "Eq. (pade) fitted at N = 60" in text and "No pile of this campaign grew on a GPU" in text
     )
     assert (tmp_path / "out" / f"{pr.BASEP_FIGURE}.png").stat().st_size > 10_000
+    # the readings table, from the recordings: its centred footprint dip is the mean of
+    # the piles' own window dips as the aggregation's measures compute them
+    from taichipile import pile as pile_io
+    from taichipile.ensemble.index import Index
+    from taichipile.ensemble.measures import pile_measures
+
+    readings = text.split("The dip in every reading")[1].split("##")[0]
+    idx = Index.load(root)
+    own = [
+        pile_measures(pile_io.load(root / t.recording))["dip_window"]
+        for t in idx.tasks.values()
+        if pr._belongs(t.task.params, SMALL[0]) and t.status == "done"
+    ]
+    centred = table_row(readings, SMALL[0].name)  # the first row: the centred layout
+    assert "| centred |" in centred
+    assert centred.split(" | ")[2].startswith(pr.fmt(np.mean(own), np.std(own, ddof=1) / 2))
+    assert sum(ln.startswith("| dip ") for ln in readings.splitlines()) == 2 * sum(
+        p.statistic == "dip" for p in SMALL
+    )
 
 
 def test_a_pade_fit_that_fails_its_chi2_test_is_reported_failed(monkeypatch):

@@ -474,6 +474,7 @@ def render(
     n_dip = sorted({p.n for p in points if p.statistic == "dip"})
     lines += ["", f"## Base pressure at N = {', '.join(map(str, n_dip))}", ""]
     lines += _figure_lines(BASEP_FIGURE, figures)
+    lines += reading_lines(data, st, points)
     n_tan = next((p.n for p in points if p.statistic is None), paper.PADE_N)
     lines += [f"## tan(phi) against mu at N = {n_tan} and the Pade law", ""]
     if pade.fit is not None:
@@ -499,6 +500,36 @@ def render(
     lines += _short_lines(shortfalls(st, costs, points))
     lines.append("")
     return "\n".join(lines)
+
+
+def reading_lines(data: ex.Data | None, st: dict[str, PointStatus], points) -> list[str]:
+    """Every dip point's dip in the three readings (footprint, size-matched, cell sum) and
+    both cell layouts (a cell centred on the axis, as the statistic above; a cell edge at
+    x = 0), from its recordings (:func:`taichipile.analysis.layout_dip`): at N <= 1000
+    the footprint dip follows the floor row's layout (docs/figures/laptop)."""
+    from ..analysis.artefact import READINGS, layout_dip
+    from ..analysis.basepressure import LAYOUTS
+    from .quantities._piles import point_piles
+
+    done = [p for p in points if p.statistic == "dip" and st[p.name].piles >= 2]
+    if data is None or not done:
+        return []
+    lines = [
+        "The dip in every reading and cell layout (each pile's window dip against its own "
+        "centre, mean and standard error over piles, from the recordings):",
+        "",
+        "| point | layout | " + " | ".join(READINGS) + " |",
+        "|---" * (len(READINGS) + 2) + "|",
+    ]
+    for p in done:
+        piles = point_piles(data, st[p.name].summary_point)
+        for layout in LAYOUTS:
+            cells = []
+            for reading in READINGS:
+                d = layout_dip(piles, layout, reading)
+                cells.append(f"{fmt(d.depth, d.err)} ({d.significance:+.1f}\u03c3)")
+            lines.append(f"| {p.name} | {layout} | " + " | ".join(cells) + " |")
+    return lines + [""]
 
 
 def _figure_lines(name: str, figures: dict[str, str]) -> list[str]:
