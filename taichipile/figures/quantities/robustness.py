@@ -53,7 +53,12 @@ class Study:
 
     @property
     def default(self) -> str:
-        return str(getattr(DEFAULTS.model, self.what, None) or getattr(DEFAULTS.relax, self.what))
+        return default_of(self.what)
+
+
+def default_of(what: str) -> str:
+    """The default value of the parameter ``what`` ('floor' or 'solver')."""
+    return str(getattr(DEFAULTS.model, what, None) or getattr(DEFAULTS.relax, what))
 
 
 def _rest_without(p: Point, key: str) -> tuple[str, str]:
@@ -64,7 +69,7 @@ def _split_rest(rest: dict, key: str) -> tuple[str, str]:
     rest = dict(rest)
     value = rest.pop(key, None)
     if value is None:
-        value = Study(key, 0, {}).default
+        value = default_of(key)
     return json.dumps(rest, sort_keys=True), str(value)
 
 
@@ -118,7 +123,7 @@ def study(data: Data, what: str) -> Study:
     if not by_n or max(len(v) for v in by_n.values()) < 2:
         raise Unavailable(f"no N with two or more values of {what!r} (the {what} study)")
     n = max(by_n, key=lambda k: (len(by_n[k]), sum(map(len, by_n[k].values())), k))
-    default = Study(what, n, {}).default
+    default = default_of(what)
     groups = by_n[n]
     lost = _unmeasured(data, what, n, std_rest)
     for value in lost:

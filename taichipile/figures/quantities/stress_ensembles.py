@@ -79,10 +79,11 @@ def caveat(data: Data) -> list[str]:
         f"mu = {mu:g}, N = {p.n}: {p.n_piles} of {paper.STRESS_ENSEMBLES[mu]}"
         for mu, p in found.items()
     )
+    nominal = ", ".join(str(n) for n in ss.STRESS_N.values())
     return [
         "**The paper's stress-field ensembles** (issue 10, section 4). The paper does not give "
         "their N; it is inferred from its captions' row depths with this model's heights "
-        "(docs/figures/stress/README.md: N = 760, 500, 430 nominal; 1230, 610, 510 if the "
+        f"(docs/figures/stress/README.md: N = {nominal} nominal; 1230, 610, 510 if the "
         f"paper left its floor row out). Piles reached: {reached}. Figures that need a mu "
         "sweep or an N sweep cannot be drawn from these three points."
     ]
