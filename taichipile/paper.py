@@ -49,6 +49,26 @@ PSI_CENTRE = (
 TANH_BETA = Quoted(3.0, "3", "eq. (psifit): beta of the tanh closure")
 ROUGHNESS_ALPHA_SMALL_MU = Quoted(0.5, "0.5", "section on roughness: alpha ~ 0.5 at small mu")
 ROUGHNESS_ALPHA_MU1 = Quoted(0.39, "0.39", "section on roughness: alpha ~ 0.39 at mu = 1")
+#: where each roughness number applies: the paper gives 0.5 as the small-mu limit ("tending
+#: to 0.5 for small mu", its fig. WandL extrapolating to 1/2 as mu -> 0) and 0.39 "for
+#: mu = 1"; between them alpha falls with mu and the paper prints no number
+ROUGHNESS_SMALL_MU_MAX = 0.05
+ROUGHNESS_MU1_MIN = 1.0
+
+
+def roughness_alpha(mu: float) -> Quoted | None:
+    """The paper's roughness exponent alpha of eq. (kpz) at friction ``mu``: 0.5 for
+    mu <= ROUGHNESS_SMALL_MU_MAX, 0.39 for mu >= ROUGHNESS_MU1_MIN, None between (no
+    number to compare with). One rule for every measurement of alpha.
+
+    >>> roughness_alpha(0.01).text, roughness_alpha(1.0).text, roughness_alpha(0.1)
+    ('0.5', '0.39', None)
+    """
+    if mu >= ROUGHNESS_MU1_MIN:
+        return ROUGHNESS_ALPHA_MU1
+    return ROUGHNESS_ALPHA_SMALL_MU if mu <= ROUGHNESS_SMALL_MU_MAX else None
+
+
 BASE_PRESSURE_N = 4000  # figs. basep, Nc, muf
 STRESS_ENSEMBLES = {
     0.01: 718,

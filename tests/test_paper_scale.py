@@ -277,3 +277,47 @@ def test_growth_seconds_is_the_recordings_own_log(tmp_path):
         assert len(seconds) == pile.n
     with pytest.raises(rec.RecordingError, match="no such file"):
         rec.growth_seconds(tmp_path / "none.h5")
+
+
+def test_the_report_gives_the_roughness_of_the_dip_points_from_their_recordings(
+    tmp_path, monkeypatch
+):
+    """The roughness section's growth alpha is the mean and standard error over piles of
+    each pile's own W(L) slope, recomputed here from the recordings by the analysis
+    library's roughness(); its span in decades is that of the summary's L(n)."""
+    from taichipile import pile as pile_io
+    from taichipile.analysis import windowroughness as wr
+    from taichipile.analysis.roughness import ALPHA_MIN_N, roughness
+    from taichipile.ensemble.index import Index
+
+    point = ps.PaperPoint("dip mu=1 N=400", {"mu": [1.0], "n": [400], "snapshot_every": [40]})
+    monkeypatch.setattr(sys.modules[__name__], "SMALL", (point,))
+    monkeypatch.setitem(PER_GRAIN, 400, 0.001)
+    root = tmp_path / "camp"
+    grow_small(root, {point.name: 3})
+    text = ps.write_report(root, tmp_path / "out", (point,), aggregate=False).read_text()
+    section = text.split("## Roughness of the base-pressure piles (N = 400)")[1].split("##")[0]
+    piles = [
+        pile_io.load(root / t.recording)
+        for t in Index.load(root).tasks.values()
+        if t.status == "done"
+    ]
+    own = [roughness(p, min_n=ALPHA_MIN_N).alpha for p in piles]
+    cells = table_row(section, f"{point.name}: W(L) over growth").split(" | ")
+    assert cells[2] == pr.fmt(np.mean(own), np.std(own, ddof=1) / math.sqrt(3))
+    # the span: the summary's L(n) (designed here as 3 sqrt(n)) over the states it names
+    assert "growth states N = 80..400" in cells[4]
+    assert cells[3] == f"{0.5 * np.log10(400 / 80):.2f}"
+    assert "over 3 piles" in cells[4]
+    window = table_row(section, f"{point.name}: window W(l), final surfaces").split(" | ")
+    direct = wr.window_roughness(piles)
+    assert window[2] == pr.fmt(direct.alpha, direct.err) and "3 final surfaces" in window[4]
+    assert (tmp_path / "out" / "paper_roughness.png").stat().st_size > 10_000
+
+
+def test_the_report_has_no_roughness_section_below_two_piles_a_point(tmp_path):
+    root = tmp_path / "camp"
+    grow_small(root, {p.name: (1 if p.statistic == "dip" else 0) for p in SMALL})
+    text = ps.write_report(root, tmp_path / "out", SMALL, aggregate=False).read_text()
+    assert "## Roughness" not in text
+    assert not (tmp_path / "out" / "paper_roughness.png").exists()

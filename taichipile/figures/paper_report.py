@@ -25,6 +25,7 @@ import numpy as np
 
 from .. import paper
 from . import extract as ex
+from . import paper_roughness
 from .paper_scale import POINTS, PaperPoint
 from .quantities.angle import matched_tan_row
 from .report import fit_note, fmt, verdict
@@ -414,6 +415,10 @@ def _figures(data, st, pade: PadeRows, points, out: Path, dpi: float) -> dict[st
             data, tan_pts[0].n if tan_pts else paper.PADE_N, pade.fit, path, dpi
         ),
     }
+    if data is not None and paper_roughness.roughness_points(st, points):
+        jobs[paper_roughness.FIGURE] = lambda path: paper_roughness.draw(
+            data, st, points, path, dpi
+        )
     label = data.label if data is not None else "(no summary)"
     for name, job in jobs.items():
         try:
@@ -488,6 +493,9 @@ def render(
     else:
         lines += [f"No Pade fit at N = {n_tan}: {pade.why}.", ""]
     lines += _figure_lines(TANPHI_FIGURE, figures)
+    rough = paper_roughness.lines(data, st, points)
+    if rough:
+        lines += rough + _figure_lines(paper_roughness.FIGURE, figures)
     behind = {k: c.piles - st[k].piles for k, c in costs.items() if c.piles > st[k].piles}
     if behind:
         lines += [

@@ -25,53 +25,55 @@ SMALL, MU1 = paper.ROUGHNESS_ALPHA_SMALL_MU, paper.ROUGHNESS_ALPHA_MU1
 PAPER_ALPHA = ((0.01, SMALL.value), (1.0, MU1.value))  # where the paper's two values stand
 
 
-def _paper_alpha(mu: float) -> paper.Quoted | None:
-    """The paper's alpha at this mu: ~0.5 at small mu, 0.39 at mu = 1, nothing between."""
-    if mu >= 0.5:
-        return MU1
-    return SMALL if mu <= 0.05 else None
-
-
 def rows(data: Data) -> list[Row]:
     try:
         fits = ex.roughness_by_mu(data)
     except FAILURES as e:
         return [unavailable("roughness exponent alpha", f"{SMALL.text} ... {MU1.text}", str(e))]
-    out = []
-    for mu, rf in sorted(fits.items()):
-        q = _paper_alpha(mu)
-        pv, ptxt = (q.value, q.text) if q is not None else (None, None)
-        states = (
-            f"{len(rf.n)} growth states N = {int(rf.n.min())}..{int(rf.n.max())} "
-            f"(L = {rf.L.min():.0f}..{rf.L.max():.0f})"
+    return [
+        fit_row(rf, f"roughness exponent alpha at mu = {mu:g}") for mu, rf in sorted(fits.items())
+    ]
+
+
+def row_value(rf: ex.RoughnessFit) -> tuple[float, float]:
+    """The alpha a point reports: each pile's own alpha, mean and standard error over
+    piles (independent samples) where two piles have one, else the pooled W(L) fit."""
+    if np.isfinite(rf.alpha_piles_err):
+        return rf.alpha_piles, rf.alpha_piles_err
+    return rf.alpha, rf.err
+
+
+def fit_row(rf: ex.RoughnessFit, label: str) -> Row:
+    """The row of one point's W(L) over growth (:func:`row_value`; the pooled fit carries
+    its chi^2 test), judged against :func:`taichipile.paper.roughness_alpha` at its mu."""
+    q = paper.roughness_alpha(rf.point.mu)
+    pv, ptxt = (q.value, q.text) if q is not None else (None, None)
+    states = (
+        f"{len(rf.n)} growth states N = {int(rf.n.min())}..{int(rf.n.max())} "
+        f"(L = {rf.L.min():.0f}..{rf.L.max():.0f})"
+    )
+    a, e = row_value(rf)
+    if np.isfinite(rf.alpha_piles_err):  # each pile's own alpha: independent samples
+        src = (
+            f"each pile's alpha over its {states}, mean \u00b1 standard error over "
+            f"{rf.n_alpha_piles} piles; pooled W(L) fit {fmt(rf.alpha, rf.err)} "
+            f"({rf.quality.text()})"
         )
-        if np.isfinite(rf.alpha_piles_err):  # each pile's own alpha: independent samples
-            a, e = rf.alpha_piles, rf.alpha_piles_err
-            src = (
-                f"each pile's alpha over its {states}, mean \u00b1 standard error over "
-                f"{rf.n_alpha_piles} piles; pooled W(L) fit {fmt(rf.alpha, rf.err)} "
-                f"({rf.quality.text()})"
-            )
-            verdict_text = verdict(a, e, pv, ptxt)
-        else:
-            a, e = rf.alpha, rf.err
-            src = f"pooled W(L) over {states}, {rf.point.n_piles} piles; {rf.quality.text()}"
-            verdict_text = fit_note(verdict(a, e, pv, ptxt), rf.quality)
-        out.append(
-            Row(
-                f"roughness exponent alpha at mu = {mu:g}",
-                f"\u2248 {SMALL.text} (small mu) ... {MU1.text} (mu = 1)"
-                if pv is None
-                else f"\u2248 {ptxt}",
-                fmt(a, e),
-                src,
-                verdict_text,
-                a,
-                e,
-                pv,
-            )
-        )
-    return out
+        verdict_text = verdict(a, e, pv, ptxt)
+    else:
+        src = f"pooled W(L) over {states}, {rf.point.n_piles} piles; {rf.quality.text()}"
+        verdict_text = fit_note(verdict(a, e, pv, ptxt), rf.quality)
+    between = f"\u2248 {SMALL.text} (small mu) ... {MU1.text} (mu = 1)"
+    return Row(
+        label,
+        between if pv is None else f"\u2248 {ptxt}",
+        fmt(a, e),
+        src,
+        verdict_text,
+        a,
+        e,
+        pv,
+    )
 
 
 def _d_roughness(data: Data) -> list[str]:
@@ -82,12 +84,13 @@ def _d_roughness(data: Data) -> list[str]:
     if not rf:
         return []
     lo, hi = min(rf), max(rf)
+    decades = np.log10(rf[hi].L.max() / rf[hi].L.min())
     return [
-        f"Roughness: alpha = {fmt(rf[lo].alpha, rf[lo].err)} at mu = {lo:g} and "
-        f"{fmt(rf[hi].alpha, rf[hi].err)} at mu = {hi:g} (paper: about {SMALL.text} -> "
-        f"{MU1.text}). The fit spans L = {rf[hi].L.min():.0f}..{rf[hi].L.max():.0f} lambda at "
-        f"mu = {hi:g} (one decade of L needs 100 times the grains); each pile's growth "
-        "states are correlated, so the quoted errors are lower bounds."
+        f"Roughness: alpha = {fmt(*row_value(rf[lo]))} at mu = {lo:g} and "
+        f"{fmt(*row_value(rf[hi]))} at mu = {hi:g} (paper: about {SMALL.text} -> "
+        f"{MU1.text}), each pile's exponent with the standard error over piles. The fit "
+        f"spans L = {rf[hi].L.min():.0f}..{rf[hi].L.max():.0f} lambda at mu = {hi:g} "
+        f"({decades:.2f} decades; one decade of L needs 100 times the grains)."
     ]
 
 
@@ -126,8 +129,7 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
         f"W(L) over the growth states (N \u2265 {ex.ROUGHNESS_MIN_N}) of each \u03bc's largest "
         "piles: mean \u00b1 standard error over piles, fit W = A L^\u03b1",
     )
-    a = np.array([fits[m].alpha for m in mus])
-    e = np.array([fits[m].err for m in mus])
+    a, e = np.array([row_value(fits[m]) for m in mus]).T
     ax2.errorbar(mus, a, yerr=e, fmt="o-", ms=4, capsize=2, label="measured")
     ax2.plot(
         *zip(*PAPER_ALPHA),
@@ -145,8 +147,8 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
     ax2.grid(alpha=0.3)
     _title(
         ax2,
-        "roughness exponent \u03b1(\u03bc) (eq. kpz); errors from the fit "
-        "(states of a pile are correlated)",
+        "roughness exponent \u03b1(\u03bc) (eq. kpz): each pile's \u03b1, mean \u00b1 "
+        "standard error over piles (the pooled fit where one pile)",
     )
     _suptitle(fig, f"surface roughness (fig. WandL) - campaign {data.label}")
     return _save(fig, path, dpi)

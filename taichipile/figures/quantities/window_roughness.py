@@ -26,14 +26,6 @@ NAME = "window_roughness"
 MIN_PILES = 2  # an error over piles needs two
 
 
-def paper_alpha(mu: float) -> paper.Quoted | None:
-    """The paper's roughness exponent for ``mu``: 0.39 at mu = 1, 0.5 at small mu (taken
-    as mu <= 0.1); None between, where the paper gives no number."""
-    if mu >= 1.0:
-        return paper.ROUGHNESS_ALPHA_MU1
-    return paper.ROUGHNESS_ALPHA_SMALL_MU if mu <= 0.1 else None
-
-
 def points(data: Data) -> list[Point]:
     out = []
     for mu in data.mus():
@@ -53,38 +45,42 @@ def measure(data: Data, point: Point) -> wr.WindowRoughness:
 
 
 def rows(data: Data) -> list[Row]:
-    out = []
-    for p in points(data):
-        r = measure(data, p)
-        q = paper_alpha(p.mu)
-        fit = r.quality
-        usable = np.isfinite(r.alpha) and np.isfinite(r.err)
-        notes = [
-            f"raw W (noise floor kept): alpha = {fmt(r.alpha_raw, r.raw_err)}; noise floor "
-            f"sigma_0 = {r.sigma0:.2f} lambda; power law through W_c: {fit.text()}"
-        ]
-        if fit.rejected:
-            said = "power law rejected"
-        elif not usable:
-            said = "W_c undefined at some widths (the surface is at its noise floor)"
-        elif q is None:
-            said = "-"
-        else:
-            said = verdict(r.alpha, r.err, q.value, q.text)
-        out.append(
-            Row(
-                label=f"roughness exponent alpha (window W(l), \u03bc = {p.mu:g})",
-                paper=f"{q.text} ({q.source})" if q else "- (no number between small mu and 1)",
-                measured=fmt(r.alpha, r.err),
-                source=f"{p.label()}, {r.n_piles} final surfaces, l = {_range(r)} \u03bb",
-                verdict=said,
-                value=r.alpha,
-                err=r.err,
-                paper_value=q.value if q else None,
-                notes=notes,
-            )
-        )
-    return out
+    return [
+        point_row(data, p, f"roughness exponent alpha (window W(l), \u03bc = {p.mu:g})")
+        for p in points(data)
+    ]
+
+
+def point_row(data: Data, p: Point, label: str) -> Row:
+    """The row of one point's window roughness, judged against the paper's alpha at its mu
+    (:func:`taichipile.paper.roughness_alpha`); a rejected power law is said as such."""
+    r = measure(data, p)
+    q = paper.roughness_alpha(p.mu)
+    fit = r.quality
+    usable = np.isfinite(r.alpha) and np.isfinite(r.err)
+    notes = [
+        f"raw W (noise floor kept): alpha = {fmt(r.alpha_raw, r.raw_err)}; noise floor "
+        f"sigma_0 = {r.sigma0:.2f} lambda; power law through W_c: {fit.text()}"
+    ]
+    if fit.rejected:
+        said = "power law rejected"
+    elif not usable:
+        said = "W_c undefined at some widths (the surface is at its noise floor)"
+    elif q is None:
+        said = "-"
+    else:
+        said = verdict(r.alpha, r.err, q.value, q.text)
+    return Row(
+        label=label,
+        paper=f"{q.text} ({q.source})" if q else "- (no number between small mu and 1)",
+        measured=fmt(r.alpha, r.err),
+        source=f"{p.label()}, {r.n_piles} final surfaces, l = {_range(r)} \u03bb",
+        verdict=said,
+        value=r.alpha,
+        err=r.err,
+        paper_value=q.value if q else None,
+        notes=notes,
+    )
 
 
 def _range(r: wr.WindowRoughness) -> str:

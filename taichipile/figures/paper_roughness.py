@@ -1,0 +1,148 @@
+"""The roughness exponent from the paper-scale base-pressure piles (issue 11, point 5):
+alpha of eq. (kpz) at each base-pressure point (N = 4000) with two piles or more, in the
+two readings the other reports make, with the decades of length each spans.
+
+* **Growth**: W against the flank length L over each pile's growth states (the paper's
+  own measurement, :func:`.quantities.roughness.fit_row`): each pile's slope, mean and
+  standard error over piles.
+* **Window**: the window width W(l) of the final surfaces with the grain-scale noise
+  removed (:func:`.quantities.window_roughness.point_row`), jackknifed over piles.
+
+Both rows are judged against :func:`taichipile.paper.roughness_alpha` at the point's mu.
+Figure ``paper_roughness``: W(L) over growth and W_c(l), one curve per point.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.ticker import LogLocator
+
+from ..render import style
+from . import extract as ex
+from .plots import _save
+from .quantities import roughness as growth
+from .quantities import window_roughness as window
+from .quantities._piles import plain_log
+from .report import Row
+
+FIGURE = "paper_roughness"
+MIN_PILES = 2  # an error over piles needs two
+
+
+def roughness_points(st: dict, points) -> list[tuple[str, ex.Point]]:
+    """(point name, summary point) of every base-pressure point with MIN_PILES piles."""
+    return [
+        (p.name, st[p.name].summary_point)
+        for p in points
+        if p.statistic == "dip" and st[p.name].piles >= MIN_PILES
+    ]
+
+
+def decades(lo: float, hi: float) -> float:
+    """Decades of length between ``lo`` and ``hi`` (NaN where either is not positive).
+
+    >>> round(decades(8.0, 90.5), 2)
+    1.05
+    """
+    return float(np.log10(hi / lo)) if lo > 0 and hi > 0 else float("nan")
+
+
+def rows(data: ex.Data, st: dict, points) -> list[tuple[Row, float]]:
+    """(row, decades of length it spans) for both readings of every roughness point."""
+    out = []
+    for name, sp in roughness_points(st, points):
+        try:
+            rf = ex.roughness_fit(sp)
+            out.append(
+                (growth.fit_row(rf, f"{name}: W(L) over growth"), decades(rf.L.min(), rf.L.max()))
+            )
+        except ex.Unavailable:
+            pass
+        r = window.measure(data, sp)
+        used = (r.count >= max(1, r.n_piles / 2)) & (r.l >= r.fit_range[0])
+        span = decades(r.l[used].min(), r.l[used].max()) if used.any() else float("nan")
+        out.append((window.point_row(data, sp, f"{name}: window W(l), final surfaces"), span))
+    return out
+
+
+def lines(data: ex.Data | None, st: dict, points) -> list[str]:
+    """The report's roughness section, its figure apart (nothing without a point of
+    MIN_PILES piles)."""
+    if data is None or not roughness_points(st, points):
+        return []
+    table = rows(data, st, points)
+    sizes = ", ".join(str(n) for n in sorted({sp.n for _, sp in roughness_points(st, points)}))
+    out = [
+        f"## Roughness of the base-pressure piles (N = {sizes})",
+        "",
+        "The exponent alpha of W ~ L^alpha (eq. kpz) from the base-pressure piles: W against "
+        "the flank length L over each pile's growth states (the paper's measurement; each "
+        "pile's slope, mean and standard error over piles), and the window width W(l) of "
+        "the final surfaces with the grain-scale noise floor removed (jackknife over piles). "
+        "'decades' is log10 of the largest over the smallest length the fit uses.",
+        "",
+        "| reading | paper | measured | decades | from | verdict |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for row, span in table:
+        out.append(
+            f"| {row.label} | {row.paper} | {row.measured} | {span:.2f} | {row.source} | "
+            f"{row.verdict} |"
+        )
+    return [*out, ""]
+
+
+def draw(data: ex.Data, st: dict, points, path: Path, dpi: float) -> Path:
+    """W(L) over growth (left) and the window W_c(l) (right) of every roughness point, one
+    colour per point (its window noise floor dashed in the same colour)."""
+    pts = roughness_points(st, points)
+    if not pts:
+        raise ex.Unavailable(f"no base-pressure point has {MIN_PILES} piles")
+    fig = style.figure(11.0, 4.4, dpi)
+    ax1, ax2 = fig.subplots(1, 2)
+    drawn = {ax1: 0, ax2: 0}
+    for k, (name, sp) in enumerate(pts):
+        col = f"C{k}"
+        try:
+            rf = ex.roughness_fit(sp)
+        except ex.Unavailable:
+            rf = None
+        if rf is not None:
+            a, e = growth.row_value(rf)
+            ax1.errorbar(rf.L, rf.W, rf.W_err, fmt="o", ms=2.5, capsize=1, color=col)
+            Ls = np.geomspace(rf.L.min(), rf.L.max(), 30)
+            label = f"{name}: each pile's \u03b1 = {a:.3f} \u00b1 {e:.3f} (pooled fit drawn)"
+            ax1.plot(Ls, rf.amplitude * Ls**rf.alpha, "-", lw=0.8, color=col, label=label)
+            drawn[ax1] += 1
+        r = window.measure(data, sp)
+        ok = (r.count >= max(1, r.n_piles / 2)) & np.isfinite(r.Wc) & (r.Wc > 0)
+        if ok.any():
+            label = f"{name}: \u03b1 = {r.alpha:.3f} \u00b1 {r.err:.3f}"
+            ax2.errorbar(
+                r.l[ok], r.Wc[ok], r.Wc_err[ok], fmt="s", ms=3, capsize=2, color=col, label=label
+            )
+            ax2.plot(r.l[ok], r.W0[ok], "--", lw=0.8, color=col)
+            drawn[ax2] += 1
+    if not any(drawn.values()):
+        raise ex.Unavailable("no point has a growth fit or a positive window width W_c")
+    for ax, xl, yl, title in (
+        (ax1, "flank length L [\u03bb]", "surface width W [\u03bb]", "W(L) over the growth states"),
+        (ax2, "window width l [\u03bb]", "W_c(l) [\u03bb]", "window W_c(l), noise floor dashed"),
+    ):
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+        style.title(ax, title)
+        if not drawn[ax]:
+            ax.text(0.5, 0.5, "nothing to draw", ha="center", transform=ax.transAxes)
+            continue
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        plain_log(ax)
+        ax.yaxis.set_major_locator(LogLocator(base=10, subs=np.arange(1.0, 10.0)))  # < 1 decade
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=style.LEGEND_SIZE - 1)
+    sizes = ", ".join(str(n) for n in sorted({sp.n for _, sp in pts}))
+    style.suptitle(fig, f"Surface roughness of the base-pressure piles, N = {sizes} (eq. kpz)")
+    return _save(fig, path, dpi)
