@@ -115,7 +115,7 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
             color=col,
             lw=1,
             label=f"\u03bc = {mu:g} (N \u2264 {f.point.n}, {f.point.n_piles} piles): "
-            f"\u03b1 = {f.alpha:.3f} \u00b1 {f.err:.3f}",
+            f"pooled fit \u03b1 = {f.alpha:.3f} \u00b1 {f.err:.3f}",
         )
     ax1.set_xscale("log")
     ax1.set_yscale("log")
