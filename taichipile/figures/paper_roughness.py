@@ -61,7 +61,7 @@ def rows(data: ex.Data, st: dict, points) -> list[tuple[Row, float]]:
         except ex.Unavailable:
             pass
         r = window.measure(data, sp)
-        used = (r.count >= max(1, r.n_piles / 2)) & (r.l >= r.fit_range[0])
+        used = window.used_widths(r)
         span = decades(r.l[used].min(), r.l[used].max()) if used.any() else float("nan")
         out.append((window.point_row(data, sp, f"{name}: window W(l), final surfaces"), span))
     return out

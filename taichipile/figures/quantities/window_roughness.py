@@ -83,9 +83,15 @@ def point_row(data: Data, p: Point, label: str) -> Row:
     )
 
 
-def _range(r: wr.WindowRoughness) -> str:
+def used_widths(r: wr.WindowRoughness) -> np.ndarray:
+    """The widths the exponent is fitted over: in the fit range and reached by at least
+    half the piles."""
     lo, hi = r.fit_range
-    used = (r.count >= max(1, r.n_piles / 2)) & (r.l >= lo) & (r.l <= hi)
+    return (r.count >= max(1, r.n_piles / 2)) & (r.l >= lo) & (r.l <= hi)
+
+
+def _range(r: wr.WindowRoughness) -> str:
+    used = used_widths(r)
     return f"{r.l[used].min():.0f}-{r.l[used].max():.0f}" if used.any() else "none"
 
 
