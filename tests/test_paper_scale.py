@@ -321,3 +321,33 @@ def test_the_report_has_no_roughness_section_below_two_piles_a_point(tmp_path):
     text = ps.write_report(root, tmp_path / "out", SMALL, aggregate=False).read_text()
     assert "## Roughness" not in text
     assert not (tmp_path / "out" / "paper_roughness.png").exists()
+
+
+def test_the_pade_fit_leaves_out_a_point_without_an_error_bar_when_three_have_one(tmp_path):
+    """Three tan(phi) points with 4 piles and one with a single pile: the fit is weighted
+    over the three (the same as fitting their means and standard errors directly, with a
+    chi^2 test), and the report names the point left out."""
+    from taichipile import theory as th
+    from taichipile.ensemble import Summary
+
+    root = tmp_path / "camp"
+    done = {p.name: 4 for p in SMALL}
+    done["tan mu=0.3 N=60"] = 1
+    grow_small(root, done)
+    text = ps.write_report(root, tmp_path / "out", SMALL, aggregate=False).read_text()
+    data, _ = pr._load(root)
+    fit = pr.ex.pade(data, 60)
+    assert fit.weighted and fit.left_out == (0.3,)
+    tans = {
+        p.params.flat()["mu"]: p.per_pile("tan_phi")
+        for p in Summary(root / "summary.h5").points
+        if p.params.flat()["n"] == 60
+    }
+    mus = [0.05, 0.1, 1.0]
+    mean = [tans[m].mean() for m in mus]
+    sem = [tans[m].std(ddof=1) / 2 for m in mus]
+    direct = th.fit_pade(np.array(mus), np.array(mean), np.array(sem))
+    assert math.isclose(fit.fit.C1, direct.C1, rel_tol=1e-6)
+    assert math.isclose(fit.fit.phi_max, direct.phi_max, rel_tol=1e-6)
+    assert "chi2/dof" in text.split("Eq. (pade) fitted at N = 60")[1].split("\n")[0]
+    assert "left out, one pile and no error bar: mu = 0.3" in text

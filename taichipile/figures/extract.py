@@ -31,7 +31,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -268,6 +268,7 @@ class PadeResult:
     n: int
     table: TanTable
     weighted: bool
+    left_out: tuple[float, ...] = ()  # mu of points without an error bar, not fitted
 
     @property
     def quality(self) -> an.FitQuality:
@@ -277,11 +278,17 @@ class PadeResult:
 
 def pade(data: Data, n: int | None = None) -> PadeResult:
     """Eq. (pade) fitted to tan(phi) against mu at ``n`` (default: the mu sweep's N)
-    (th.fit_pade)."""
+    (th.fit_pade): weighted by the errors over piles, over the points that have one when
+    three or more do (the others are ``left_out``), else unweighted over every point."""
     n = data.sweep_n() if n is None else int(n)
     t = tan_vs_mu(data, n)
     if len(t.mu) < 3:
         raise Unavailable(f"a Pade fit needs >= 3 values of mu at one N; N = {n} has {len(t.mu)}")
+    has_err = np.isfinite(t.tan_err) & (t.tan_err > 0)
+    left_out: tuple[float, ...] = ()
+    if has_err.sum() >= 3 and not has_err.all():
+        left_out = tuple(float(m) for m in t.mu[~has_err])
+        t = TanTable(*(getattr(t, f.name)[has_err] for f in fields(TanTable)))
     w = _finite_pos(t.tan_err)
     try:
         fit = th.fit_pade(t.mu, t.tan, t.tan_err if w else None)
@@ -289,7 +296,7 @@ def pade(data: Data, n: int | None = None) -> PadeResult:
         raise Unavailable(f"the Pade fit failed: {e}") from None
     if not (np.isfinite(fit.C1) and np.isfinite(fit.C2) and fit.C2 > 0):
         raise Unavailable(f"the Pade fit gave no saturation (C1 = {fit.C1:.3g}, C2 = {fit.C2:.3g})")
-    return PadeResult(fit, n, t, w)
+    return PadeResult(fit, n, t, w, left_out)
 
 
 @dataclass(frozen=True, eq=False)

@@ -302,6 +302,10 @@ def pade_rows(data: ex.Data | None, n: int) -> PadeRows:
     f, q = pr.fit, pr.quality
     out.fit = pr
     out.quality = q.text() if pr.weighted else "unweighted (a point with one pile): no chi^2 test"
+    if pr.left_out:
+        out.quality += "; left out, one pile and no error bar: mu = " + ", ".join(
+            f"{m:g}" for m in pr.left_out
+        )
     out.c1 = f"C1 = {fmt(f.C1, f.C1_err)} (paper 2.5): " + fit_note(
         verdict(f.C1, f.C1_err, paper.C1.value, paper.C1.text), q
     )
