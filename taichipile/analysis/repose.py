@@ -35,6 +35,10 @@ from ._util import as_piles, group_by, sem, weighted_linear_fit
 
 FLOOR_TOL = 0.1
 MIN_FLANK = 3  # surface points needed on each side of the apex
+#: the height band, as fractions of the triangle's apex height H, that the flank fit uses:
+#: fixed in advance, it leaves out the toe (the floor layer and the rows just above it,
+#: which the floor reading shapes) and the rounded apex
+FLANK_BAND = (0.2, 0.8)
 
 
 @dataclass(frozen=True)
@@ -207,6 +211,82 @@ def fit_triangle(x: np.ndarray, radius: np.ndarray) -> Repose:
         residual_rms=float(np.sqrt(ss / len(u))),
         n_surface=len(u),
         n=n,
+    )
+
+
+@dataclass(frozen=True)
+class FlankFit:
+    """tan(phi) from separate straight-line fits of the two flanks over a height band.
+
+    ``tan`` is the mean of the two flanks' slopes and ``tan_err`` half their difference
+    in quadrature with their fit errors (a single pile's two flanks are its own
+    replicate); ``left``/``right`` the slopes, ``n_left``/``n_right`` the surface points
+    each fit used, ``band`` the heights [lambda] the fits kept.
+    """
+
+    tan: float
+    tan_err: float
+    left: float
+    right: float
+    n_left: int
+    n_right: int
+    band: tuple[float, float]
+
+    @property
+    def value(self) -> float:
+        """phi [rad]."""
+        return float(np.arctan(self.tan))
+
+
+def fit_flanks(
+    x: np.ndarray, radius: np.ndarray, band: tuple[float, float] = FLANK_BAND
+) -> FlankFit:
+    """The flank-fit angle: each flank's surface points with heights within ``band`` (as
+    fractions of the triangle fit's apex height) fitted by its own straight line.
+
+    A second definition of the angle beside :func:`fit_triangle`: it does not see the
+    toe, so a floor reading that steepens or flattens only the bottom rows moves the
+    two definitions apart. Raises ValueError when either flank has fewer than
+    MIN_FLANK points in the band.
+
+    >>> u = np.arange(-40.0, 41.0, 2.0)
+    >>> tops = 30.0 - 0.5 * np.abs(u)          # a perfect triangle of tan(phi) = 0.5
+    >>> x = np.column_stack([u, tops - 1.0])   # grains of radius 1 under those tops
+    >>> round(fit_flanks(x, np.ones(len(u))).tan, 6)
+    0.5
+    """
+    lo, hi = band
+    if not 0.0 <= lo < hi <= 1.0:
+        raise ValueError(f"band={band!r}: allowed is 0 <= low < high <= 1")
+    tri = fit_triangle(x, radius)
+    _, pts = surface_points(np.asarray(x, dtype=float), np.asarray(radius, dtype=float))
+    u, h = pts[:, 0], pts[:, 1]
+    keep = (h >= lo * tri.apex_height) & (h <= hi * tri.apex_height)
+    fits = []
+    for side, sgn in ((u < tri.apex_x, 1.0), (u > tri.apex_x, -1.0)):
+        sel = keep & side
+        if sel.sum() < MIN_FLANK:
+            raise ValueError(
+                f"too few surface points for a flank fit: {int(sel.sum())} in the band "
+                f"{lo:g}-{hi:g} H on one flank, at least {MIN_FLANK} are needed"
+            )
+        if sel.sum() > 3:  # polyfit's covariance needs more points than order + 2
+            c, cov = np.polyfit(u[sel], h[sel], 1, cov=True)
+            err = float(np.sqrt(cov[0, 0]))
+        else:
+            c, err = np.polyfit(u[sel], h[sel], 1), np.nan
+        fits.append((sgn * float(c[0]), err, int(sel.sum())))
+    (tl, el, nl), (tr, er, nr) = fits
+    spread = 0.5 * abs(tl - tr)
+    tan_err = float(np.sqrt(spread**2 + 0.25 * (np.nan_to_num(el) ** 2 + np.nan_to_num(er) ** 2)))
+    return FlankFit(
+        tan=0.5 * (tl + tr),
+        tan_err=tan_err,
+        left=tl,
+        right=tr,
+        n_left=nl,
+        n_right=nr,
+        band=(lo * tri.apex_height, hi * tri.apex_height),
     )
 
 

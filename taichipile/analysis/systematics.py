@@ -1,0 +1,176 @@
+"""Readings the paper leaves open, as a measured systematic error.
+
+The paper fixes neither how the floor's tangential spring is loaded nor which solver
+grows the pile beyond "conjugate gradient minimization"; each such choice is a
+*reading* of the paper. A statistic measured under several readings (same N, same
+definition, independent piles) has a statistical error per reading and a systematic
+error: the largest shift from the default reading. This module owns that arithmetic
+and the comparison of a set of readings with one of the paper's laws; it works on
+plain numbers (means and standard errors over piles), never on piles or files.
+
+>>> grip = Reading("floor=gripping", 0.206, 0.002, 16)
+>>> fixed = Reading("floor=fixed", 0.254, 0.004, 16)
+>>> s = systematic(grip, [fixed])
+>>> round(s.error, 3), s.largest.name
+(0.048, 'floor=fixed')
+>>> c = compare_readings([grip, fixed], law=0.160, law_err=0.002)
+>>> c.verdict
+'differs under every reading'
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+#: pulls up to this many combined standard errors count as agreement (the reports' rule)
+K_SIGMA = 2.0
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One reading's measurement of a statistic: ``name`` (e.g. 'floor=fixed'),
+    ``value`` (mean over piles), ``err`` (its standard error), ``count`` (piles)."""
+
+    name: str
+    value: float
+    err: float
+    count: int
+
+    def pull(self, other: Reading) -> float:
+        """|self - other| in their combined standard errors (NaN without errors)."""
+        e = math.hypot(self.err, other.err)
+        return abs(self.value - other.value) / e if e > 0 else math.nan
+
+
+@dataclass(frozen=True)
+class Systematic:
+    """The systematic error of a statistic over the readings measured.
+
+    ``default`` is the reading every other is compared with; ``others`` the readings
+    that moved away from it. ``error`` is the largest |shift| (0 with no other reading),
+    ``largest`` the reading that gives it.
+    """
+
+    default: Reading
+    others: tuple[Reading, ...]
+
+    @property
+    def shifts(self) -> tuple[float, ...]:
+        return tuple(o.value - self.default.value for o in self.others)
+
+    @property
+    def error(self) -> float:
+        return max((abs(s) for s in self.shifts), default=0.0)
+
+    @property
+    def largest(self) -> Reading:
+        if not self.others:
+            return self.default
+        return self.others[int(np.argmax(np.abs(self.shifts)))]
+
+    @property
+    def readings(self) -> tuple[str, ...]:
+        """The names of every reading the systematic spans, the default first."""
+        return (self.default.name, *(o.name for o in self.others))
+
+
+def systematic(default: Reading, others: Sequence[Reading]) -> Systematic:
+    """The systematic error of ``default`` over the alternative readings ``others``."""
+    return Systematic(default, tuple(others))
+
+
+@dataclass(frozen=True)
+class LawComparison:
+    """A set of readings against one law: each reading's pull (|value - law| in the
+    combined error of the reading and the law's quoted precision) and the verdict
+    over all of them: 'consistent under every reading', 'differs under every reading'
+    or 'depends on the reading: consistent under A; differs under B'."""
+
+    law: float
+    law_err: float
+    readings: tuple[Reading, ...]
+    pulls: tuple[float, ...]
+    k: float
+
+    @property
+    def agrees(self) -> tuple[bool, ...]:
+        return tuple(bool(p <= self.k) for p in self.pulls)
+
+    @property
+    def verdict(self) -> str:
+        if not self.readings:
+            return "not measurable"
+        if all(self.agrees):
+            return "consistent under every reading"
+        if not any(self.agrees):
+            return "differs under every reading"
+        ok = ", ".join(r.name for r, a in zip(self.readings, self.agrees) if a)
+        bad = ", ".join(r.name for r, a in zip(self.readings, self.agrees) if not a)
+        return f"depends on the reading: consistent under {ok}; differs under {bad}"
+
+
+def compare_readings(
+    readings: Sequence[Reading], law: float, law_err: float, k: float = K_SIGMA
+) -> LawComparison:
+    """Compare every reading with ``law`` +- ``law_err`` (the paper's printed precision)."""
+    pulls = []
+    for r in readings:
+        e = math.hypot(r.err, law_err)
+        pulls.append(abs(r.value - law) / e if e > 0 else math.nan)
+    return LawComparison(law, law_err, tuple(readings), tuple(pulls), k)
+
+
+@dataclass(frozen=True)
+class PowerLaw:
+    """y = A n^-x from means at several sizes: exponent ``x`` +- ``err``; with three or
+    more sizes ``chi2``/``dof`` and the goodness-of-fit ``p`` (NaN for two sizes, where
+    the line passes through both points and nothing tests it)."""
+
+    x: float
+    err: float
+    amplitude: float
+    chi2: float
+    dof: int
+    p: float
+    sizes: tuple[int, ...]
+
+
+def size_power_law(n: Sequence[float], y: Sequence[float], err: Sequence[float]) -> PowerLaw:
+    """Weighted fit of log y = log A - x log n (errors err / y): two or more sizes.
+
+    >>> law = size_power_law([500, 1000, 3000], [0.5, 0.5 * 2**-0.12, 0.5 * 6**-0.12],
+    ...                      [0.01, 0.01, 0.01])
+    >>> round(law.x, 6), law.dof
+    (0.12, 1)
+    """
+    from scipy.stats import chi2 as chi2_dist
+
+    n = np.asarray(n, dtype=float)
+    y = np.asarray(y, dtype=float)
+    e = np.asarray(err, dtype=float)
+    if len(n) < 2 or len(set(n.tolist())) < 2:
+        raise ValueError(f"a size exponent needs at least 2 distinct sizes N, got {len(set(n))}")
+    if not (np.all(y > 0) and np.all(e > 0)):
+        raise ValueError("a size exponent needs positive values with positive errors")
+    w = y / e  # 1 / error of log y
+    basis = np.column_stack([np.ones_like(n), -np.log(n)])
+    a = basis * w[:, None]
+    c, *_ = np.linalg.lstsq(a, np.log(y) * w, rcond=None)
+    cov = np.linalg.inv(a.T @ a)
+    res = np.log(y) * w - a @ c
+    dof = len(n) - 2
+    chi2 = float(res @ res)
+    p = float(chi2_dist.sf(chi2, dof)) if dof > 0 else math.nan
+    return PowerLaw(
+        x=float(c[1]),
+        err=float(math.sqrt(cov[1, 1])),
+        amplitude=float(math.exp(c[0])),
+        chi2=chi2 if dof > 0 else math.nan,
+        dof=dof,
+        p=p,
+        sizes=tuple(int(v) for v in n),
+    )
