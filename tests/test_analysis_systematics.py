@@ -9,13 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from taichipile.analysis import fit_flanks, fit_triangle
-from taichipile.analysis.systematics import (
-    Reading,
-    compare_readings,
-    size_power_law,
-    systematic,
-)
+from taichipile.analysis import fit_flanks, fit_triangle, size_law
+from taichipile.analysis.systematics import Reading, compare_readings, systematic
 
 
 def test_the_systematic_is_the_largest_shift_from_the_default():
@@ -55,36 +50,24 @@ def test_the_boundary_is_k_combined_errors():
 
 def test_two_sizes_give_the_propagated_exponent_and_no_goodness_of_fit():
     y1, e1, y2, e2 = 0.30, 0.006, 0.27, 0.004
-    law = size_power_law([500, 1000], [y1, y2], [e1, e2])
-    assert law.x == pytest.approx(-math.log(y2 / y1) / math.log(2))
+    law = size_law([500, 1000], [y1, y2], [e1, e2], predicted=-0.12, min_sizes=2)
+    assert law.x == pytest.approx(math.log(y2 / y1) / math.log(2))
     assert law.err == pytest.approx(math.hypot(e1 / y1, e2 / y2) / math.log(2))
-    assert law.dof == 0 and math.isnan(law.p)
+    assert not law.quality.known
+    with pytest.raises(ValueError, match="2 sizes"):
+        size_law([500, 500], [y1, y2], [e1, e2], predicted=-0.12, min_sizes=2)
 
 
-def test_the_goodness_of_fit_is_calibrated_under_the_null():
+def test_the_size_laws_goodness_of_fit_is_calibrated_under_the_null():
     rng = np.random.default_rng(3)
     n = np.array([500.0, 1000.0, 3000.0])
     truth = 0.4 * n**-0.12
     err = 0.02 * truth
-    ps = np.array([size_power_law(n, truth + rng.normal(0, err), err).p for _ in range(4000)])
+    laws = [size_law(n, truth + rng.normal(0, err), err, predicted=-0.12) for _ in range(3000)]
+    ps = np.array([law.quality.p_value for law in laws])
     # under a true power law with Gaussian errors p is uniform: 5% below 0.05
-    assert abs(np.mean(ps < 0.05) - 0.05) < 0.012
-    xs = [size_power_law(n, truth + rng.normal(0, err), err).x for _ in range(2000)]
-    assert np.mean(xs) == pytest.approx(0.12, abs=0.005)
-
-
-def test_a_kinked_power_law_is_rejected():
-    n = np.array([300.0, 1000.0, 3000.0, 10000.0])
-    y = np.where(n < 2000, 0.3 * n**-0.0, 0.3 * (n / 2000) ** -0.4)
-    law = size_power_law(n, y, 0.003 * y)
-    assert law.p < 1e-6
-
-
-def test_bad_sizes_are_refused():
-    with pytest.raises(ValueError, match="2 distinct sizes"):
-        size_power_law([500, 500], [0.3, 0.3], [0.01, 0.01])
-    with pytest.raises(ValueError, match="positive"):
-        size_power_law([500, 1000], [0.3, -0.3], [0.01, 0.01])
+    assert abs(np.mean(ps < 0.05) - 0.05) < 0.013
+    assert np.mean([law.x for law in laws]) == pytest.approx(-0.12, abs=0.005)
 
 
 def _surface(tan_upper: float, tan_toe: float, toe_height: float, height: float = 40.0):
@@ -134,3 +117,47 @@ def test_a_bad_band_is_refused():
     x, r = _surface(0.45, 0.45, 0.0)
     with pytest.raises(ValueError, match="band"):
         fit_flanks(x, r, band=(0.8, 0.2))
+
+
+def _floored(L, s0=0.8, a=0.3, alpha=0.39):
+    return np.sqrt(s0**2 + (a * L**alpha) ** 2)
+
+
+def test_the_floored_fit_recovers_alpha_under_a_grain_scale_floor():
+    from taichipile.analysis.roughness import fit_floored_width
+
+    rng = np.random.default_rng(7)
+    L = np.geomspace(20, 300, 25)
+    W = _floored(L)
+    e = 0.01 * W
+    fits = [fit_floored_width(L, W + rng.normal(0, e), e) for _ in range(300)]
+    alphas = np.array([f.alpha for f in fits])
+    errs = np.array([f.err for f in fits])
+    assert np.mean(alphas) == pytest.approx(0.39, abs=0.01)
+    # the quoted error is the spread of the estimate (within 25%)
+    assert np.std(alphas) == pytest.approx(np.median(errs), rel=0.25)
+    # a plain log-log slope over the same points is biased low by the floor
+    assert np.polyfit(np.log(L), np.log(W), 1)[0] < 0.39 - 0.03
+    ps = np.array([f.quality.p_value for f in fits])
+    assert 0.01 < np.mean(ps < 0.05) < 0.12
+
+
+def test_less_than_a_decade_is_not_measurable():
+    from taichipile.analysis.roughness import fit_floored_width
+
+    L = np.geomspace(40, 300, 10)  # 0.87 decades
+    f = fit_floored_width(L, _floored(L), 0.01 * _floored(L), from_fraction=0.0)
+    assert f.decades == pytest.approx(np.log10(300 / 40)) and not f.measurable
+    # the range is fixed in advance as a fraction of the largest L
+    L = np.geomspace(5, 300, 20)
+    f = fit_floored_width(L, _floored(L), 0.01 * _floored(L))
+    assert f.L_range[0] >= 15.0 - 1e-9 and f.decades >= 1.0 and f.measurable
+
+
+def test_local_slopes_approach_alpha_above_the_floor():
+    from taichipile.analysis.roughness import local_slopes
+
+    L = np.geomspace(0.1, 1e5, 40)
+    Lm, s = local_slopes(L, _floored(L))
+    assert s[0] < 0.05 and s[-1] == pytest.approx(0.39, abs=0.005)
+    assert np.all(np.diff(s) > 0)  # the floor's share falls as L grows

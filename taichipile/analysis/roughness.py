@@ -166,6 +166,114 @@ def roughness(piles: Pile | Iterable[Pile], min_n: int = 0) -> Roughness:
     )
 
 
+# ------------------------------------------------------------ the grain-scale floor
+
+#: the growth fit's range, fixed in advance for every N: the states whose flank length is
+#: at least this fraction of the final pile's (1.3 decades of L where the snapshots reach
+#: it; the grain-scale floor is a fitted term, so small states need not be cut away)
+GROWTH_FIT_FROM = 0.05
+MIN_DECADES = 1.0  # a roughness exponent gets a verdict only over at least a decade of L
+
+
+@dataclass(frozen=True)
+class FlooredFit:
+    """W^2 = sigma_0^2 + A^2 L^(2 alpha) fitted to a W(L) table: the grain-scale noise
+    floor ``sigma_0`` as a fitted term instead of part of the power law.
+
+    ``alpha`` +- ``err``, ``sigma0`` +- ``sigma0_err``, ``amplitude`` A; ``quality`` the
+    chi^2 test; ``L_range`` the smallest and largest L used, ``decades`` log10 of their
+    ratio, ``used`` the points. ``measurable``: a decade or more and a degree of freedom.
+    """
+
+    alpha: float
+    err: float
+    sigma0: float
+    sigma0_err: float
+    amplitude: float
+    quality: FitQuality
+    L_range: tuple[float, float]
+    decades: float
+    used: int
+
+    @property
+    def measurable(self) -> bool:
+        return self.decades >= MIN_DECADES - 1e-12 and self.quality.dof > 0
+
+    def __call__(self, L):
+        L = np.asarray(L, dtype=float)
+        return np.sqrt(self.sigma0**2 + self.amplitude**2 * L ** (2 * self.alpha))
+
+
+def fit_floored_width(L, W, W_err, from_fraction: float = GROWTH_FIT_FROM) -> FlooredFit:
+    """Fit W^2 = sigma_0^2 + A^2 L^(2 alpha) (errors ``W_err``, from independent piles) to
+    the points with L >= ``from_fraction`` max(L). Raises ValueError with fewer than 4
+    usable points (three parameters and one degree of freedom).
+
+    >>> L = np.geomspace(5, 300, 12)
+    >>> W = np.sqrt(0.8**2 + (0.3 * L**0.4) ** 2)
+    >>> f = fit_floored_width(L, W, 0.01 * W, from_fraction=0.0)
+    >>> round(f.alpha, 4), round(f.sigma0, 4), f.measurable
+    (0.4, 0.8, True)
+    """
+    from scipy.optimize import curve_fit
+
+    L, W, e = (np.asarray(a, dtype=float) for a in (L, W, W_err))
+    if not 0.0 <= from_fraction < 1.0:
+        raise ValueError(f"from_fraction={from_fraction!r}: allowed range is [0, 1)")
+    ok = np.isfinite(L) & np.isfinite(W) & np.isfinite(e) & (L > 0) & (W > 0) & (e > 0)
+    if ok.any():
+        ok &= L >= from_fraction * L[ok].max()
+    if ok.sum() < 4:
+        raise ValueError(
+            f"a floored roughness fit needs at least 4 states with error bars, got {ok.sum()}"
+        )
+    L, W, e = L[ok], W[ok], e[ok]
+    slope, icpt = np.polyfit(np.log(L), np.log(W), 1)
+    p0 = (0.5 * W.min(), float(np.exp(icpt)), float(np.clip(slope, 0.05, 1.0)))
+
+    def model(x, s0, a, alpha):
+        return np.sqrt(s0**2 + a**2 * x ** (2 * alpha))
+
+    par, cov = curve_fit(
+        model,
+        L,
+        W,
+        p0=p0,
+        sigma=e,
+        absolute_sigma=True,
+        bounds=([0.0, 1e-12, 0.0], [np.inf, np.inf, 2.0]),
+        maxfev=20000,
+    )
+    res = (W - model(L, *par)) / e
+    dof = len(L) - 3
+    return FlooredFit(
+        alpha=float(par[2]),
+        err=float(np.sqrt(cov[2, 2])),
+        sigma0=float(par[0]),
+        sigma0_err=float(np.sqrt(cov[0, 0])),
+        amplitude=float(par[1]),
+        quality=fit_quality(float(res @ res) / dof, dof),
+        L_range=(float(L.min()), float(L.max())),
+        decades=float(np.log10(L.max() / L.min())),
+        used=len(L),
+    )
+
+
+def local_slopes(L, W) -> tuple[np.ndarray, np.ndarray]:
+    """d ln W / d ln L between neighbouring states: (geometric mid-points of L, slopes).
+
+    >>> Lm, s = local_slopes([1.0, 10.0, 100.0], [2.0, 2.0 * 10**0.5, 20.0])
+    >>> np.round(s, 6).tolist()
+    [0.5, 0.5]
+    """
+    L, W = np.asarray(L, dtype=float), np.asarray(W, dtype=float)
+    ok = np.isfinite(L) & np.isfinite(W) & (L > 0) & (W > 0)
+    L, W = L[ok], W[ok]
+    order = np.argsort(L)
+    lL, lW = np.log(L[order]), np.log(W[order])
+    return np.exp(0.5 * (lL[1:] + lL[:-1])), np.diff(lW) / np.diff(lL)
+
+
 # --------------------------------------------------------------------------- lengths
 
 
@@ -249,14 +357,17 @@ class SizeLaw:
     predicted: float
 
 
-def size_law(n, y, y_err, predicted: float) -> SizeLaw:
+def size_law(n, y, y_err, predicted: float, min_sizes: int = MIN_SIZES) -> SizeLaw:
     """Fit y ~ N^x to per-size values with standard errors (sizes from disjoint seeds:
-    independent points)."""
+    independent points). ``min_sizes`` = 2 allows a two-point exponent, which nothing
+    tests (its ``quality`` has no degrees of freedom)."""
     n, y, e = (np.asarray(a, float) for a in (n, y, y_err))
     ok = np.isfinite(y) & (y > 0) & np.isfinite(n) & (n > 0)
     n, y, e = n[ok], y[ok], e[ok]
-    if len(n) < MIN_SIZES:
-        raise ValueError(f"a size law needs values at {MIN_SIZES} sizes or more, got {len(n)}")
+    if len(set(n.tolist())) < max(min_sizes, 2):
+        raise ValueError(
+            f"a size law needs values at {max(min_sizes, 2)} sizes or more, got {len(set(n))}"
+        )
     lerr = e / y if np.all(np.isfinite(e) & (e > 0)) else None
     basis = np.column_stack([np.ones(len(n)), np.log(n)])
     c, cov, chi2 = weighted_linear_fit(basis, np.log(y), lerr)

@@ -6,7 +6,8 @@ grows the pile beyond "conjugate gradient minimization"; each such choice is a
 definition, independent piles) has a statistical error per reading and a systematic
 error: the largest shift from the default reading. This module owns that arithmetic
 and the comparison of a set of readings with one of the paper's laws; it works on
-plain numbers (means and standard errors over piles), never on piles or files.
+plain numbers (means and standard errors over piles), never on piles or files. (A size
+exponent per reading is :func:`taichipile.analysis.size_law` of that reading's means.)
 
 >>> grip = Reading("floor=gripping", 0.206, 0.002, 16)
 >>> fixed = Reading("floor=fixed", 0.254, 0.004, 16)
@@ -122,55 +123,3 @@ def compare_readings(
         e = math.hypot(r.err, law_err)
         pulls.append(abs(r.value - law) / e if e > 0 else math.nan)
     return LawComparison(law, law_err, tuple(readings), tuple(pulls), k)
-
-
-@dataclass(frozen=True)
-class PowerLaw:
-    """y = A n^-x from means at several sizes: exponent ``x`` +- ``err``; with three or
-    more sizes ``chi2``/``dof`` and the goodness-of-fit ``p`` (NaN for two sizes, where
-    the line passes through both points and nothing tests it)."""
-
-    x: float
-    err: float
-    amplitude: float
-    chi2: float
-    dof: int
-    p: float
-    sizes: tuple[int, ...]
-
-
-def size_power_law(n: Sequence[float], y: Sequence[float], err: Sequence[float]) -> PowerLaw:
-    """Weighted fit of log y = log A - x log n (errors err / y): two or more sizes.
-
-    >>> law = size_power_law([500, 1000, 3000], [0.5, 0.5 * 2**-0.12, 0.5 * 6**-0.12],
-    ...                      [0.01, 0.01, 0.01])
-    >>> round(law.x, 6), law.dof
-    (0.12, 1)
-    """
-    from scipy.stats import chi2 as chi2_dist
-
-    n = np.asarray(n, dtype=float)
-    y = np.asarray(y, dtype=float)
-    e = np.asarray(err, dtype=float)
-    if len(n) < 2 or len(set(n.tolist())) < 2:
-        raise ValueError(f"a size exponent needs at least 2 distinct sizes N, got {len(set(n))}")
-    if not (np.all(y > 0) and np.all(e > 0)):
-        raise ValueError("a size exponent needs positive values with positive errors")
-    w = y / e  # 1 / error of log y
-    basis = np.column_stack([np.ones_like(n), -np.log(n)])
-    a = basis * w[:, None]
-    c, *_ = np.linalg.lstsq(a, np.log(y) * w, rcond=None)
-    cov = np.linalg.inv(a.T @ a)
-    res = np.log(y) * w - a @ c
-    dof = len(n) - 2
-    chi2 = float(res @ res)
-    p = float(chi2_dist.sf(chi2, dof)) if dof > 0 else math.nan
-    return PowerLaw(
-        x=float(c[1]),
-        err=float(math.sqrt(cov[1, 1])),
-        amplitude=float(math.exp(c[0])),
-        chi2=chi2 if dof > 0 else math.nan,
-        dof=dof,
-        p=p,
-        sizes=tuple(int(v) for v in n),
-    )
