@@ -28,6 +28,7 @@ def test_the_systematic_is_the_largest_shift_from_the_default():
     [
         ((1.00, 1.01), "consistent under every reading"),
         ((1.5, 1.6), "differs under every reading"),
+        ((0.5, 1.6), "the readings bracket the law: r0 below, r1 above"),
         ((1.01, 1.5), "depends on the reading: consistent under r0; differs under r1"),
     ],
 )

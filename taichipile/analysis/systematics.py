@@ -89,7 +89,9 @@ class LawComparison:
     """A set of readings against one law: each reading's pull (|value - law| in the
     combined error of the reading and the law's quoted precision) and the verdict
     over all of them: 'consistent under every reading', 'differs under every reading'
-    or 'depends on the reading: consistent under A; differs under B'."""
+    (all on one side of the law), 'the readings bracket the law: A below, B above'
+    (each differs, but the law lies within their systematic spread), or 'depends on the
+    reading: consistent under A; differs under B'."""
 
     law: float
     law_err: float
@@ -108,6 +110,13 @@ class LawComparison:
         if all(self.agrees):
             return "consistent under every reading"
         if not any(self.agrees):
+            below = [r.name for r in self.readings if r.value < self.law]
+            above = [r.name for r in self.readings if r.value > self.law]
+            if below and above:
+                return (
+                    f"the readings bracket the law: {', '.join(below)} below, "
+                    f"{', '.join(above)} above"
+                )
             return "differs under every reading"
         ok = ", ".join(r.name for r, a in zip(self.readings, self.agrees) if a)
         bad = ", ".join(r.name for r, a in zip(self.readings, self.agrees) if not a)

@@ -1,0 +1,279 @@
+"""``python apps/likeforlike.py``: tan(phi) like for like with the paper (issue 22).
+
+    collect CAMPAIGN_DIR ... --out piles.csv   one row per finished pile (merged, by seed)
+    report --piles piles.csv [--quoted quoted.csv] --out DIR   report.md and tanphi_readings.png
+
+The tables come from :mod:`taichipile.analysis.likeforlike`; this script only reads
+recordings, writes the CSV and formats the report. (To be folded into the one report
+pipeline of issue 21 as a scale.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+import taichipile as tp
+from taichipile import paper
+from taichipile.analysis import likeforlike as lfl
+from taichipile.render import style
+
+COLUMNS = (
+    "solver",
+    "floor",
+    "mu",
+    "n",
+    "seed",
+    "tan_triangle",
+    "tan_flank",
+    "apex_height",
+    "seconds",
+)
+
+
+def _read_rows(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def collect(dirs: list[Path], out: Path) -> int:
+    rows = {(r["solver"], r["floor"], r["mu"], r["n"], r["seed"]): r for r in _read_rows(out)}
+    added = 0
+    for d in dirs:
+        for rec in sorted((d / "piles").glob("*.h5")):
+            try:
+                pile = tp.load(rec)
+            except Exception as e:  # a pile still growing (locked) or unreadable: say so
+                print(f"skipped {rec.name}: {e}", file=sys.stderr)
+                continue
+            if not pile.complete:
+                continue
+            row = {k: str(v) for k, v in lfl.pile_row(pile).items()}
+            key = (row["solver"], row["floor"], row["mu"], row["n"], row["seed"])
+            if key not in rows:
+                added += 1
+            rows[key] = row
+    tmp = out.with_name(f".{out.name}.tmp")
+    with tmp.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        for k in sorted(rows, key=lambda k: (k[0], k[1], float(k[2]), int(k[3]), int(k[4]))):
+            w.writerow(rows[k])
+    tmp.replace(out)
+    print(f"{out}: {len(rows)} piles ({added} new)")
+    return 0
+
+
+def _num_rows(rows: list[dict]) -> list[dict]:
+    out = []
+    for r in rows:
+        d = dict(r)
+        for k in ("mu", "tan_triangle", "tan_flank", "apex_height", "seconds"):
+            d[k] = float(r[k])
+        d["n"], d["seed"] = int(r["n"]), int(r["seed"])
+        out.append(d)
+    return out
+
+
+def _quoted(path: Path | None) -> list[lfl.PointRow]:
+    if path is None:
+        return []
+    out = []
+    for r in _read_rows(path):
+        out.append(
+            lfl.PointRow(
+                r["solver"],
+                r["floor"],
+                float(r["mu"]),
+                int(r["n"]),
+                r["definition"],
+                float(r["mean"]),
+                float(r["err"]),
+                int(r["count"]),
+                r["source"],
+            )
+        )
+    return out
+
+
+def _fmt(v: float, e: float) -> str:
+    if not math.isfinite(e) or e <= 0:
+        return f"{v:.4f}"
+    digits = max(0, 1 - int(math.floor(math.log10(e))))
+    return f"{v:.{digits}f} ± {e:.{digits}f}"
+
+
+def _matrix_table(pts, readings: list[tuple[str, str]]) -> list[str]:
+    head = ["mu", "N", "paper's law at N"] + [lfl.reading_name(*k) for k in readings]
+    head += ["systematic (largest shift from FIRE, gripping)", "verdict over the readings"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for row in lfl.matrix(pts):
+        by = pts[(row.mu, row.n)]
+        cells = [f"{row.mu:g}", str(row.n), _fmt(row.law, row.law_err)]
+        pull = dict(zip((r.name for r in row.comparison.readings), row.comparison.pulls))
+        for k in readings:
+            r = by.get(k)
+            if r is None:
+                cells.append("-")
+            else:
+                p = pull.get(r.name, math.nan)
+                cells.append(f"{_fmt(r.value, r.err)} ({r.count}; {p:.1f}σ)")
+        s = row.systematic
+        if s is None or not s.others:
+            cells.append("one reading only")
+        else:
+            shift = s.largest.value - s.default.value
+            cells.append(
+                f"{s.error:.4f} ({s.largest.name}: {shift:+.4f}, {s.default.pull(s.largest):.1f}σ)"
+            )
+        cells.append(row.comparison.verdict)
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def _exponent_table(pts) -> list[str]:
+    lines = [
+        "| reading | mu | sizes N | x in tan φ ~ N^-x | goodness of fit | against 0.12 |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for e in lfl.exponents(pts):
+        q = e.law.quality
+        fit = q.text() if q.known else "two sizes: untested"
+        if q.known and q.p_value < 0.01:
+            verdict = "**fit rejected**: no exponent verdict"
+        else:
+            verdict = f"{'consistent' if e.pull <= 2 else '**differs**'} ({e.pull:.1f}σ)"
+        sizes = ", ".join(str(int(n)) for n in e.law.n)
+        lines.append(
+            f"| {lfl.reading_name(*e.reading)} | {e.mu:g} | {sizes} | "
+            f"{_fmt(e.exponent, e.law.err)} | {fit} | {verdict} |"
+        )
+    return lines
+
+
+def _figure(pts, out: Path) -> Path:
+    mus = sorted({mu for mu, _ in pts})
+    fig = style.figure(3.0 * len(mus), 3.4)
+    axes = fig.subplots(1, len(mus), squeeze=False)[0]
+    markers = {
+        ("fire", "gripping"): "o",
+        ("fire", "fixed"): "s",
+        ("cg", "gripping"): "^",
+        ("cg", "fixed"): "D",
+    }
+    for ax, mu in zip(axes, mus):
+        ns = np.geomspace(300, 5000, 50)
+        law = np.array([paper.tan_phi(mu, n) for n in ns])
+        prec = np.array([paper.tan_phi_precision(mu, n) for n in ns])
+        ax.fill_between(
+            ns, law - prec, law + prec, color="0.8", label="paper's law ± printed precision"
+        )
+        ax.plot(ns, law, color="0.4", lw=1)
+        for k, m in markers.items():
+            got = [
+                (n, r)
+                for (mu_, n), by in pts.items()
+                if mu_ == mu
+                for kk, r in by.items()
+                if kk == k
+            ]
+            if not got:
+                continue
+            got.sort(key=lambda t: t[0])
+            n = np.array([g[0] for g in got], dtype=float)
+            ax.errorbar(
+                n * (1 + 0.03 * list(markers).index(k)),
+                [g[1].value for g in got],
+                yerr=[g[1].err for g in got],
+                fmt=m + "-",
+                ms=4,
+                capsize=2,
+                label=lfl.reading_name(*k),
+            )
+        ax.set_xscale("log")
+        ax.set_xlabel("N (grains)")
+        ax.set_ylabel("tan φ (triangle fit)")
+        style.title(ax, f"μ = {mu:g}")
+    axes[0].legend(loc="best")
+    path = out / "tanphi_readings.png"
+    fig.savefig(path, dpi=130)
+    return path
+
+
+def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> int:
+    rows = _num_rows(_read_rows(piles))
+    q = _quoted(quoted)
+    out.mkdir(parents=True, exist_ok=True)
+    tri = lfl.points(rows, q, "tan_triangle")
+    flank = lfl.points(rows, q, "tan_flank")
+    readings = sorted({k for by in tri.values() for k in by})
+    hours = sum(r["seconds"] for r in rows) / 3600
+    n_cmp = sum(len(by) for by in tri.values())
+    fig = _figure(tri, out)
+    when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M")
+    text = [
+        "# tan(phi) like for like with the paper: readings as a measured systematic (issue 22)",
+        "",
+        f"Generated {when} by `python apps/likeforlike.py report` from `{piles.name}` "
+        f"({len(rows)} piles grown here, {hours:.2f} core-hours of relaxation)"
+        + (f" and `{quoted.name}` (means printed by earlier reports)" if quoted else "")
+        + ". Campaigns: "
+        + ", ".join(f"`{s}`" for s in sources)
+        + ".",
+        "",
+        "Each cell is the mean tan(phi) over piles ± its standard error (piles; pull against "
+        "the paper's law). The law is eq. (pade) at N = 3000 carried to N by N^-0.12, its "
+        "error the printed precision of C1 = 2.5 (± 0.05), phi_max = 24° (± 0.5°) and the "
+        "exponent 0.12 (± 0.005) in quadrature. A reading agrees within 2 combined errors. "
+        "The systematic is the largest shift of another reading from the project's default "
+        "(FIRE, gripping floor) at the same point, with that shift's own significance. "
+        f"The triangle table makes {n_cmp} comparisons with the law: at 2σ about "
+        f"{0.0455 * n_cmp:.1f} of them would disagree by chance if the law held exactly.",
+        "",
+        "## Triangle fit (the project's definition)",
+        "",
+        *_matrix_table(tri, readings),
+        "",
+        "## Flank fit (0.2-0.8 of the apex height on each flank: no toe, no apex)",
+        "",
+        *_matrix_table(flank, readings),
+        "",
+        "## The size exponent per reading (triangle fit)",
+        "",
+        *_exponent_table(tri),
+        "",
+        f"![tan(phi) against N per reading]({fig.name})",
+        "",
+    ]
+    (out / "report.md").write_text("\n".join(text))
+    print(f"wrote {out / 'report.md'} and {fig}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="likeforlike.py", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    c = sub.add_parser("collect", help="one CSV row per finished pile of the campaigns")
+    c.add_argument("dirs", nargs="+", type=Path)
+    c.add_argument("--out", type=Path, required=True)
+    r = sub.add_parser("report", help="the report from the CSV rows")
+    r.add_argument("--piles", type=Path, required=True)
+    r.add_argument("--quoted", type=Path)
+    r.add_argument("--out", type=Path, required=True)
+    r.add_argument("--source", action="append", default=[], help="campaign argument to name")
+    a = ap.parse_args(argv)
+    if a.cmd == "collect":
+        return collect(a.dirs, a.out)
+    return report(a.piles, a.quoted, a.out, a.source)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,188 @@
+"""tan(phi) like for like with the paper (issue 22 section 2): the matrix of readings.
+
+A *reading* is a choice the paper leaves open: the relaxation (``fire``, ``cg``) and the
+floor (``gripping``, ``fixed``). For every (mu, N) this module gathers each reading's
+tan(phi) under two angle definitions (the triangle fit and the flank fit of
+:mod:`taichipile.analysis.repose`), compares every reading with the paper's law carried
+to that N (:func:`taichipile.paper.tan_phi`, its printed precision as its error), takes
+the spread over readings as the systematic error (:mod:`.systematics`), and fits the
+size exponent per reading (:func:`taichipile.analysis.size_law`).
+
+It works on one row per pile (:func:`pile_row`, plain numbers) or on rows that are
+already means (``PointRow``: what an earlier report printed), never on files.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import paper
+from ..pile import Pile
+from .repose import fit_flanks, fit_triangle
+from .roughness import SizeLaw, size_law
+from .systematics import LawComparison, Reading, Systematic, compare_readings, systematic
+
+#: the angle definitions, by the column that holds them
+DEFINITIONS = {"tan_triangle": "triangle fit", "tan_flank": "flank fit (0.2-0.8 H)"}
+DEFAULT_READING = ("fire", "gripping")
+
+
+def pile_row(pile: Pile) -> dict[str, float | int | str]:
+    """One pile's row: its reading, point, seed, both angles and its cost."""
+    m, g, r = pile.params.model, pile.params.growth, pile.params.relax
+    tri = fit_triangle(pile.x, pile.radius)
+    try:
+        flank = fit_flanks(pile.x, pile.radius).tan
+    except ValueError:  # a pile too flat for a band of 0.2-0.8 H on each flank
+        flank = math.nan
+    seconds = np.asarray(pile.log["seconds"], dtype=float)
+    return {
+        "solver": r.solver,
+        "floor": m.floor,
+        "mu": float(m.mu),
+        "n": int(pile.n),
+        "seed": int(g.seed),
+        "tan_triangle": float(tri.tan),
+        "tan_flank": float(flank),
+        "apex_height": float(tri.apex_height),
+        "seconds": float(np.nansum(seconds)),
+    }
+
+
+@dataclass(frozen=True)
+class PointRow:
+    """A reading's mean at one point as printed elsewhere (no per-pile values)."""
+
+    solver: str
+    floor: str
+    mu: float
+    n: int
+    definition: str
+    mean: float
+    err: float
+    count: int
+    source: str
+
+
+def reading_name(solver: str, floor: str) -> str:
+    return f"{solver.upper()}, {floor} floor"
+
+
+def _key(solver: str, floor: str) -> tuple[str, str]:
+    return (solver, floor)
+
+
+def points(
+    rows: Iterable[Mapping], quoted: Sequence[PointRow] = (), definition: str = "tan_triangle"
+) -> dict[tuple[float, int], dict[tuple[str, str], Reading]]:
+    """Each (mu, N)'s readings of ``definition``: mean and standard error over piles.
+
+    ``quoted`` adds means printed elsewhere, for readings the rows do not hold (rows
+    win: a reading measured here replaces a quoted one). Duplicate seeds of one reading
+    at one point are an error: they would count one pile twice.
+    """
+    groups: dict[tuple[float, int], dict[tuple[str, str], list[float]]] = {}
+    seen: set[tuple] = set()
+    for r in rows:
+        ident = (r["solver"], r["floor"], float(r["mu"]), int(r["n"]), int(r["seed"]))
+        if ident in seen:
+            raise ValueError(f"pile {ident} appears twice in the rows")
+        seen.add(ident)
+        v = float(r[definition])
+        if math.isfinite(v):
+            pt = groups.setdefault((float(r["mu"]), int(r["n"])), {})
+            pt.setdefault(_key(r["solver"], r["floor"]), []).append(v)
+    out: dict[tuple[float, int], dict[tuple[str, str], Reading]] = {}
+    for (mu, n), by in groups.items():
+        out[(mu, n)] = {}
+        for k, vals in by.items():
+            a = np.array(vals)
+            err = float(a.std(ddof=1) / math.sqrt(len(a))) if len(a) >= 2 else math.nan
+            out[(mu, n)][k] = Reading(reading_name(*k), float(a.mean()), err, len(a))
+    for q in quoted:
+        if q.definition != definition:
+            continue
+        pt = out.setdefault((float(q.mu), int(q.n)), {})
+        pt.setdefault(
+            _key(q.solver, q.floor),
+            Reading(reading_name(q.solver, q.floor), q.mean, q.err, q.count),
+        )
+    return dict(sorted(out.items()))
+
+
+@dataclass(frozen=True)
+class MatrixRow:
+    """One (mu, N): the law carried to N, every reading against it, the systematic."""
+
+    mu: float
+    n: int
+    law: float
+    law_err: float
+    comparison: LawComparison
+    systematic: Systematic | None
+
+
+def matrix(
+    pts: Mapping[tuple[float, int], Mapping[tuple[str, str], Reading]],
+    default: tuple[str, str] = DEFAULT_READING,
+) -> list[MatrixRow]:
+    """Every point's readings against the paper's law at the same mu and N."""
+    out = []
+    for (mu, n), by in pts.items():
+        law, law_err = paper.tan_phi(mu, n), paper.tan_phi_precision(mu, n)
+        readings = [by[k] for k in sorted(by)]
+        comp = compare_readings([r for r in readings if math.isfinite(r.err)], law, law_err)
+        sysx = None
+        if default in by:
+            sysx = systematic(by[default], [by[k] for k in sorted(by) if k != default])
+        out.append(MatrixRow(mu, n, law, law_err, comp, sysx))
+    return out
+
+
+@dataclass(frozen=True)
+class ReadingExponent:
+    """tan(phi) ~ N^-x for one reading at one mu (x = -law.x)."""
+
+    reading: tuple[str, str]
+    mu: float
+    law: SizeLaw
+
+    @property
+    def exponent(self) -> float:
+        return -self.law.x
+
+    @property
+    def pull(self) -> float:
+        """|x - 0.12| in the combined error of x and the printed 0.12's precision."""
+        e = math.hypot(self.law.err, paper.N_EXPONENT.precision)
+        return abs(self.exponent - paper.N_EXPONENT.value) / e
+
+
+def exponents(
+    pts: Mapping[tuple[float, int], Mapping[tuple[str, str], Reading]],
+) -> list[ReadingExponent]:
+    """The size exponent of every reading at every mu with two or more sizes measured
+    (two sizes: a two-point exponent that nothing tests; three: a goodness of fit)."""
+    by: dict[tuple[tuple[str, str], float], list[tuple[int, Reading]]] = {}
+    for (mu, n), readings in pts.items():
+        for k, r in readings.items():
+            if math.isfinite(r.err) and r.err > 0 and r.value > 0:
+                by.setdefault((k, mu), []).append((n, r))
+    out = []
+    for (k, mu), items in sorted(by.items()):
+        if len({n for n, _ in items}) < 2:
+            continue
+        items.sort()
+        law = size_law(
+            [n for n, _ in items],
+            [r.value for _, r in items],
+            [r.err for _, r in items],
+            predicted=-paper.N_EXPONENT.value,
+            min_sizes=2,
+        )
+        out.append(ReadingExponent(k, mu, law))
+    return out

@@ -1,0 +1,77 @@
+"""The like-for-like matrix (issue 22): grouping per reading, the law carried to N, the
+systematic over readings and the size exponent per reading, on rows made here."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from taichipile import paper
+from taichipile.analysis import likeforlike as lfl
+
+
+def _rows(solver, floor, mu, n, values, seed0=0):
+    return [
+        {
+            "solver": solver,
+            "floor": floor,
+            "mu": mu,
+            "n": n,
+            "seed": seed0 + k,
+            "tan_triangle": v,
+            "tan_flank": v * 0.9,
+        }
+        for k, v in enumerate(values)
+    ]
+
+
+def test_points_are_means_and_standard_errors_per_reading():
+    vals = [0.20, 0.22, 0.21, 0.25]
+    pts = lfl.points(
+        _rows("fire", "gripping", 0.1, 500, vals) + _rows("fire", "fixed", 0.1, 500, [0.3, 0.32])
+    )
+    r = pts[(0.1, 500)][("fire", "gripping")]
+    assert r.value == pytest.approx(np.mean(vals))
+    assert r.err == pytest.approx(np.std(vals, ddof=1) / 2)
+    assert r.count == 4 and r.name == "FIRE, gripping floor"
+    assert pts[(0.1, 500)][("fire", "fixed")].count == 2
+
+
+def test_a_pile_counted_twice_is_an_error():
+    rows = _rows("fire", "gripping", 0.1, 500, [0.2, 0.21]) * 2
+    with pytest.raises(ValueError, match="twice"):
+        lfl.points(rows)
+
+
+def test_quoted_means_fill_only_readings_not_measured_here():
+    q = [
+        lfl.PointRow("fire", "gripping", 0.1, 3000, "tan_triangle", 0.2057, 0.0019, 8, "report"),
+        lfl.PointRow("fire", "gripping", 0.1, 500, "tan_triangle", 9.0, 0.1, 8, "report"),
+    ]
+    pts = lfl.points(_rows("fire", "gripping", 0.1, 500, [0.2, 0.22]), q)
+    assert pts[(0.1, 3000)][("fire", "gripping")].value == 0.2057
+    assert pts[(0.1, 500)][("fire", "gripping")].value == pytest.approx(0.21)  # rows win
+
+
+def test_the_matrix_compares_with_the_law_at_the_same_n():
+    law = paper.tan_phi(1.0, 1000)
+    rows = _rows("fire", "gripping", 1.0, 1000, [law - 0.002, law + 0.002, law])
+    rows += _rows("fire", "fixed", 1.0, 1000, [law + 0.1, law + 0.11, law + 0.09])
+    (row,) = lfl.matrix(lfl.points(rows))
+    assert row.law == pytest.approx(law) and row.law_err == paper.tan_phi_precision(1.0, 1000)
+    assert row.comparison.verdict.startswith("depends on the reading: consistent under FIRE, grip")
+    assert row.systematic.error == pytest.approx(0.1)
+    assert row.systematic.largest.name == "FIRE, fixed floor"
+
+
+def test_the_exponent_per_reading_recovers_the_papers_law():
+    rows = []
+    for k, n in enumerate((500, 1000, 3000)):
+        t = paper.tan_phi(0.1, n)
+        rows += _rows("fire", "gripping", 0.1, n, [t * 0.99, t, t * 1.01], seed0=10 * k)
+    (e,) = lfl.exponents(lfl.points(rows))
+    assert e.exponent == pytest.approx(0.12, abs=1e-6)
+    assert e.law.quality.dof == 1 and e.pull < 1e-3
+    assert math.isclose(e.law.quality.chi2_dof, 0.0, abs_tol=1e-9)
