@@ -1,7 +1,8 @@
 """``python apps/likeforlike.py``: tan(phi) like for like with the paper (issue 22).
 
-    collect CAMPAIGN_DIR ... --out piles.csv   one row per finished pile (merged, by seed)
-    report --piles piles.csv [--quoted quoted.csv] --out DIR   report.md and tanphi_readings.png
+    collect CAMPAIGN_DIR ... --out piles.csv   one row per finished pile (merged, by seed),
+                                               its folded base-pressure profile in piles.npz
+    report --piles piles.csv [--quoted quoted.csv] --out DIR   report.md and its figures
 
 The tables come from :mod:`taichipile.analysis.likeforlike`; this script only reads
 recordings, writes the CSV and formats the report. (To be folded into the one report
@@ -22,6 +23,7 @@ import numpy as np
 import taichipile as tp
 from taichipile import paper
 from taichipile.analysis import likeforlike as lfl
+from taichipile.analysis.smoothdip import KERNEL_SIGMA, UPPER_Z, pile_dip
 from taichipile.render import style
 
 COLUMNS = (
@@ -33,8 +35,10 @@ COLUMNS = (
     "tan_triangle",
     "tan_flank",
     "apex_height",
+    "dip_smooth",
     "seconds",
 )
+FLOATS = ("mu", "tan_triangle", "tan_flank", "apex_height", "dip_smooth", "seconds")
 
 
 def _read_rows(path: Path) -> list[dict]:
@@ -44,8 +48,18 @@ def _read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+def _profiles_path(piles: Path) -> Path:
+    return piles.with_suffix(".npz")
+
+
+def _key_text(key) -> str:
+    return "/".join(key)
+
+
 def collect(dirs: list[Path], out: Path) -> int:
     rows = {(r["solver"], r["floor"], r["mu"], r["n"], r["seed"]): r for r in _read_rows(out)}
+    prof_path = _profiles_path(out)
+    profiles = dict(np.load(prof_path)) if prof_path.exists() else {}
     added = 0
     for d in dirs:
         for rec in sorted((d / "piles").glob("*.h5")):
@@ -56,11 +70,21 @@ def collect(dirs: list[Path], out: Path) -> int:
                 continue
             if not pile.complete:
                 continue
-            row = {k: str(v) for k, v in lfl.pile_row(pile).items()}
+            key0 = (
+                pile.params.relax.solver,
+                pile.params.model.floor,
+                str(float(pile.params.model.mu)),
+                str(pile.n),
+                str(pile.params.growth.seed),
+            )
+            if key0 in rows and _key_text(key0) in profiles:
+                continue  # measured before: recordings do not change
+            dip = pile_dip(pile)
+            row = {k: str(v) for k, v in lfl.pile_row(pile, dip).items()}
             key = (row["solver"], row["floor"], row["mu"], row["n"], row["seed"])
-            if key not in rows:
-                added += 1
+            added += key not in rows
             rows[key] = row
+            profiles[_key_text(key)] = lfl.pile_profile(dip)
     tmp = out.with_name(f".{out.name}.tmp")
     with tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
@@ -68,6 +92,9 @@ def collect(dirs: list[Path], out: Path) -> int:
         for k in sorted(rows, key=lambda k: (k[0], k[1], float(k[2]), int(k[3]), int(k[4]))):
             w.writerow(rows[k])
     tmp.replace(out)
+    ptmp = prof_path.with_name(f".{prof_path.stem}.tmp.npz")
+    np.savez_compressed(ptmp, **profiles)
+    ptmp.replace(prof_path)
     print(f"{out}: {len(rows)} piles ({added} new)")
     return 0
 
@@ -76,7 +103,7 @@ def _num_rows(rows: list[dict]) -> list[dict]:
     out = []
     for r in rows:
         d = dict(r)
-        for k in ("mu", "tan_triangle", "tan_flank", "apex_height", "seconds"):
+        for k in FLOATS:
             d[k] = float(r[k])
         d["n"], d["seed"] = int(r["n"]), int(r["seed"])
         out.append(d)
@@ -86,6 +113,8 @@ def _num_rows(rows: list[dict]) -> list[dict]:
 def _quoted(path: Path | None) -> list[lfl.PointRow]:
     if path is None:
         return []
+    if not path.is_file():
+        raise SystemExit(f"--quoted {path}: no such file")
     out = []
     for r in _read_rows(path):
         out.append(
@@ -123,6 +152,8 @@ def _matrix_table(pts, readings: list[tuple[str, str]]) -> list[str]:
             r = by.get(k)
             if r is None:
                 cells.append("-")
+            elif not math.isfinite(r.err):
+                cells.append(f"{r.value:.4f} (1 pile; not compared)")
             else:
                 p = pull.get(r.name, math.nan)
                 cells.append(f"{_fmt(r.value, r.err)} ({r.count}; {p:.1f}σ)")
@@ -157,6 +188,63 @@ def _exponent_table(pts) -> list[str]:
             f"{_fmt(e.exponent, e.law.err)} | {fit} | {verdict} |"
         )
     return lines
+
+
+def _dip_table(dips) -> list[str]:
+    lines = [
+        "| mu | N | reading | piles | layout-free dip | verdict |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for (mu, n), by in dips.items():
+        for k in sorted(by):
+            r = by[k]
+            sig = r.value / r.err if r.err > 0 else math.nan
+            if not math.isfinite(sig):
+                verdict = "one pile: no error bar"
+            elif sig > 2:
+                verdict = f"dip seen ({sig:.1f}σ)"
+            elif sig < -2:
+                verdict = f"no dip: the pressure peaks at the axis ({sig:.1f}σ)"
+            else:
+                bound = max(r.value, 0) + UPPER_Z * r.err
+                verdict = f"no dip seen ({sig:+.1f}σ): depth < {bound:.3f} (95%)"
+            lines.append(
+                f"| {mu:g} | {n} | {r.name} | {r.count} | {_fmt(r.value, r.err)} | {verdict} |"
+            )
+    return lines
+
+
+def _profile_figure(rows: list[dict], profiles: dict, out: Path) -> Path | None:
+    groups: dict = {}
+    for r in rows:
+        key = _key_text((r["solver"], r["floor"], str(float(r["mu"])), str(r["n"]), str(r["seed"])))
+        if key in profiles:
+            groups.setdefault((float(r["mu"]), int(r["n"])), {}).setdefault(
+                (r["solver"], r["floor"]), []
+            ).append(profiles[key])
+    if not groups:
+        return None
+    pts = sorted(groups)
+    cols = min(4, len(pts))
+    nrows = math.ceil(len(pts) / cols)
+    fig = style.figure(3.0 * cols, 2.6 * nrows)
+    axes = np.atleast_1d(fig.subplots(nrows, cols, squeeze=False)).ravel()
+    for ax, pt in zip(axes, pts):
+        for k, profs in sorted(groups[pt].items()):
+            a = np.array(profs)
+            m = a.mean(axis=0)
+            e = a.std(axis=0, ddof=1) / math.sqrt(len(a)) if len(a) > 1 else 0 * m
+            line = ax.plot(lfl.PROFILE_U, m, lw=1.2, label=f"{lfl.reading_name(*k)} ({len(a)})")[0]
+            ax.fill_between(lfl.PROFILE_U, m - e, m + e, color=line.get_color(), alpha=0.3)
+        ax.set_xlabel("x / x_max")
+        ax.set_ylabel("p / (M g / 2 x_max)")
+        style.title(ax, f"μ = {pt[0]:g}, N = {pt[1]}")
+    for ax in axes[len(pts) :]:
+        ax.set_visible(False)
+    axes[0].legend(loc="lower left")
+    path = out / "basep_layoutfree.png"
+    fig.savefig(path, dpi=130)
+    return path
 
 
 def _figure(pts, out: Path) -> Path:
@@ -218,6 +306,10 @@ def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> i
     hours = sum(r["seconds"] for r in rows) / 3600
     n_cmp = sum(len(by) for by in tri.values())
     fig = _figure(tri, out)
+    dips = lfl.points(rows, (), "dip_smooth")
+    prof_path = _profiles_path(piles)
+    profiles = dict(np.load(prof_path)) if prof_path.exists() else {}
+    pfig = _profile_figure(rows, profiles, out)
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M")
     text = [
         "# tan(phi) like for like with the paper: readings as a measured systematic (issue 22)",
@@ -252,6 +344,21 @@ def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> i
         "",
         f"![tan(phi) against N per reading]({fig.name})",
         "",
+        "## The base-pressure dip without cells",
+        "",
+        "Each floor grain's force spread by a Gaussian of σ = "
+        f"{KERNEL_SIGMA:g} λ (fixed in advance; no cell edge anywhere), folded about the axis; "
+        "a pile's dip is the mean of that profile over 0.05-0.25 x_max minus its value at "
+        "the axis. Mean ± standard error over piles; where no dip is seen, the one-sided "
+        "95% upper bound on its depth.",
+        "",
+        *_dip_table(dips),
+        "",
+        *(
+            [f"![the folded layout-free base pressure, mean ± s.e. over piles]({pfig.name})", ""]
+            if pfig
+            else []
+        ),
     ]
     (out / "report.md").write_text("\n".join(text))
     print(f"wrote {out / 'report.md'} and {fig}")

@@ -24,6 +24,7 @@ from .. import paper
 from ..pile import Pile
 from .repose import fit_flanks, fit_triangle
 from .roughness import SizeLaw, size_law
+from .smoothdip import PileDip, pile_dip
 from .systematics import LawComparison, Reading, Systematic, compare_readings, systematic
 
 #: the angle definitions, by the column that holds them
@@ -31,14 +32,20 @@ DEFINITIONS = {"tan_triangle": "triangle fit", "tan_flank": "flank fit (0.2-0.8 
 DEFAULT_READING = ("fire", "gripping")
 
 
-def pile_row(pile: Pile) -> dict[str, float | int | str]:
-    """One pile's row: its reading, point, seed, both angles and its cost."""
+#: the folded layout-free profile of every pile is kept on this grid of x / x_max
+PROFILE_U = np.linspace(0.0, 1.0, 101)
+
+
+def pile_row(pile: Pile, dip: PileDip | None = None) -> dict[str, float | int | str]:
+    """One pile's row: its reading, point, seed, both angles, its layout-free dip
+    (``dip_smooth``, :mod:`.smoothdip`) and its cost."""
     m, g, r = pile.params.model, pile.params.growth, pile.params.relax
     tri = fit_triangle(pile.x, pile.radius)
     try:
         flank = fit_flanks(pile.x, pile.radius).tan
     except ValueError:  # a pile too flat for a band of 0.2-0.8 H on each flank
         flank = math.nan
+    dip = pile_dip(pile) if dip is None else dip
     seconds = np.asarray(pile.log["seconds"], dtype=float)
     return {
         "solver": r.solver,
@@ -49,8 +56,14 @@ def pile_row(pile: Pile) -> dict[str, float | int | str]:
         "tan_triangle": float(tri.tan),
         "tan_flank": float(flank),
         "apex_height": float(tri.apex_height),
+        "dip_smooth": float(dip.depth),
         "seconds": float(np.nansum(seconds)),
     }
+
+
+def pile_profile(dip: PileDip) -> np.ndarray:
+    """A pile's folded layout-free profile read at PROFILE_U x x_max."""
+    return np.interp(PROFILE_U * dip.x_max, dip.x, dip.p)
 
 
 @dataclass(frozen=True)
