@@ -1,0 +1,176 @@
+"""chi^2 tests over correlated cells, calibrated by resampling piles (issue 22 section 5).
+
+Plaquettes and rows of one pile are correlated (a force chain crosses several), so
+the sum of squared pulls over cells with diagonal errors does not follow the chi^2
+law of its cell count: it rejects a right model far too often. Here the null
+distribution of that same statistic comes from the piles themselves: a **pile
+bootstrap** (for a measured field against a model: resampled ensembles about their own
+mean) or a **label shuffle** (for two ensembles: the piles' labels permuted). Every
+test reports an effect size beside its p-value: the rms difference over cells, and
+that relative to the rms of the reference field.
+
+It works on plain arrays ``(piles, cells)`` (NaN: a cell a pile does not cover).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .fits import FitQuality, fit_quality
+
+N_RESAMPLES = 2000
+
+
+@dataclass(frozen=True)
+class CalibratedChi2:
+    """A diagonal chi^2 over ``cells`` and its calibrated ``p`` (the share of resampled
+    statistics at least as large, counting the observed one); ``p_naive`` is what the
+    chi^2 law of ``cells`` degrees of freedom would say; ``rms`` the rms difference over
+    cells and ``relative`` that over the rms of the reference."""
+
+    chi2: float
+    cells: int
+    p: float
+    p_naive: float
+    rms: float
+    relative: float
+    resamples: int
+
+    def text(self) -> str:
+        return (
+            f"chi2 = {self.chi2:.3g} over {self.cells} cells, calibrated p = {self.p:.2g} "
+            f"({self.resamples} resamples; the chi2 law would say {self.p_naive:.2g}); "
+            f"rms difference {self.rms:.3g} ({100 * self.relative:.1f}% of the field)"
+        )
+
+
+def _mean_sem(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    count = np.sum(np.isfinite(a), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.nanmean(a, axis=0)
+        sem = np.nanstd(a, axis=0, ddof=1) / np.sqrt(count)
+    return mean, sem
+
+
+def _naive_p(chi2: float, dof: int) -> float:
+    from scipy.stats import chi2 as chi2_dist
+
+    return float(chi2_dist.sf(chi2, dof))
+
+
+def bootstrap_chi2(
+    per_pile: np.ndarray,
+    model: np.ndarray,
+    resamples: int = N_RESAMPLES,
+    seed: int = 0,
+) -> CalibratedChi2:
+    """A measured field (``per_pile``: (piles, cells)) against ``model`` (cells,).
+
+    The statistic is sum over cells of ((mean - model) / sem)^2; its null distribution
+    is that of the same sum for bootstrap ensembles (piles drawn with replacement)
+    about the measured mean, which keeps every correlation between cells.
+    """
+    a = np.asarray(per_pile, dtype=float)
+    m = np.asarray(model, dtype=float)
+    if a.ndim != 2 or a.shape[1] != m.shape[0]:
+        raise ValueError(f"per_pile {a.shape} and model {m.shape} do not match (piles, cells)")
+    if a.shape[0] < 3:
+        raise ValueError(f"a calibrated test needs at least 3 piles, got {a.shape[0]}")
+    mean, sem = _mean_sem(a)
+    use = np.isfinite(mean) & np.isfinite(sem) & (sem > 0) & np.isfinite(m)
+    if not use.any():
+        raise ValueError("no cell has a model value and an error bar")
+    a, mean, sem, m = a[:, use], mean[use], sem[use], m[use]
+    chi2 = float(np.sum(((mean - m) / sem) ** 2))
+    rng = np.random.default_rng(seed)
+    n = a.shape[0]
+    null = np.empty(resamples)
+    for k in range(resamples):
+        b = a[rng.integers(0, n, n)]
+        mb, sb = _mean_sem(b)
+        ok = np.isfinite(mb) & np.isfinite(sb) & (sb > 0)
+        null[k] = np.sum(((mb[ok] - mean[ok]) / sb[ok]) ** 2)
+    return _result(chi2, null, mean - m, m)
+
+
+def shuffle_chi2(
+    first: np.ndarray, second: np.ndarray, resamples: int = N_RESAMPLES, seed: int = 0
+) -> CalibratedChi2:
+    """Two ensembles (piles, cells) of the same cells: sum of squared differences of
+    their means over the combined standard errors, calibrated by permuting labels."""
+    a, b = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
+    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1]:
+        raise ValueError(f"ensembles {a.shape} and {b.shape} do not share their cells")
+    if min(a.shape[0], b.shape[0]) < 2:
+        raise ValueError("a shuffle test needs at least 2 piles in each ensemble")
+
+    def stat(x: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
+        mx, sx = _mean_sem(x)
+        my, sy = _mean_sem(y)
+        e = np.hypot(sx, sy)
+        ok = np.isfinite(mx) & np.isfinite(my) & np.isfinite(e) & (e > 0)
+        return float(np.sum(((mx[ok] - my[ok]) / e[ok]) ** 2)), ok
+
+    chi2, ok = stat(a, b)
+    pooled = np.concatenate([a, b])
+    rng = np.random.default_rng(seed)
+    null = np.empty(resamples)
+    for k in range(resamples):
+        idx = rng.permutation(len(pooled))
+        null[k] = stat(pooled[idx[: len(a)]], pooled[idx[len(a) :]])[0]
+    mean_a, _ = _mean_sem(a)
+    mean_b, _ = _mean_sem(b)
+    return _result(chi2, null, (mean_a - mean_b)[ok], mean_b[ok], cells=int(ok.sum()))
+
+
+def _result(chi2, null, diff, ref, cells: int | None = None) -> CalibratedChi2:
+    cells = len(diff) if cells is None else cells
+    rms = float(np.sqrt(np.mean(np.square(diff))))
+    ref_rms = float(np.sqrt(np.mean(np.square(ref))))
+    return CalibratedChi2(
+        chi2=chi2,
+        cells=cells,
+        p=float((1 + np.sum(null >= chi2)) / (1 + len(null))),
+        p_naive=_naive_p(chi2, cells),
+        rms=rms,
+        relative=rms / ref_rms if ref_rms > 0 else math.nan,
+        resamples=len(null),
+    )
+
+
+@dataclass(frozen=True)
+class RowMean:
+    """A weighted mean over rows, quoted only where the rows agree with a constant:
+    ``value`` +- ``err`` (NaN when ``quality`` rejects constancy)."""
+
+    value: float
+    err: float
+    quality: FitQuality
+
+    @property
+    def quotable(self) -> bool:
+        return self.quality.known and not self.quality.rejected
+
+
+def constant_mean(values, errors) -> RowMean:
+    """The weighted mean of per-row values, or NaN where their constancy is rejected.
+
+    >>> constant_mean([1.0, 1.02, 0.99], [0.02, 0.02, 0.02]).quotable
+    True
+    >>> constant_mean([1.0, 1.5, 0.5], [0.02, 0.02, 0.02]).value
+    nan
+    """
+    v, e = np.asarray(values, dtype=float), np.asarray(errors, dtype=float)
+    ok = np.isfinite(v) & np.isfinite(e) & (e > 0)
+    v, e = v[ok], e[ok]
+    if len(v) < 2:
+        return RowMean(math.nan, math.nan, fit_quality(math.nan, 0))
+    w = 1 / e**2
+    mean = float(np.sum(w * v) / np.sum(w))
+    q = fit_quality(float(np.sum(w * (v - mean) ** 2)) / (len(v) - 1), len(v) - 1)
+    if q.rejected:
+        return RowMean(math.nan, math.nan, q)
+    return RowMean(mean, float(1 / math.sqrt(np.sum(w))), q)

@@ -1,0 +1,74 @@
+"""Calibrated chi^2 over correlated cells (issue 22 section 5): under a true model the
+calibrated p is uniform where the naive chi^2 law rejects far too often; a wrong model
+and two different ensembles are rejected; a mean over rows only where they agree."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from taichipile.analysis.calibrated import bootstrap_chi2, constant_mean, shuffle_chi2
+
+CELLS = 24
+
+
+def _ensemble(rng, piles, shift=0.0, common=1.0):
+    """Per-pile fields whose cells share a common mode (like a force chain crossing
+    several plaquettes) besides their own noise."""
+    truth = np.linspace(1.0, 2.0, CELLS) + shift
+    mode = rng.normal(0, common, (piles, 1)) * np.sin(np.linspace(0, 3, CELLS))
+    return truth, truth + mode + rng.normal(0, 0.3, (piles, CELLS))
+
+
+def test_the_bootstrap_is_calibrated_where_the_chi2_law_is_not():
+    rng = np.random.default_rng(11)
+    cal, naive = [], []
+    for k in range(120):
+        truth, a = _ensemble(rng, 40)
+        r = bootstrap_chi2(a, truth, resamples=300, seed=k)
+        cal.append(r.p)
+        naive.append(r.p_naive)
+    cal, naive = np.array(cal), np.array(naive)
+    assert np.mean(naive < 0.05) > 0.12  # the diagonal chi2 law rejects a true model
+    assert np.mean(cal < 0.05) < 0.15  # the calibrated test does so about 5% of the time
+    assert np.mean(cal < 0.5) == pytest.approx(0.5, abs=0.15)
+
+
+def test_a_wrong_model_is_rejected_with_its_effect_size():
+    rng = np.random.default_rng(2)
+    truth, a = _ensemble(rng, 60, common=0.2)
+    r = bootstrap_chi2(a, truth + 0.5, resamples=500)
+    assert r.p < 0.01
+    assert r.rms == pytest.approx(0.5, abs=0.1)
+    assert r.relative == pytest.approx(r.rms / np.sqrt(np.mean((truth + 0.5) ** 2)))
+
+
+def test_label_shuffles_call_equal_ensembles_equal_and_different_ones_different():
+    rng = np.random.default_rng(5)
+    ps = []
+    for k in range(60):
+        _, a = _ensemble(rng, 20)
+        _, b = _ensemble(rng, 20)
+        ps.append(shuffle_chi2(a, b, resamples=200, seed=k).p)
+    assert np.mean(np.array(ps) < 0.05) < 0.15
+    _, a = _ensemble(rng, 30, common=0.2)
+    _, b = _ensemble(rng, 30, shift=0.4, common=0.2)
+    assert shuffle_chi2(a, b, resamples=500).p < 0.01
+
+
+def test_bad_shapes_are_refused():
+    with pytest.raises(ValueError, match="do not match"):
+        bootstrap_chi2(np.ones((5, 3)), np.ones(4))
+    with pytest.raises(ValueError, match="at least 3 piles"):
+        bootstrap_chi2(np.ones((2, 3)), np.ones(3))
+    with pytest.raises(ValueError, match="share their cells"):
+        shuffle_chi2(np.ones((5, 3)), np.ones((5, 4)))
+
+
+def test_a_mean_over_rows_only_where_they_are_constant():
+    m = constant_mean([1.0, 1.02, 0.98, 1.01], [0.02] * 4)
+    w = 1 / 0.02**2
+    assert m.quotable and m.value == pytest.approx(1.0025)
+    assert m.err == pytest.approx(1 / np.sqrt(4 * w))
+    bad = constant_mean([1.0, 1.3, 0.7], [0.02] * 3)
+    assert not bad.quotable and np.isnan(bad.value) and bad.quality.rejected
