@@ -190,6 +190,16 @@ def _exponent_table(pts) -> list[str]:
     return lines
 
 
+#: one colour and marker per reading in every figure
+READING_STYLE = {
+    ("fire", "gripping"): ("C0", "o"),
+    ("fire", "fixed"): ("C1", "s"),
+    ("cg", "gripping"): ("C2", "^"),
+    ("cg", "fixed"): ("C3", "D"),
+}
+N_TICKS = (300, 500, 1000, 3000, 5000)
+
+
 def _dip_table(dips) -> list[str]:
     lines = [
         "| mu | N | reading | piles | layout-free dip | verdict |",
@@ -234,8 +244,10 @@ def _profile_figure(rows: list[dict], profiles: dict, out: Path) -> Path | None:
             a = np.array(profs)
             m = a.mean(axis=0)
             e = a.std(axis=0, ddof=1) / math.sqrt(len(a)) if len(a) > 1 else 0 * m
-            line = ax.plot(lfl.PROFILE_U, m, lw=1.2, label=f"{lfl.reading_name(*k)} ({len(a)})")[0]
-            ax.fill_between(lfl.PROFILE_U, m - e, m + e, color=line.get_color(), alpha=0.3)
+            colour = READING_STYLE.get(k, ("k", "."))[0]
+            label = f"{lfl.reading_name(*k)} ({len(a)})"
+            ax.plot(lfl.PROFILE_U, m, lw=1.2, color=colour, label=label)
+            ax.fill_between(lfl.PROFILE_U, m - e, m + e, color=colour, alpha=0.3)
         ax.set_xlabel("x / x_max")
         ax.set_ylabel("p / (M g / 2 x_max)")
         style.title(ax, f"μ = {pt[0]:g}, N = {pt[1]}")
@@ -251,12 +263,8 @@ def _figure(pts, out: Path) -> Path:
     mus = sorted({mu for mu, _ in pts})
     fig = style.figure(3.0 * len(mus), 3.4)
     axes = fig.subplots(1, len(mus), squeeze=False)[0]
-    markers = {
-        ("fire", "gripping"): "o",
-        ("fire", "fixed"): "s",
-        ("cg", "gripping"): "^",
-        ("cg", "fixed"): "D",
-    }
+    from matplotlib.ticker import NullFormatter
+
     for ax, mu in zip(axes, mus):
         ns = np.geomspace(300, 5000, 50)
         law = np.array([paper.tan_phi(mu, n) for n in ns])
@@ -265,7 +273,7 @@ def _figure(pts, out: Path) -> Path:
             ns, law - prec, law + prec, color="0.8", label="paper's law ± printed precision"
         )
         ax.plot(ns, law, color="0.4", lw=1)
-        for k, m in markers.items():
+        for j, (k, (colour, m)) in enumerate(READING_STYLE.items()):
             got = [
                 (n, r)
                 for (mu_, n), by in pts.items()
@@ -278,19 +286,29 @@ def _figure(pts, out: Path) -> Path:
             got.sort(key=lambda t: t[0])
             n = np.array([g[0] for g in got], dtype=float)
             ax.errorbar(
-                n * (1 + 0.03 * list(markers).index(k)),
+                n * (1 + 0.03 * j),
                 [g[1].value for g in got],
                 yerr=[g[1].err for g in got],
                 fmt=m + "-",
+                color=colour,
                 ms=4,
                 capsize=2,
                 label=lfl.reading_name(*k),
             )
         ax.set_xscale("log")
+        ax.set_xticks(N_TICKS, [str(t) for t in N_TICKS])
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("N (grains)")
         ax.set_ylabel("tan φ (triangle fit)")
+        ax.set_xlim(300, 5000)
         style.title(ax, f"μ = {mu:g}")
-    axes[0].legend(loc="best")
+    handles, labels = axes[0].get_legend_handles_labels()
+    for ax in axes[1:]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels))
     path = out / "tanphi_readings.png"
     fig.savefig(path, dpi=130)
     return path
