@@ -5,12 +5,15 @@ Importing the package does not start Taichi: the engine starts it on first use.
 >>> import taichipile as tp
 >>> pile = tp.grow(n=50, mu=1.0, seed=0)          # doctest: +SKIP
 >>> pile.save("demo.h5"); pile = tp.load("demo.h5")  # doctest: +SKIP
+>>> tp.load(tp.examples.reference())                 # the shipped 300-grain pile
+Pile(n=300, mu=1, floor='gripping', seed=0, complete, ... from reference_n300_mu1.h5)
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from . import examples
 from .params import GrainModel, Growth, Params, Relaxation
 from .pile import Contacts, FloorContacts, Pile, Snapshots, load
 
@@ -27,6 +30,7 @@ __all__ = [
     "Snapshots",
     "grow",
     "load",
+    "examples",
     "__version__",
 ]
 

@@ -3,6 +3,8 @@
     taichipile export recordings/pile.h5 --format gsd            # -> recordings/pile.gsd
     taichipile export recordings/pile.h5 --format lammps --out /tmp/pile
     taichipile export recordings/pile.h5 --format extxyz --force # replace pile.xyz
+    taichipile export recordings/pile.h5 --format gsd --frames last  # the final state only
+    taichipile export recordings/pile.h5 --format gsd --fixed-n      # for MDAnalysis
 
 The formats and what each holds are :mod:`taichipile.export`'s. An existing output is
 refused (one line, exit 2) unless ``--force``; GSD needs the ``[export]`` extra.
@@ -28,10 +30,36 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p.add_argument(
         "--out",
         type=Path,
-        help="output path (default RECORDING with .gsd, .dump (and .contacts.dump) or .xyz)",
+        help="output path (default RECORDING with .gsd, .dump or .xyz; lammps also writes "
+        "the contacts to NAME.contacts.SUFFIX)",
+    )
+    p.add_argument(
+        "--frames",
+        type=_frames,
+        default="all",
+        metavar="all|last|K",
+        help="which frames: all (default; the snapshots and the final state), last (the "
+        "final state), or frame K alone (0 the first, -1 the last)",
+    )
+    p.add_argument(
+        "--fixed-n",
+        action="store_true",
+        help="every frame with all N grains, those not yet grown at their final place "
+        "and flagged present = 0 (MDAnalysis iterates only such a trajectory)",
     )
     p.add_argument("--force", action="store_true", help="replace existing output files")
     return p
+
+
+def _frames(text: str) -> str | int:
+    if text in ("all", "last"):
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected all, last or a frame index (an integer), got {text!r}"
+        ) from None
 
 
 def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
@@ -67,6 +95,10 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         pile = taichipile.load(args.recording)
     except LOAD_ERRORS as e:
         parser.error(load_error_text(args.recording, e))
-    for path in export(pile, out, args.format):
+    try:
+        written = export(pile, out, args.format, frames=args.frames, fixed_n=args.fixed_n)
+    except ValueError as e:  # a frame index out of range: known only once the pile is read
+        parser.error(f"--frames: {e}")
+    for path in written:
         print(f"wrote {path}")
     return 0
