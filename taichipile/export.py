@@ -140,9 +140,9 @@ def export_frames(pile: Pile, frames: str | int = "all", fixed_n: bool = False) 
     for k in frame_indices(len(every), frames):
         pos, snapshot = every[k]
         n = len(pos)
-        forces = (pile.contacts, pile.floor) if snapshot is None else frame_forces(pile, snapshot)
-        if forces is None and n == pile.n and np.array_equal(pos, pile.x):
-            forces = (pile.contacts, pile.floor)  # the last snapshot is the final state
+        final = snapshot is None or (n == pile.n and np.array_equal(pos, pile.x))
+        # the final state's own contacts (with their springs), else the snapshot's
+        forces = (pile.contacts, pile.floor) if final else frame_forces(pile, snapshot)
         contacts, floor = forces if forces is not None else (None, None)
         x = np.concatenate([pos, pile.x[n:]]) if fixed_n else pos
         out.append(Frame(step=n, n=n, x=x, contacts=contacts, floor=floor))

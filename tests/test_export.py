@@ -26,7 +26,8 @@ def _frames(pile):
 
 class _SnapshotsWithForces(tp.Snapshots):
     """Snapshots whose reader provides per-snapshot contacts (made-up forces: the final
-    contacts among the snapshot's grains, times k + 1), as a recording with forces does."""
+    contacts among the snapshot's grains, times k + 1; the last snapshot, the final state,
+    its own), as a recording with forces does."""
 
     def __init__(self, pile):
         frames = [p for _, p in pile.snapshots]
@@ -38,11 +39,12 @@ class _SnapshotsWithForces(tp.Snapshots):
 
         c, f, n = self._pile.contacts, self._pile.floor, self.n[k]
         keep, on = (c.j < n), f.i < n
+        scale = 1 if n == self._pile.n else k + 1
         return SimpleNamespace(
             pairs=np.c_[c.i[keep], c.j[keep]],
-            force=c.force[keep] * (k + 1),
+            force=c.force[keep] * scale,
             floor=f.i[on],
-            floor_force=f.force[on] * (k + 1),
+            floor_force=f.force[on] * scale,
         )
 
 
@@ -120,11 +122,17 @@ def test_gsd_writes_each_snapshots_own_contacts(forced, tmp_path):
             assert fr.bonds.N == len(pairs) > 0
             np.testing.assert_array_equal(fr.bonds.group, pairs)
             np.testing.assert_array_equal(fr.log["bonds/force"][:, :2], force)
-            assert np.all(np.isnan(fr.log["bonds/spring"]))  # not kept with snapshots
+            final = k == len(traj) - 1  # the final state, with its springs
+            springs = fr.log["bonds/spring"]
+            assert (
+                np.array_equal(springs, forced.contacts.spring)
+                if final
+                else np.all(np.isnan(springs))
+            )
             x = forced.snapshots.positions(k)
             d = np.hypot(*(x[pairs[:, 1]] - x[pairs[:, 0]]).T)
             overlap = forced.radius[pairs[:, 0]] + forced.radius[pairs[:, 1]] - d
-            np.testing.assert_allclose(fr.log["bonds/overlap"], overlap, rtol=1e-12)
+            np.testing.assert_allclose(fr.log["bonds/overlap"], overlap, rtol=1e-12, atol=1e-15)
             summed = np.zeros((fr.particles.N, 2))
             np.add.at(summed, pairs[:, 0], force)
             np.add.at(summed, pairs[:, 1], -force)
