@@ -11,6 +11,10 @@ Pile(n=300, mu=1, floor='gripping', seed=0, complete, ... from reference_n300_mu
 
 from __future__ import annotations
 
+import contextlib
+import io
+import os
+import sys
 from typing import Any
 
 from . import examples
@@ -38,8 +42,29 @@ __all__ = [
 def grow(params: Params | None = None, **kwargs: Any) -> Pile:
     """Grow one pile; any parameter by name, e.g. ``grow(n=200, mu=1.0, seed=0)``.
 
-    See :func:`taichipile.growth.grow` for callbacks, recordings and resume.
+    See :func:`taichipile.growth.grow` for callbacks, recordings and resume. Taichi's
+    start-up lines (its banner, "Starting on arch", "Graphical python shell detected")
+    are left out: in a notebook they are noise above every first growth.
     """
+    _start_taichi_quietly(kwargs.get("arch", "cpu"))
     from .growth import grow as _grow
 
     return _grow(params, **kwargs)
+
+
+def _start_taichi_quietly(arch: str) -> None:
+    """Start Taichi (once) without its start-up lines; anything else it says still shows.
+    ``TI_LOG_LEVEL`` and ``ENABLE_TAICHI_HEADER_PRINT`` are set only where unset."""
+    os.environ.setdefault("TI_LOG_LEVEL", "warn")  # read when taichi is imported
+    os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+    from .engine import backend
+
+    if backend.started():
+        return
+    said = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(said):
+            backend.init(arch=arch)  # a bad arch raises here as the growth would
+    finally:
+        rest = [s for s in said.getvalue().splitlines(True) if not s.startswith("[Taichi] ")]
+        sys.stderr.write("".join(rest))

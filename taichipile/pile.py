@@ -33,6 +33,9 @@ class Contacts:
     spring: np.ndarray  # (K,) tangential spring elongation t (signed, along t_hat = perp(n))
     force: np.ndarray  # (K, 2) full force on grain i from grain j
 
+    def __repr__(self) -> str:  # the arrays' own repr runs to tens of kB in a notebook
+        return f"Contacts({len(self)} pairs: i, j, overlap, spring, force)"
+
     @classmethod
     def empty(cls) -> Contacts:
         z = np.zeros(0)
@@ -50,6 +53,9 @@ class FloorContacts:
     overlap: np.ndarray  # (F,) r_i - y_i (0 for a fixed grain that was lifted off)
     spring: np.ndarray  # (F,) tangential floor spring (0 for fixed grains)
     force: np.ndarray  # (F, 2) full force of the floor on grain i
+
+    def __repr__(self) -> str:
+        return f"FloorContacts({len(self)} grains: i, overlap, spring, force)"
 
     @classmethod
     def empty(cls) -> FloorContacts:
@@ -270,6 +276,7 @@ class Pile:
         from .render import draw_scene, style
         from .render.scenes import fitted_size
 
+        style.display_in_notebooks()  # so that the returned figure shows in a fresh kernel
         if fig is None:
             fig = style.figure(*fitted_size(scene, [self]))
         return draw_scene(scene, [self], fig, **options)

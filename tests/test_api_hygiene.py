@@ -16,8 +16,8 @@ def test_stdout_holds_only_results():
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     )
-    assert out.stdout == "grains 3\n"  # Taichi's banner went to stderr
-    assert "[Taichi]" in out.stderr
+    assert out.stdout == "grains 3\n"
+    assert "[Taichi]" not in out.stderr  # tp.grow leaves Taichi's start-up lines out
 
 
 def test_pile_plots_every_scene_on_a_figure_it_is_given():

@@ -121,6 +121,16 @@ def test_app_writes_the_scene(app, recording, tmp_path, capsys):
     assert rc == 0 and (recording.parent / "pile_basepressure.png").is_file()
 
 
+def test_app_refuses_to_overwrite_an_image_unless_force(app, recording, tmp_path, capsys):
+    out = tmp_path / "old.png"
+    out.write_bytes(b"old")
+    argv = [recording, "--scene", "pile", "--out", out, "--size", "2", "2", "--dpi", "20"]
+    code, err = run_app(app, argv, capsys)
+    assert code == 2 and err.count("\n") == 1 and "exists" in err and "--force" in err
+    assert out.read_bytes() == b"old"
+    assert app.main([str(a) for a in argv] + ["--force"]) == 0 and png_size(out) == (40, 40)
+
+
 def test_app_refuses_bad_recordings(app, recording, tmp_path, capsys):
     out = tmp_path / "out.png"
     out.write_bytes(b"old")
@@ -132,7 +142,8 @@ def test_app_refuses_bad_recordings(app, recording, tmp_path, capsys):
     text = tmp_path / "notes.h5"
     text.write_text("not hdf5")
     for bad in (tmp_path / "missing.h5", truncated, foreign, text):
-        code, err = run_app(app, [recording, bad, "--scene", "pile", "--out", out], capsys)
+        argv = [recording, bad, "--scene", "pile", "--out", out, "--force"]
+        code, err = run_app(app, argv, capsys)
         assert code == 2
         assert (
             err.count("\n") == 1 and str(bad) in err and err.startswith("taichipile render: error:")

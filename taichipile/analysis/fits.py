@@ -15,8 +15,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy.stats import chi2 as chi2_dist
-
 REJECT_P = 1e-3  # a fit whose chi2 is this unlikely for its dof is rejected
 
 
@@ -46,4 +44,6 @@ def fit_quality(chi2_dof: float, dof: int) -> FitQuality:
     dof = int(dof)
     if dof <= 0 or not math.isfinite(chi2_dof):
         return FitQuality(float(chi2_dof), dof, float("nan"))
+    from scipy.stats import chi2 as chi2_dist  # here: scipy.stats takes 0.8 s to import
+
     return FitQuality(float(chi2_dof), dof, float(chi2_dist.sf(chi2_dof * dof, dof)))

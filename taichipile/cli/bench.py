@@ -7,11 +7,11 @@ against N, memory, and taichipile against LAMMPS GRANULAR on the same machine.
     taichipile bench lammps --n 200 800   # against ../shared/peers/lammps, equal residual
 
 The runners live here, in the package, so that the installed command finds them from any
-directory; each writes JSON and a markdown table (tolerance also a PNG) into
-``--results`` (default ``benchmarks/results`` under the current directory, the checkout's
-own when run from its root). The studies in ``benchmarks/`` (contact cost, floor study,
-...) are scripts of their own. A progress bar on stderr counts grains grown (runs, for
-memory).
+directory; each writes JSON and a markdown table (tolerance also a PNG) into ``--results``
+(default the checkout's ``benchmarks/results`` when run from its root, else
+``bench_<benchmark>`` in the current directory). The studies in ``benchmarks/`` (contact
+cost, floor study, ...) are scripts of their own. A progress bar on stderr counts grains
+grown (runs, for memory).
 """
 
 from __future__ import annotations
@@ -407,9 +407,10 @@ def _add_common(p: argparse.ArgumentParser, what: str) -> None:
     p.add_argument(
         "--results",
         type=Path,
-        default=DEFAULT_RESULTS,
+        default=None,
         metavar="DIR",
-        help=f"where the JSON, markdown and PNG go (default {DEFAULT_RESULTS})",
+        help=f"where the JSON, markdown and PNG go (default {DEFAULT_RESULTS} when run from "
+        f"a taichipile checkout's root, else bench_{what} in the current directory)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar (results still printed)")
 
@@ -511,6 +512,11 @@ def _total_steps(args: argparse.Namespace) -> int:
     return max(args.n) + 1  # our growth, then the LAMMPS run
 
 
+def default_results(what: str) -> Path:
+    """``--results``' default: the checkout's benchmarks/results, else ./bench_<what>."""
+    return cli.default_output(DEFAULT_RESULTS, Path(f"bench_{what}"))
+
+
 def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     """``taichipile bench``: exit 0 done, 2 bad input, 130 interrupted."""
     return cli.run(prog, functools.partial(_main, prog=prog), argv)
@@ -519,6 +525,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
 def _main(argv: Sequence[str] | None, prog: str) -> int:
     parser = build_parser(prog)
     args = parser.parse_args(argv)
+    if args.results is None:
+        args.results = default_results(args.what)
     try:
         cli.output_dir(args.results, "--results")  # before any growth
     except cli.UserError as e:

@@ -121,6 +121,23 @@ def output_dir(path: Path, what: str = "--out") -> Path:
     return path
 
 
+def in_checkout(directory: Path | None = None) -> bool:
+    """True when ``directory`` (default the current one) is the root of a taichipile
+    checkout: its pyproject.toml names the project taichipile."""
+    pyproject = (directory or Path.cwd()) / "pyproject.toml"
+    try:
+        text = pyproject.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return False
+    return 'name = "taichipile"' in text
+
+
+def default_output(in_a_checkout: Path, elsewhere: Path) -> Path:
+    """Where results go by default: the checkout's own folder when run from a checkout's
+    root, else a folder named after the run in the current directory."""
+    return in_a_checkout if in_checkout() else elsewhere
+
+
 def _raise_terminated(signum: int, frame: object) -> None:
     raise Terminated()
 

@@ -11,9 +11,10 @@ campaign at one scale.
 Grows the scale's campaign with taichipile.ensemble into ``--campaign`` (default
 campaigns/<scale>; rerunning resumes it), aggregates it into DIR/summary.h5, then writes
 every figure file, named after the paper's figure labels, and report.md into ``--out``
-(default docs/figures/<scale>). Exit status: 0 everything drawn, 1 some piles failed or
-were skipped, or some figure could not be drawn (each says why, in the report too),
-2 bad arguments (one line), 130 interrupted (resume by rerunning). See docs/figures.md.
+(default docs/figures/<scale> in a checkout's root, figures_<scale> elsewhere). Exit
+status: 0 everything drawn, 1 some piles failed or were skipped, or some figure could not
+be drawn (each says why, in the report too), 2 bad arguments (one line), 130 interrupted
+(resume by rerunning). See docs/figures.md.
 
 ``--scale paper`` grows issue 11's points (taichipile.figures.paper_scale: the dips at
 N = 4000 until their error is below 0.07 or 150 piles, tan(phi) at N = 3000), in batches
@@ -52,13 +53,23 @@ def _interrupted(root) -> int:
     return 130
 
 
+def default_figures_dir(scale: str) -> Path:
+    """``--out``'s default: the checkout's docs/figures/<scale>, else ./figures_<scale>."""
+    return cli.default_output(Path("docs/figures") / scale, Path(f"figures_{scale}"))
+
+
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p = cli.Parser(
         prog=prog, description="The paper's figures and a report, from a campaign at one scale."
     )
     p.add_argument("--scale", choices=scales.scale_names(), default="quick")
     p.add_argument("--campaign", type=Path, help="campaign directory (default campaigns/<scale>)")
-    p.add_argument("--out", type=Path, help="figures and report (default docs/figures/<scale>)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="figures and report (default docs/figures/<scale> when run from a taichipile "
+        "checkout's root, else figures_<scale> in the current directory)",
+    )
     p.add_argument("--no-grow", action="store_true", help="draw from the campaign as it is")
     p.add_argument("--scheduler", help="address of a running dask scheduler (tcp://HOST:8786)")
     p.add_argument(
@@ -146,7 +157,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
             print(_toml(scales.campaign_dict(args.scale)), end="")
         return 0
     root = args.campaign or Path("campaigns") / args.scale
-    out = args.out or Path("docs/figures") / args.scale
+    out = args.out or default_figures_dir(args.scale)
     if args.no_grow and not Index.exists(root):
         parser.error(f"--no-grow: {root} is not a campaign directory (no index.json)")
     try:  # where results go, and the scheduler, before anything grows

@@ -43,7 +43,19 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue the run stored in --out")
     p.add_argument("--quiet", action="store_true", help="no live view; one line at the end")
     p.add_argument("--no-render", action="store_true", help="do not render images")
-    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
+    p.add_argument(
+        "--arch",
+        default="cpu",
+        choices=("cpu", "cuda", "vulkan"),
+        help="where Taichi runs the engine: cpu (default; bit-reproducible), cuda (an NVIDIA "
+        "GPU) or vulkan (another GPU)",
+    )
+    p.add_argument(
+        "--author",
+        default=None,
+        help="the person the recording names in h5md/author (default: the environment's "
+        "TAICHIPILE_AUTHOR, else 'unknown')",
+    )
     p.add_argument(
         "--log-every",
         type=cli.number(1, 10**9, integer=True),
@@ -132,7 +144,10 @@ class LiveView:
         return self
 
     def __exit__(self, *exc):
-        return self.live.__exit__(*exc)
+        result = self.live.__exit__(*exc)
+        if not self.live.console.is_terminal:  # rich ends a terminal's view with a newline
+            self.live.console.line()  # only; piped, the next line would run on from it
+        return result
 
     def __call__(self, ev) -> None:
         rep = ev.report
@@ -250,7 +265,9 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         parser.error(str(e))
     view = None if args.quiet else LiveView(params, console)
     thermo = ThermoLog(log_path(out), every=args.log_every, append=args.resume)
-    grow = functools.partial(tp.grow, params, recording=out, resume=args.resume, arch=args.arch)
+    grow = functools.partial(
+        tp.grow, params, recording=out, resume=args.resume, arch=args.arch, author=args.author
+    )
     t0 = time.perf_counter()
     try:
         if view is None:

@@ -3,17 +3,22 @@
 Only the chosen subcommand's module is imported (``taichipile --help`` and each
 ``taichipile SUB --help`` stay fast, and an argument error comes before Taichi, dask or
 matplotlib start). Each subcommand's ``main(argv, prog)`` does the rest.
+
+A closed pipe (``taichipile theory | head -1``) ends every subcommand quietly, with exit
+status 141 (128 + SIGPIPE) as a Unix tool killed by SIGPIPE has, never a traceback.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
 from .common import EXIT_USAGE
 
 PROG = "taichipile"
+EXIT_PIPE = 128 + 13  # what a shell reports for a tool that SIGPIPE ended
 # name -> (module, one line for --help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "grow": ("taichipile.cli.grow", "grow one pile (live view), write its recording and log"),
@@ -39,6 +44,29 @@ def usage() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``taichipile SUBCOMMAND ...``; its exit status (141 when the reader of its
+    output went away)."""
+    try:
+        try:
+            return _dispatch(argv)
+        finally:  # what is still buffered, while a closed pipe can still be caught here
+            sys.stdout.flush()
+    except BrokenPipeError:
+        _silence_closed_streams()
+        return EXIT_PIPE
+
+
+def _silence_closed_streams() -> None:
+    """Point stdout at /dev/null, so that the interpreter's own flush at exit finds no
+    closed pipe to complain about (the Python documentation's recipe)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is no file (a test's capture): nothing to do
+        pass
+
+
+def _dispatch(argv: Sequence[str] | None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help"):
         (sys.stdout if args else sys.stderr).write(usage())

@@ -3,10 +3,11 @@
     taichipile render recordings/pile.h5 --scene chains
     taichipile render runs/*.h5 --scene psi --out psi.svg --size 10 5 --dpi 200
 
-Several recordings make an ensemble (averaged scenes average over them; single-pile
-scenes show the first). The default output is ``<first recording>_<scene>.png`` next to
-the first recording. A missing, truncated or foreign recording, or a pile too small for
-the scene, gives a one-line error naming the file, exit status 2, and no file written.
+Several recordings make an ensemble (averaged scenes average over them; single-pile scenes
+show the first). The default output is ``<first recording>_<scene>.png`` next to the first
+recording; an existing image is refused unless ``--force``. A missing, truncated or
+foreign recording, or a pile too small for the scene, gives a one-line error naming the
+file, exit status 2, and no file written.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ def build_parser(scenes: tuple[str, ...], prog: str = PROG) -> cli.Parser:
         default=150,
         help="dots per inch (default 150)",
     )
+    p.add_argument("--force", action="store_true", help="replace an existing image")
     p.add_argument("--color", help="colouring: pile 'size'|'pressure', psi 'Y'|'P'")
     p.add_argument(
         "--option",
@@ -86,6 +88,8 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         )
     try:
         cli.output_file(out)
+        if out.exists() and not args.force:
+            raise cli.UserError(f"--out {out}: exists; pass --force to replace it")
     except cli.UserError as e:
         parser.error(str(e))
     options = {}

@@ -3,7 +3,7 @@
 Three modes, each a Bokeh document: recordings (``recordings``), live growth (``live``)
 and watch (``watch``); ``data`` holds the numbers every plot shows (no Bokeh), ``server``
 starts the server, ``cli`` is the command line. Bokeh is an optional extra
-(``pip install -e ".[explore]"``); importing this package does not need it.
+(``pip install "taichipile[explore]"``); importing this package does not need it.
 
 >>> from taichipile import explore
 >>> explore.serve(["recordings/reference_n300_mu1.h5"], port=5006)  # doctest: +SKIP
@@ -18,7 +18,10 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from ..params import Params
 
-MISSING_BOKEH = 'the explorer needs Bokeh >= 3.4: pip install -e ".[explore]"'
+MISSING_BOKEH = (
+    'the explorer needs Bokeh >= 3.4: pip install "taichipile[explore]" '
+    '(or pip install -e ".[explore]" in a checkout)'
+)
 
 
 def require_bokeh() -> None:

@@ -12,11 +12,42 @@ Titles are short and at least as large as the tick labels; detail goes in captio
 
 from __future__ import annotations
 
+import functools
+import sys
 import textwrap
 
 from matplotlib import colormaps
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
+
+
+def display_in_notebooks() -> None:
+    """Let IPython show a ``Figure`` as a PNG where nothing has told it how yet.
+
+    A Figure made without pyplot shows only as ``<Figure size ...>`` in a fresh kernel:
+    IPython learns to draw figures when pyplot's inline backend starts. This registers
+    the same PNG formatter then, never over one already there (pyplot's, or the user's
+    ``%config InlineBackend.figure_formats``), and never selects a backend. Outside
+    IPython it does nothing (and imports nothing)."""
+    if "IPython" not in sys.modules:
+        return
+    from IPython import get_ipython
+
+    shell = get_ipython()
+    formatters = getattr(getattr(shell, "display_formatter", None), "formatters", None)
+    if not formatters or "image/png" not in formatters:
+        return
+    for formatter in formatters.values():
+        try:
+            formatter.lookup_by_type(Figure)
+            return  # figures already have a display
+        except KeyError:
+            pass
+    from IPython.core.pylabtools import print_figure
+
+    png = functools.partial(print_figure, fmt="png", base64=True, bbox_inches="tight")
+    formatters["image/png"].for_type(Figure, png)
+
 
 TICK_SIZE = 8
 LABEL_SIZE = 9
