@@ -325,3 +325,17 @@ def test_cli_frames_and_fixed_n(tmp_path, capsys):
         err = capsys.readouterr().err
         assert e.value.code == 2 and err.count("\n") == 1 and says in err and "--frames" in err
     assert not (tmp_path / "c.gsd").exists()
+
+
+def test_fixed_n_in_lammps_and_extxyz(pile, tmp_path):
+    atoms, local = export(pile, tmp_path / "f.dump", "lammps", fixed_n=True)
+    (xyz,) = export(pile, tmp_path / "f.xyz", "extxyz", fixed_n=True)
+    steps = [len(f) for f in _frames(pile)]
+    dumped, read = _read_lammps(atoms), _read_extxyz(xyz)
+    assert [d[0] for d in dumped] == steps and len(read) == len(steps)
+    for (_, _, cols, rows), (comment, xrows), n in zip(dumped, read, steps):
+        assert cols[-1] == "present" and len(rows) == len(xrows) == pile.n
+        np.testing.assert_array_equal(rows[:, -1], np.arange(pile.n) < n)
+        np.testing.assert_array_equal(rows[n:, 2:4], pile.x[n:])  # at their final place
+        assert f"grains={n}" in comment and ":present:I:1" in comment
+        assert [int(r[6]) for r in xrows] == list((np.arange(pile.n) < n).astype(int))

@@ -22,9 +22,13 @@ DOC = ROOT / "docs" / "interop.md"
 EXTRA = 'part of the [interop] extra: pip install "taichipile[interop]"'
 
 
+def _installed(module: str) -> bool:
+    return importlib.util.find_spec(module.split(".")[0]) is not None
+
+
 def _need(module: str):
-    if importlib.util.find_spec(module) is None:
-        pytest.skip(f"{module} is not installed ({EXTRA})")
+    if not _installed(module):
+        pytest.skip(f"{module.split('.')[0]} is not installed ({EXTRA})")
     return importlib.import_module(module)
 
 
@@ -154,8 +158,8 @@ def _snippets() -> list[tuple[str | None, str]]:
 def test_the_interop_page_snippets_run(tmp_path, monkeypatch):
     snippets = _snippets()
     assert len(snippets) >= 5 and {n for n, _ in snippets} >= {None, "ovito", "freud"}
-    missing = sorted({n for n, _ in snippets if n and importlib.util.find_spec(n) is None})
-    if importlib.util.find_spec("gsd") is None:
+    missing = sorted({n for n, _ in snippets if n and not _installed(n)})
+    if not _installed("gsd"):
         pytest.skip(f"gsd is not installed ({EXTRA})")
     monkeypatch.chdir(tmp_path)
     namespace: dict = {}
