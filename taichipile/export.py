@@ -59,11 +59,15 @@ class Frame:
     of every grain written (n of them, or all N with ``fixed_n``), and the contacts and
     floor contacts among the present grains (None where the recording has none)."""
 
-    step: int
     n: int
     x: np.ndarray
     contacts: Contacts | None
     floor: FloorContacts | None
+
+    @property
+    def step(self) -> int:
+        """The frame's timestep in every format: the number of grains grown."""
+        return self.n
 
     @property
     def present(self) -> np.ndarray:
@@ -145,7 +149,7 @@ def export_frames(pile: Pile, frames: str | int = "all", fixed_n: bool = False) 
         forces = (pile.contacts, pile.floor) if final else frame_forces(pile, snapshot)
         contacts, floor = forces if forces is not None else (None, None)
         x = np.concatenate([pos, pile.x[n:]]) if fixed_n else pos
-        out.append(Frame(step=n, n=n, x=x, contacts=contacts, floor=floor))
+        out.append(Frame(n=n, x=x, contacts=contacts, floor=floor))
     return out
 
 
