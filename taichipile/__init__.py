@@ -54,8 +54,12 @@ def grow(params: Params | None = None, **kwargs: Any) -> Pile:
 
 def _start_taichi_quietly(arch: str) -> None:
     """Start Taichi (once) without its start-up lines; anything else it says still shows.
-    ``TI_LOG_LEVEL`` and ``ENABLE_TAICHI_HEADER_PRINT`` are set only where unset."""
-    os.environ.setdefault("TI_LOG_LEVEL", "warn")  # read when taichi is imported
+
+    ``TI_ENABLE_PYBUF=0`` (read when taichi is imported) keeps it from wrapping a
+    notebook's stdout and saying so ("Graphical python shell detected"): the engine's
+    kernels print nothing. It and ``ENABLE_TAICHI_HEADER_PRINT`` are set only where unset
+    (``TI_LOG_LEVEL`` would make ti.init warn that its own log level overrides it)."""
+    os.environ.setdefault("TI_ENABLE_PYBUF", "0")
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
     from .engine import backend
 

@@ -54,7 +54,7 @@ def test_grow_in_a_notebook_is_quiet_and_contacts_repr_is_short(tmp_path):
     ]
     _, outputs = _execute(nb, tmp_path, timeout=600)
     streams = "".join(o.get("text", "") for o in outputs[1] if o["output_type"] == "stream")
-    assert "[Taichi]" not in streams and "Graphical python shell" not in streams, streams
+    assert streams == ""  # no "[Taichi] Starting ...", "Graphical python shell", warnings
     text = outputs[2][0]["data"]["text/plain"]
     assert text.startswith("Contacts(") and len(text) < 100, text
     assert _images(outputs[3]) == 1
