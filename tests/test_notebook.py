@@ -43,14 +43,16 @@ def test_quickstart_shows_pile_plot_first_in_a_fresh_kernel_outside_the_checkout
     assert "angle of repose" in outputs[3][0]["text"]
 
 
-def test_grow_in_a_notebook_is_quiet_and_contacts_repr_is_short(tmp_path):
+def test_grow_in_a_notebook_is_quiet_and_plot_shows_after_pyplot_import(tmp_path):
     nbformat = pytest.importorskip("nbformat")
     nb = nbformat.v4.new_notebook()
     nb.cells = [
-        nbformat.v4.new_code_cell("import taichipile as tp"),
+        # pyplot imported first registers no figure display either (until it draws)
+        nbformat.v4.new_code_cell("import matplotlib.pyplot as plt\nimport taichipile as tp"),
         nbformat.v4.new_code_cell("pile = tp.grow(n=8, seed=0)"),
         nbformat.v4.new_code_cell("pile.contacts"),
         nbformat.v4.new_code_cell("pile.plot('pile')"),
+        nbformat.v4.new_code_cell("plt.plot([0, 1], [0, 1]);"),
     ]
     _, outputs = _execute(nb, tmp_path, timeout=600)
     streams = "".join(o.get("text", "") for o in outputs[1] if o["output_type"] == "stream")
@@ -58,3 +60,4 @@ def test_grow_in_a_notebook_is_quiet_and_contacts_repr_is_short(tmp_path):
     text = outputs[2][0]["data"]["text/plain"]
     assert text.startswith("Contacts(") and len(text) < 100, text
     assert _images(outputs[3]) == 1
+    assert _images(outputs[4]) == 1  # pyplot's own figure, drawn afterwards, shows once
