@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._io import staged
 from .extras import require
 from .pile import Contacts, FloorContacts, Pile
 
@@ -80,12 +81,19 @@ def export_paths(path: str | Path, fmt: str) -> list[Path]:
 
 
 def export(pile: Pile, path: str | Path, fmt: str) -> list[Path]:
-    """Write ``pile`` in format ``fmt`` (one of FORMATS); returns the files written."""
+    """Write ``pile`` in format ``fmt`` (one of FORMATS); returns the files written.
+
+    Each file is written whole, then renamed into place (:func:`taichipile._io.staged`):
+    a full disk leaves no truncated output; an output that is a symbolic link or the
+    pile's own recording (``pile.source``, hard links included) is refused."""
     if fmt not in FORMATS:
         raise ValueError(f"fmt={fmt!r} is invalid: allowed values are {', '.join(FORMATS)}")
     path = Path(path)
     writer = {"gsd": to_gsd, "lammps": to_lammps, "extxyz": to_extxyz}[fmt]
-    return writer(pile, path)
+    inputs = [pile.source] if getattr(pile, "source", None) is not None else []
+    with staged(export_paths(path, fmt), inputs=inputs) as folder:
+        writer(pile, folder / path.name)
+    return export_paths(path, fmt)
 
 
 def to_gsd(pile: Pile, path: str | Path) -> list[Path]:

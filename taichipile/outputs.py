@@ -14,12 +14,15 @@ programs, the ensemble's workers) gets the check and the lock.
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import functools
 import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
+
+from . import _io
 
 
 class OutputPathError(ValueError):
@@ -75,6 +78,10 @@ class RecordingLock:
     def acquire(self) -> None:
         """Check the folder, create the lock file and lock it, or raise OutputPathError."""
         _make_folder(self.recording, self.label)
+        try:  # a symbolic link, a FIFO or a name too long for the filesystem
+            _io.check_output(self.recording, label=self.label)
+        except _io.UnsafeOutputError as e:
+            raise OutputPathError(str(e)) from None
         while self._fd is None:
             fd = self._open()
             try:
@@ -89,20 +96,32 @@ class RecordingLock:
             # the file may have been removed by a run that ended between our open and
             # our lock: then this lock guards nothing, so open the new one
             if self._same_file(fd):
-                os.ftruncate(fd, 0)
-                os.write(fd, f"{os.getpid()}\n".encode())
                 self._fd = fd
+                self._write_pid(fd)
             else:
                 os.close(fd)
 
     def _open(self) -> int:
-        try:
-            return os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:  # never through a planted link: it would truncate the file it points to
+            return _io.open_plain(self.path, os.O_RDWR | os.O_CREAT)
+        except _io.UnsafeOutputError as e:
+            raise OutputPathError(f"{self.label} cannot be locked: {e}") from None
         except OSError as e:
+            if e.errno == errno.ELOOP:
+                raise OutputPathError(
+                    f"{self.label} cannot be locked: {self.path}: {_io.open_failure(e)}"
+                ) from None
             raise OutputPathError(
                 f"{self.label} cannot be written: no file can be "
                 f"created in {self.recording.parent} ({_reason(e)})"
             ) from None
+
+    def _write_pid(self, fd: int) -> None:
+        """The holder's pid in the file (for the busy message); the lock itself is the
+        flock, so a disk too full for these bytes costs only the pid in that message."""
+        with contextlib.suppress(OSError):
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
 
     def _same_file(self, fd: int) -> bool:
         try:

@@ -7,6 +7,9 @@ iterations: one contact slipping for 100 iterations counts 100), the contacts an
 angle of repose from the current surface. The file is opened, appended and closed for
 each line, so a killed run keeps every line written; a resumed run appends to it
 (``append=True``), a fresh one (``append=False``) starts the file anew at its first line.
+The file is never opened through a symbolic link (:func:`taichipile._io.open_plain`), and
+a log that cannot be written (a full disk, its folder removed) is a warning, once: the
+growth goes on without it, since the recording, not the log, holds the pile.
 
 >>> import io
 >>> from types import SimpleNamespace as NS
@@ -23,7 +26,9 @@ each line, so a killed run keeps every line written; a resumed run appends to it
 from __future__ import annotations
 
 import io
+import logging
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -82,14 +87,31 @@ class ThermoLog:
         self._block: list[Any] = []
         self._started = False
         self._mode = "a" if append else "w"
+        self._broken = False
 
     def _write(self, line: str) -> None:
-        if isinstance(self.target, (str, Path)):
-            with open(self.target, self._mode, encoding="utf-8") as fh:
+        if not isinstance(self.target, (str, Path)):
+            self.target.write(line + "\n")
+            return
+        if self._broken:
+            return
+        from ._io import UnsafeOutputError, open_failure, open_plain
+
+        try:
+            fd = open_plain(self.target, os.O_WRONLY | os.O_CREAT | os.O_APPEND)
+            with open(fd, "a", encoding="utf-8") as fh:
+                if self._mode == "w":
+                    fh.truncate(0)
                 self._mode = "a"
                 fh.write(line + "\n")
-        else:
-            self.target.write(line + "\n")
+        except (OSError, UnsafeOutputError) as e:
+            self._broken = True
+            why = str(e) if isinstance(e, UnsafeOutputError) else open_failure(e)
+            logging.getLogger("taichipile").warning(
+                "the growth log %s cannot be written (%s): the growth goes on without it",
+                self.target,
+                why,
+            )
 
     def __call__(self, event: Any) -> None:
         if not self._started:

@@ -266,10 +266,15 @@ def _load_measures(spec: str, parser):
 
 
 def cmd_aggregate(args, parser) -> int:
+    from .._io import UnsafeOutputError, reason
+
     try:
         return _aggregate(args, parser)
-    except SummaryError as e:  # a damaged summary: one line naming it, nothing replaced
-        parser.error(str(e))
+    except (SummaryError, CampaignDirError, UnsafeOutputError) as e:
+        parser.error(str(e))  # a damaged summary, a planted link: one line, nothing replaced
+    except OSError as e:  # a full disk: the summary was written to a temporary, now removed
+        where = args.summary or args.dir / "summary.h5"
+        parser.error(f"{where} could not be written ({reason(e)}); the summary there is as it was")
 
 
 def _aggregate(args, parser) -> int:

@@ -42,6 +42,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
 def _main(argv: Sequence[str] | None, prog: str) -> int:
     parser = build_parser(prog)
     args = parser.parse_args(argv)
+    from .._io import UnsafeOutputError, check_output, input_problem, reason
     from ..export import SUFFIXES, export, export_paths
     from ..extras import require
     from .render import LOAD_ERRORS, load_error_text
@@ -51,22 +52,29 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     try:
         for path in paths:
             cli.output_file(path)
+            # a symbolic link, a FIFO, the recording itself (a hard link to it included)
+            check_output(path, inputs=[args.recording], label=f"--out {path}")
             if path.exists() and not args.force:
                 raise cli.UserError(f"--out {path}: exists; pass --force to replace it")
-            if path.resolve() == args.recording.resolve():
-                raise cli.UserError(f"--out {path}: is the recording itself")
-    except cli.UserError as e:
+    except (cli.UserError, UnsafeOutputError) as e:
         parser.error(str(e))
     if args.format == "gsd":
         require("gsd.hoomd", "export")  # before the recording is read
-    if not args.recording.is_file():
-        parser.error(f"{args.recording}: no such file")
+    problem = input_problem(args.recording)
+    if problem is not None:
+        parser.error(f"{args.recording}: {problem}")
     import taichipile
+    from taichipile.recording import RecordingError
 
     try:
         pile = taichipile.load(args.recording)
-    except LOAD_ERRORS as e:
+        written = export(pile, out, args.format)
+    except RecordingError as e:  # a corrupt snapshot is found when the frames are read
         parser.error(load_error_text(args.recording, e))
-    for path in export(pile, out, args.format):
+    except LOAD_ERRORS as e:
+        if isinstance(e, OSError):  # a full disk: written whole or not at all
+            parser.error(f"--out {out}: could not be written ({reason(e)}); nothing was replaced")
+        parser.error(load_error_text(args.recording, e))
+    for path in written:
         print(f"wrote {path}")
     return 0

@@ -155,6 +155,7 @@ class LiveView:
 
 def render_images(recording: Path, console) -> list[Path]:
     from taichipile import load
+    from taichipile._io import UnsafeOutputError
     from taichipile.render import render_scene
 
     pile = load(recording)
@@ -163,6 +164,9 @@ def render_images(recording: Path, console) -> list[Path]:
         path = recording.with_name(f"{recording.stem}_{scene}.png")
         try:
             render_scene(scene, [pile], path, size=None, dpi=120)  # sized to the pile
+        except UnsafeOutputError as e:  # a planted link, a folder: never written through
+            console.print(f"could not write the {scene} image {path}: {e}")
+            continue
         except ValueError as e:  # e.g. a pile too small for a triangle fit
             console.print(f"skipped the {scene} image: {e}")
             continue
@@ -214,8 +218,9 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     parser = build_parser(prog)
     args = parser.parse_args(argv)
     import taichipile as tp
+    from taichipile._io import check_output
     from taichipile.outputs import OutputPathError, check_recording, default_recording
-    from taichipile.recording import RecordingError, read_checkpoint
+    from taichipile.recording import RecordingError, RecordingWriteError, read_checkpoint
 
     if args.resume and args.out is None:
         parser.error("--resume needs --out RECORDING, the run to continue")
@@ -235,6 +240,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         # does the machine have the memory?
         cli.output_file(out)
         cli.output_file(log_path(out), "--out's log")
+        check_output(log_path(out), label=f"--out's log {log_path(out)}")  # a planted link
         check_recording(out, label=f"--out {out}")
         check_memory(params.growth.n)
     except (cli.UserError, OutputPathError, ValueError) as e:
@@ -264,6 +270,8 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         console.print(interrupted_text(out), soft_wrap=True)  # one line, any terminal width
         return 130
+    except RecordingWriteError as e:  # a full disk: every finished grain is accounted for
+        parser.error(f"{e}; once there is room, continue with: {PROG} --out {out} --resume")
     except RecordingError as e:
         parser.error(str(e))
     except ValueError as e:  # parameters, or a state the contact law cannot represent

@@ -84,9 +84,12 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
             f"--size {size[0]:g} {size[1]:g} at --dpi {args.dpi:g} is {w:.0f} x "
             f"{h:.0f} pixels: at most {MAX_PIXELS} a side and {MAX_AREA:.3g} in all"
         )
+    from taichipile._io import UnsafeOutputError, check_output, input_problem
+
     try:
         cli.output_file(out)
-    except cli.UserError as e:
+        check_output(out, inputs=args.recordings, label=f"--out {out}")
+    except (cli.UserError, UnsafeOutputError) as e:
         parser.error(str(e))
     options = {}
     if args.color is not None:
@@ -105,8 +108,9 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         options[name] = value
     piles = []
     for path in args.recordings:
-        if not path.is_file():
-            parser.error(f"{path}: no such file")
+        problem = input_problem(path)  # a FIFO is not "no such file"
+        if problem is not None:
+            parser.error(f"{path}: {problem}")
         try:
             piles.append(taichipile.load(path))
         except LOAD_ERRORS as e:

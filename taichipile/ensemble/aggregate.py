@@ -32,8 +32,10 @@ tensor, as the paper does (stress first, then the principal axes).
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import secrets
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -43,6 +45,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from .. import _io
 from ..params import Params
 from ..recording import load_pile
 from .accumulate import Accumulator
@@ -193,10 +196,49 @@ def aggregate(
     for every pile ('added', 'included', 'pending' or 'skipped').
     """
     root = Path(root)
+    out = Path(summary) if summary is not None else root / "summary.h5"
+    _io.check_output(out, label=f"summary {out}")  # a planted link, a FIFO: before any work
+    with _SummaryLock(out):  # one aggregation of a summary at a time (the others wait)
+        return _aggregate(root, out, measures, measures_id, rebuild, on_pile)
+
+
+class _SummaryLock:
+    """A blocking flock on ``<summary>.lock``: concurrent aggregations of one summary run
+    one after the other (each then reads the summary the previous one wrote)."""
+
+    def __init__(self, summary: Path):
+        self.path = summary.with_name(summary.name + ".lock")
+        self._fd: int | None = None
+
+    def __enter__(self) -> _SummaryLock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            fd = _io.open_plain(self.path, os.O_RDWR | os.O_CREAT)
+        except OSError as e:
+            raise SummaryError(f"{self.path}: cannot be locked ({_io.open_failure(e)})") from None
+        except _io.UnsafeOutputError as e:
+            raise SummaryError(f"cannot be locked: {e}") from None
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        self._fd = fd
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # the file stays: removing it would race the next waiter
+            self._fd = None
+
+
+def _aggregate(
+    root: Path,
+    out: Path,
+    measures: MeasureFn | None,
+    measures_id: str | None,
+    rebuild: bool,
+    on_pile: Callable[[str, str], None] | None,
+) -> AggregateReport:
     index = Index.load(root)
     fn = measures or pile_measures
     mid = measures_id or (MEASURES_ID if measures is None else _measure_id(fn))
-    out = Path(summary) if summary is not None else root / "summary.h5"
     rep = AggregateReport(out, measures=mid)
 
     old = None
@@ -216,9 +258,11 @@ def aggregate(
     for name, t in index.tasks.items():
         by_point.setdefault(t.point, []).append(name)
 
-    tmp = out.with_name(out.name + ".tmp")
+    # built in memory, then written with one atomic rename (_io): a full disk is one
+    # OSError of a plain write, never a half-closed HDF5 file
     try:
-        with h5py.File(tmp, "w") as new:
+        memory = f"taichipile-summary-{secrets.token_hex(8)}.h5"  # a name only
+        with h5py.File(memory, "w", driver="core", backing_store=False) as new:
             new.attrs["schema"] = SCHEMA
             new.attrs["measures"] = mid
             new.attrs["campaign"] = json.dumps(index.campaign, sort_keys=True)
@@ -234,7 +278,7 @@ def aggregate(
                         rep.already += 1
                         outcome = "included"
                     else:
-                        outcome = _one(root / t.recording, name, t.seed, pt, fn, rep)
+                        outcome = _one(index.recording_path(name), name, t.seed, pt, fn, rep)
                     if on_pile is not None:
                         on_pile(name, outcome)
                 if pt.piles["name"]:
@@ -246,12 +290,12 @@ def aggregate(
                     if point not in pts:
                         old.copy(old["points"][point], pts, name=point)
             new.attrs["skipped"] = json.dumps(rep.skipped, sort_keys=True)
-        os.replace(tmp, out)
+            new.flush()
+            image = new.id.get_file_image()
     finally:
         if old is not None:
             old.close()
-        if tmp.exists():
-            tmp.unlink()
+    _io.write_atomically(out, image, label=f"summary {out}")
     return rep
 
 
@@ -280,6 +324,11 @@ def _one(path: Path, name: str, seed: int, pt: _Point, fn: MeasureFn, rep) -> st
         if point_name(pile.params).rsplit("-", 1)[-1] != pt.name.rsplit("-", 1)[-1]:
             raise MeasureError(
                 f"the recording's parameters are not those its name {name!r} stands for"
+            )
+        if pile.params.growth.seed != seed:  # another task's recording: never count it twice
+            raise MeasureError(
+                f"the recording was grown with seed {pile.params.growth.seed}, "
+                f"task {name!r} stands for seed {seed}"
             )
         text = pt.check_params(pile.params)
         pt.add(name, seed, fn(pile), text)

@@ -15,6 +15,7 @@ behind by a killed client never loses or repeats a finished pile.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
@@ -24,6 +25,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path, PurePosixPath
 from typing import Any
 
+from .. import _io
 from ..recording import RecordingError, recording_progress
 from .campaign import Campaign, Task
 
@@ -103,6 +105,19 @@ _TASK_TYPES = {
 }
 
 
+def _one_recording_each(tasks: Any) -> None:
+    """ValueError when two tasks name one recording: the pile would be counted twice."""
+    seen: dict[str, str] = {}
+    for t in tasks:
+        key = os.path.normpath(t.recording)
+        if key in seen:
+            raise ValueError(
+                f"tasks {seen[key]!r} and {t.name!r} both name the recording {t.recording!r}: "
+                "each task needs its own"
+            )
+        seen[key] = t.name
+
+
 def _task_record(t: Any) -> TaskRecord:
     """One task entry, refused unless it is well-typed and its recording stays inside
     the campaign directory (an edited path must never make a run write elsewhere)."""
@@ -150,6 +165,7 @@ class Index:
         try:
             data = _read_index(path)
             tasks = {t.name: t for t in map(_task_record, data["tasks"])}
+            _one_recording_each(tasks.values())
         except (OSError, ValueError, KeyError, TypeError, RecursionError) as e:
             raise CampaignDirError(f"{path}: unreadable campaign index ({e})") from e
         return cls(root, data["campaign"], tasks, data["created"], data["updated"])
@@ -184,12 +200,20 @@ class Index:
             "updated": self.updated,
             "tasks": [asdict(t) for t in self.tasks.values()],
         }
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        tmp.write_text(json.dumps(data, indent=1, sort_keys=True))
-        os.replace(tmp, self.path)
+        # a unique temporary name and a rename: a planted index.json.tmp is never followed
+        _io.write_atomically(self.path, json.dumps(data, indent=1, sort_keys=True))
 
     def recording_path(self, name: str) -> Path:
-        return self.root / self.tasks[name].recording
+        """Task ``name``'s recording; CampaignDirError when it resolves (through a
+        symbolic link, e.g. a linked ``piles/``) to a place outside the directory."""
+        path = self.root / self.tasks[name].recording
+        if not _io.inside(self.root, path):
+            raise CampaignDirError(
+                f"task {name!r}: recording {self.tasks[name].recording!r} resolves to "
+                f"{os.path.realpath(path)}, outside the campaign directory {self.root} "
+                "(a symbolic link on the way): a campaign writes only inside its directory"
+            )
+        return path
 
     def refresh(self, names: list[str] | None = None) -> None:
         """Reconcile statuses with the recordings on disk (the truth): complete files are
@@ -219,7 +243,14 @@ class CampaignLock:
 
     def acquire(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:  # never through a planted link: the pid written would truncate its target
+            fd = _io.open_plain(self.path, os.O_RDWR | os.O_CREAT)
+        except _io.UnsafeOutputError as e:
+            raise CampaignDirError(f"{self.path.parent}: cannot be locked: {e}") from None
+        except OSError as e:
+            raise CampaignDirError(
+                f"{self.path.parent}: cannot be locked: {self.path}: {_io.open_failure(e)}"
+            ) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -228,9 +259,10 @@ class CampaignLock:
                 f"{self.path.parent}: another process is running this campaign "
                 f"(it holds {self.path}); wait for it or stop it first"
             ) from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
         self._fd = fd
+        with contextlib.suppress(OSError):  # the pid is for people; the flock is the lock
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
 
     def release(self) -> None:
         if self._fd is not None:
@@ -251,7 +283,10 @@ class CampaignLock:
         path = Path(root) / ".lock"
         if not path.exists():
             return False
-        fd = os.open(path, os.O_RDONLY)
+        try:  # not through a link, and never blocking on a FIFO
+            fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+        except OSError:
+            return False
         try:
             fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
         except BlockingIOError:

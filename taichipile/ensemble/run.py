@@ -90,12 +90,17 @@ def _count_attempt(path: Path, token: str) -> int:
     A worker killed mid-task may die before its "start" event reaches the client, so the
     count lives on the filesystem (written before any work), keyed by the run's token.
     """
+    from .._io import open_plain
+
     marker = Path(str(path) + ".attempts")
-    with open(marker, "a", encoding="utf-8") as fh:
+    # never through a planted link (O_NOFOLLOW): appending would alter the file it names
+    fd = open_plain(marker, os.O_RDWR | os.O_CREAT | os.O_APPEND)
+    with open(fd, "a+", encoding="utf-8") as fh:
         fh.write(f"{token} {os.getpid()} {time.time():.3f}\n")
         fh.flush()
         os.fsync(fh.fileno())
-    lines = marker.read_text(encoding="utf-8").splitlines()
+        fh.seek(0)
+        lines = fh.read().splitlines()
     return sum(1 for line in lines if line.split(" ", 1)[0] == token)
 
 

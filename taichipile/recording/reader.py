@@ -15,6 +15,7 @@ from typing import Any, NoReturn
 import h5py
 import numpy as np
 
+from .._io import input_problem
 from ..params import Params
 from ..pile import LOG_DEFAULTS, LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
 from .schema import ABSENT, LARGE, SCHEMA, SCHEMA_1, SCHEMA_VERSION, Checkpoint, RecordingError
@@ -50,8 +51,9 @@ def schema_version(h5: h5py.File, path: Path) -> int:
 
 
 def _open(path: Path) -> tuple[h5py.File, int]:
-    if not path.exists():
-        raise RecordingError(f"{path}: no such file")
+    problem = input_problem(path)  # a FIFO would block the open until killed
+    if problem is not None:
+        raise RecordingError(f"{path}: {problem}")
     try:
         h5 = h5py.File(path, "r")
     except OSError as e:

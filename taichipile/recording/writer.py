@@ -1,19 +1,25 @@
 """Writing a recording (schema 2, H5MD 1.1; see docs/recording.md): every write goes to a
-temporary file that replaces the recording atomically, so that a run killed at any moment
-leaves the previous checkpoint readable; a write that fails keeps the pile in the
-temporary folder and says where."""
+temporary file that replaces the recording atomically (:mod:`taichipile._io`), so that a
+run killed at any moment leaves the previous checkpoint readable; a write that fails
+keeps the pile in the temporary folder and says where, and what the recording still holds.
+
+The HDF5 file is built in memory and written to disk with plain writes: a full disk is
+then an ``OSError`` of one ``write``, never an HDF5 file half-closed on a failing disk
+(whose handles crash the interpreter at exit)."""
 
 from __future__ import annotations
 
 import contextlib
 import json
 import os
+import secrets
 import tempfile
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from .. import _io
 from ..params import protocol_name
 from ..pile import LOG_FIELDS, Pile
 from .schema import ABSENT, LARGE, SCHEMA, SCHEMA_VERSION, SMALL, RecordingWriteError
@@ -171,32 +177,47 @@ def write_recording(
         frames = [pile.snapshots.positions(k) for k in range(len(pile.snapshots))]
     if complete is None:
         complete = pile.complete
-    args = (pile, frames, rng_state, complete, author_name(author))
+    _io.check_output(path, label=f"recording={str(path)!r}")  # a link, a FIFO, too long
+    image = recording_image(pile, frames, rng_state, complete, author_name(author))
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        _write_atomically(path, *args)
+        _io.write_atomically(path, image)
     except OSError as e:
-        kept = _rescue(path, *args)
+        kept = _rescue(path, pile.n, image)
         raise RecordingWriteError(
-            f"{path}: the recording could not be written ({_reason(e)}); {kept}"
+            f"{path}: the recording could not be written ({_io.reason(e)}); {kept}; "
+            f"{_still_there(path)}"
         ) from e
     return path
 
 
-def _write_atomically(path: Path, *args) -> None:
-    tmp = path.with_name(path.name + ".tmp")
+def recording_image(
+    pile: Pile,
+    frames: list[np.ndarray],
+    rng_state: dict | None,
+    complete: bool,
+    author: str,
+) -> bytes:
+    """The bytes of the recording file, built in memory (no disk touched)."""
+    name = f"taichipile-memory-{secrets.token_hex(8)}.h5"  # a name only: nothing on disk
+    with h5py.File(name, "w", driver="core", backing_store=False) as h5:
+        _write(h5, pile, frames, rng_state, complete, author)
+        h5.flush()
+        return h5.id.get_file_image()
+
+
+def _still_there(path: Path) -> str:
+    """What the recording on disk holds now (the last checkpoint that was written)."""
+    from .reader import recording_progress
+    from .schema import RecordingError
+
     try:
-        with h5py.File(tmp, "w") as h5:
-            _write(h5, *args)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-
-
-def _reason(e: OSError) -> str:
-    return os.strerror(e.errno) if e.errno else str(e)
+        progress = recording_progress(path)
+    except (RecordingError, OSError):
+        return f"{path} cannot be read back"
+    if progress is None:
+        return f"nothing is at {path}"
+    return f"{path} still holds the checkpoint of {progress[1]} grains"
 
 
 # recording path -> its rescue file in this process: a run whose checkpoints keep failing
@@ -204,18 +225,24 @@ def _reason(e: OSError) -> str:
 _RESCUED: dict[Path, Path] = {}
 
 
-def _rescue(path: Path, pile: Pile, *args) -> str:
-    """Write the pile to the temporary folder; the text says where (or that it failed)."""
+def _rescue(path: Path, n: int, image: bytes) -> str:
+    """Write the recording's bytes to the temporary folder; the text says where (or that
+    it failed)."""
+    spare = _RESCUED.get(path.absolute())
     try:
-        spare = _RESCUED.get(path.absolute())
         if spare is None or not spare.exists():
-            fd, name = tempfile.mkstemp(prefix=f"taichipile-{path.stem}-", suffix=".h5")
+            fd, name = tempfile.mkstemp(prefix=f"taichipile-{path.stem[:64]}-", suffix=".h5")
             os.close(fd)
             spare = _RESCUED[path.absolute()] = Path(name)
-        _write_atomically(spare, pile, *args)
+        _io.write_atomically(spare, image)
     except OSError as e:
-        return f"the pile ({pile.n} grains) could not be kept elsewhere either ({_reason(e)})"
-    return f"the pile ({pile.n} grains) is kept in {spare}: move it to where it belongs"
+        if spare is not None:  # an empty file there would look like a rescue
+            with contextlib.suppress(OSError):
+                if spare.stat().st_size == 0:
+                    spare.unlink()
+                    _RESCUED.pop(path.absolute(), None)
+        return f"the pile ({n} grains) could not be kept elsewhere either ({_io.reason(e)})"
+    return f"the pile ({n} grains) is kept in {spare}: move it to where it belongs"
 
 
 def save_pile(

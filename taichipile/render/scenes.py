@@ -20,6 +20,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import FormatStrFormatter
 
 from .. import analysis as an
+from .._io import atomic_output
 from ..analysis._util import as_piles, is_large
 from ..pile import Pile
 from . import style
@@ -467,11 +468,6 @@ def render_scene(
         raise ValueError(f"size={size!r}, dpi={dpi!r}: must be positive")
     fig = Figure(figsize=(w, h), dpi=dpi, layout="constrained")
     draw_scene(name, piles, fig, **options)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
+    with atomic_output(path) as tmp:  # a unique name, never through a planted link
         fig.savefig(tmp, format=fmt, dpi=dpi)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
