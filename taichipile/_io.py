@@ -119,23 +119,18 @@ def check_output(
     inputs: Iterable[str | os.PathLike] = (),
     follow_symlink: bool = False,
     label: str | None = None,
+    suffixes: Iterable[str] = (),
 ) -> Path:
     """The file to write for output ``path``, or UnsafeOutputError saying why not.
 
     A symbolic link is refused unless ``follow_symlink`` (then its target is returned);
     an output that is one of ``inputs`` (same device and inode), a FIFO, a socket, a
-    device or a folder is refused, and so is a name longer than the filesystem allows.
+    device or a folder is refused, and so is a name longer than the filesystem allows
+    (with any of ``suffixes`` added: the files a writer puts beside it, ".lock", ".log").
     ``label`` names the path in the messages (default: the path)."""
     path = Path(path)
     label = label or str(path)
-    limit = _name_max(path.parent)
-    if len(os.fsencode(path.name)) > limit:
-        raise UnsafeOutputError(
-            f"{label}: the file name is {len(os.fsencode(path.name))} bytes long; "
-            f"the filesystem allows at most {limit}"
-        )
-    if len(os.fsencode(str(path.absolute()))) >= 4096:
-        raise UnsafeOutputError(f"{label}: the path is longer than the system allows (4096 bytes)")
+    check_lengths(path, label, suffixes)
     try:
         st = os.lstat(path)
     except OSError as e:  # missing, or under a file: the folder checks say which
@@ -161,6 +156,47 @@ def check_output(
                 "destroy what is read; choose another output"
             )
     return path
+
+
+PATH_MAX = 4096  # Linux's limit on a path given to a system call
+
+
+def _existing_parent(path: Path) -> Path:
+    p = path.absolute().parent
+    while True:
+        try:
+            if p.is_dir() or p == p.parent:
+                return p
+        except OSError:
+            pass
+        p = p.parent
+
+
+def check_lengths(path: str | os.PathLike, label: str | None = None, suffixes=()) -> None:
+    """UnsafeOutputError when a part of ``path`` (or its name with one of ``suffixes``)
+    is longer than the filesystem allows, or the whole path longer than PATH_MAX: one
+    line, before the system says "File name too long" somewhere in the middle of a run."""
+    path = Path(path)
+    label = label or f"{str(path)[:80]}..."
+    whole = len(os.fsencode(str(path.absolute())))
+    if whole >= PATH_MAX:
+        raise UnsafeOutputError(
+            f"{label}: the path is {whole} bytes long; the system allows at most {PATH_MAX - 1}"
+        )
+    limit = _name_max(_existing_parent(path))
+    for part in path.parts:
+        if len(os.fsencode(part)) > limit:
+            raise UnsafeOutputError(
+                f"{label}: a part of the path is {len(os.fsencode(part))} bytes long "
+                f"({part[:20]}...); the filesystem allows at most {limit}"
+            )
+    extra = max((len(os.fsencode(s)) for s in suffixes), default=0)
+    if len(os.fsencode(path.name)) + extra > limit:
+        raise UnsafeOutputError(
+            f"{label}: the file name is {len(os.fsencode(path.name))} bytes long; with the "
+            f"files written beside it ({', '.join(suffixes)}) at most {limit - extra} "
+            f"are allowed (the filesystem's limit is {limit})"
+        )
 
 
 def create_temporary(path: str | os.PathLike, mode: int = 0o644) -> tuple[int, Path]:

@@ -125,12 +125,61 @@ def available_bytes() -> int | None:
         return None
 
 
-def check_memory(n: int, available: int | None = None) -> None:
-    """Refuse n grains whose engine arrays would not fit in the memory available now."""
+# address space Taichi's CPU runtime reserves when it starts (a 1 GiB memory pool, LLVM):
+# measured as the growth of VmSize over ti.init(arch="cpu") with Taichi 1.7
+TAICHI_START_BYTES = 1_500_000_000
+
+
+def _address_space_left() -> int | None:
+    """What the process's address-space limit (RLIMIT_AS, ``ulimit -v``) leaves: the soft
+    limit minus the VmSize in use now; None when there is no limit (or it is unknown)."""
+    import resource
+
+    try:
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    except (OSError, ValueError):
+        return None
+    if soft == resource.RLIM_INFINITY:
+        return None
+    try:
+        with open("/proc/self/status") as f:
+            used = next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmSize:"))
+    except (OSError, ValueError, StopIteration):
+        used = 0
+    return max(soft - used, 0)
+
+
+def _taichi_started() -> bool:
+    import sys
+
+    if "taichi" not in sys.modules:
+        return False
+    try:
+        return sys.modules["taichi"].lang.impl.get_runtime().prog is not None
+    except Exception:
+        return False
+
+
+def check_memory(
+    n: int, available: int | None = None, address_space: int | None | bool = True
+) -> None:
+    """Refuse n grains whose engine arrays would not fit in the memory available now, or
+    in what the process's own limit (``ulimit -v``) leaves of its address space: Taichi's
+    runtime (when not started yet) plus the arrays. ``address_space``: the bytes the limit
+    leaves (default: read from the process; None: no limit)."""
     free = available_bytes() if available is None else available
     need = engine_bytes(n)
     if free is not None and need > free:
         raise ModelValidityError(
             f"n={n!r} needs about {need / 1e9:.1f} GB for the engine's arrays from the "
             f"first grain on; this machine has {free / 1e9:.1f} GB available: lower n"
+        )
+    left = _address_space_left() if address_space is True else address_space
+    start = 0 if _taichi_started() else TAICHI_START_BYTES
+    if left is not None and need + start > left:
+        runtime = f"Taichi's runtime about {start / 1e9:.1f} GB and " if start else ""
+        raise ModelValidityError(
+            f"n={n!r} needs about {(need + start) / 1e9:.1f} GB of address space "
+            f"({runtime}the engine's arrays {need / 1e9:.1f} GB); this process's limit "
+            f"(ulimit -v) leaves {left / 1e9:.1f} GB: raise the limit or lower n"
         )

@@ -98,9 +98,20 @@ def _probe_writable(directory: Path, what: str, path: Path) -> None:
         raise UserError(f"{what} {path}: cannot write in {directory} ({e.strerror})") from None
 
 
+def _check_lengths(path: Path, what: str) -> None:
+    """A path too long for the system: one line now, not ENAMETOOLONG later."""
+    from .._io import UnsafeOutputError, check_lengths
+
+    try:
+        check_lengths(path, f"{what} {str(path)[:60]}...")
+    except UnsafeOutputError as e:
+        raise UserError(str(e)) from None
+
+
 def output_file(path: Path, what: str = "--out") -> Path:
     """Refuse an output file that is a directory, lies under a file, or cannot be written,
     before any work starts. Missing parent directories are fine (they are created)."""
+    _check_lengths(path, what)
     if path.is_dir():
         raise UserError(f"{what} {path}: is a directory, expected a file path")
     base = _first_existing(path.parent)
@@ -112,6 +123,7 @@ def output_file(path: Path, what: str = "--out") -> Path:
 
 def output_dir(path: Path, what: str = "--out") -> Path:
     """Refuse an output directory that is a file, lies under a file, or cannot be written."""
+    _check_lengths(path / "x", what)
     if path.exists() and not path.is_dir():
         raise UserError(f"{what} {path}: is a file, expected a directory")
     base = _first_existing(path)

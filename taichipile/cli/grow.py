@@ -240,6 +240,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         # does the machine have the memory?
         cli.output_file(out)
         cli.output_file(log_path(out), "--out's log")
+        check_output(out, label=f"--out {out}", suffixes=(".lock", ".log"))
         check_output(log_path(out), label=f"--out's log {log_path(out)}")  # a planted link
         check_recording(out, label=f"--out {out}")
         check_memory(params.growth.n)
