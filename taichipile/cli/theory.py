@@ -70,7 +70,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
 
     try:
         numbers = key_numbers(args.phi, args.beta, args.N)
-    except ValueError as exc:
+    except (ValueError, ArithmeticError) as exc:  # a corner of the ranges the theory misses
         sys.stderr.write(f"{prog}: error: {cli.one_line(exc)}\n")
         return 2
     print(
@@ -79,9 +79,18 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     )
     _print(numbers)
     if args.plots is not None:
+        from taichipile._io import reason
         from taichipile.theory.plots import theory_figures
 
         phis = sorted({0.1, 0.2, 0.3, round(args.phi, 6), 0.45})
-        for p in theory_figures(args.plots, phi_values=phis, beta=args.beta, N=args.N):
+        try:
+            written = theory_figures(args.plots, phi_values=phis, beta=args.beta, N=args.N)
+        except (OSError, ValueError) as exc:  # a full disk, a planted link: one line
+            why = reason(exc) if isinstance(exc, OSError) else cli.one_line(exc)
+            sys.stderr.write(
+                f"{prog}: error: --plots {args.plots}: a figure could not be written ({why})\n"
+            )
+            return 2
+        for p in written:
             print(f"wrote {p}")
     return 0

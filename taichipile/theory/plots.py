@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._io import atomic_output
 from .bottom import bottom_closure
 from .closures import QUARTIC_SM_MAX, SeriesPsi, TanhPsi
 from .lengths import S_m as S_m_estimate
@@ -193,6 +194,7 @@ def theory_figures(
         fig = style.figure(*SIZES.get(name, (5.5, 4)))
         draw(fig)
         path = out / f"{name}.png"
-        fig.savefig(path, dpi=dpi)
+        with atomic_output(path) as tmp:  # whole or not at all, never through a link
+            fig.savefig(tmp, dpi=dpi, format="png")
         written.append(path)
     return written

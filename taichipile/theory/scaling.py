@@ -79,9 +79,13 @@ def _parts_scalar(t: float, psi: Psi, S: float) -> tuple[float, float, float]:
     P = float(psi(S))
     dP = float(psi.d(S))
     s2 = math.sin(2 * P)
-    scot = S * math.cos(2 * P) / s2
+    if s2 == 0.0:  # Psi(S) underflowed (S ~ 1e-300, a huge N at a tiny phi): the S -> 0
+        # limits of _parts, Psi ~ slope0 S
+        scot, s_over_sin2 = 0.5 / psi.slope0, 0.25 / psi.slope0**2
+    else:
+        scot, s_over_sin2 = S * math.cos(2 * P) / s2, (S / s2) ** 2
     e = 2 * t * scot + S * S
-    h = 2 * t * scot - 4 * t * dP * (S / s2) ** 2
+    h = 2 * t * scot - 4 * t * dP * s_over_sin2
     return e, h, e - t * t
 
 
