@@ -337,7 +337,8 @@ def grow(
     callback
         Called with a :class:`GrainEvent` after each grain.
     arch
-        Taichi backend: "cpu" (default), "cuda" or "vulkan".
+        Taichi backend: "cpu" (default) or "cuda" ("vulkan" is refused:
+        :data:`taichipile.validity.UNTESTED_ARCHS`).
     overwrite
         Allow a fresh run to replace an existing recording (refused otherwise, so that a
         finished or interrupted pile is never lost by mistake).
@@ -354,7 +355,10 @@ def grow(
 
     params = params.replace(**kwargs) if params is not None else Params.from_kwargs(**kwargs)
     gp = params.growth
+    validity.check_arch(arch)  # a backend the growth is not right on: refused, not tried
     validity.check_memory(gp.n)  # before Taichi allocates what the machine does not have
+    if recording is not None:
+        author = rec.author_name(author)  # refused now, not at the first checkpoint
     if recording is not None and not resume and not overwrite and Path(recording).exists():
         raise ValueError(
             f"recording={str(recording)!r} exists: pass resume=True to continue "

@@ -183,3 +183,22 @@ def check_memory(
             f"({runtime}the engine's arrays {need / 1e9:.1f} GB); this process's limit "
             f"(ulimit -v) leaves {left / 1e9:.1f} GB: raise the limit or lower n"
         )
+
+
+# backends Taichi offers that the growth is not known to be right on: a pile grown there
+# would not be the pile the CPU grows (issue 26: on Vulkan a pile of 30 grains stops with
+# "neighbour-list rebuild lost -33 touching contacts"; the CPU and CUDA agree)
+UNTESTED_ARCHS = {
+    "vulkan": "its neighbour list loses touching contacts from about 30 grains on "
+    "(the CPU grows the same pile without a fault)",
+}
+
+
+def check_arch(arch: str) -> None:
+    """ValueError for a backend the growth is not known to be right on (see UNTESTED_ARCHS)."""
+    if arch in UNTESTED_ARCHS:
+        raise ValueError(
+            f"arch={arch!r} is not supported for growth: {UNTESTED_ARCHS[arch]}; "
+            "use 'cpu' or 'cuda'"
+        )
+

@@ -131,9 +131,10 @@ def roughness(piles: Pile | Iterable[Pile], min_n: int = 0) -> Roughness:
         for n, pos in _states(p):
             if n < max(min_n, 1):
                 continue
+            positions = pos()  # a corrupt snapshot raises here: an error, never a skip
             try:
-                w = surface_width(pos(), p.radius[:n])
-            except ValueError:
+                w = surface_width(positions, p.radius[:n])
+            except ValueError:  # a surface too small for a triangle fit
                 skipped += 1
                 continue
             by_n.setdefault(n, []).append(w)

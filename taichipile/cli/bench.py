@@ -521,8 +521,33 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     args = parser.parse_args(argv)
     try:
         cli.output_dir(args.results, "--results")  # before any growth
+        if args.what == "lammps":
+            _check_lammps_paths(args)
     except cli.UserError as e:
         parser.error(str(e))
-    with counting_bar(f"bench {args.what}", _total_steps(args), args.quiet) as advance:
-        RUNNERS[args.what](args, advance)
+    try:
+        with counting_bar(f"bench {args.what}", _total_steps(args), args.quiet) as advance:
+            RUNNERS[args.what](args, advance)
+    except subprocess.TimeoutExpired as e:  # the child was killed at --limit
+        parser.error(
+            f"--limit {args.limit:g}: the child run ({Path(str(e.cmd[0])).name}) did not "
+            f"finish within {args.limit:g} s and was stopped; raise --limit"
+        )
     return 0
+
+
+def _check_lammps_paths(args: argparse.Namespace) -> None:
+    """The LAMMPS environment and peer script, before our growth (their defaults are
+    relative to the current directory, not to the checkout)."""
+    python = Path(args.lammps_venv) / "bin" / "python"
+    if not python.is_file():
+        raise cli.UserError(
+            f"--lammps-venv {args.lammps_venv}: no virtual environment there ({python} is "
+            "missing; the default is relative to the current directory): give the one "
+            "with the LAMMPS Python module"
+        )
+    if not Path(args.lammps_peer).is_file():
+        raise cli.UserError(
+            f"--lammps-peer {args.lammps_peer}: no such file (the LAMMPS peer's script; "
+            "the default is relative to the current directory)"
+        )

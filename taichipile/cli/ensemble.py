@@ -171,7 +171,13 @@ def cmd_run(args, parser) -> int:
             cli.output_dir(out)
         if camp is None:
             Index.load(out).stored_campaign()  # readable before anything starts
-    except (CampaignError, CampaignDirError, cli.UserError) as e:
+        from ..recording.writer import author_name
+
+        author_name()  # TAICHIPILE_AUTHOR: refused now, not by every worker after its pile
+        from ..validity import check_arch
+
+        check_arch(args.arch)
+    except (CampaignError, CampaignDirError, cli.UserError, ValueError) as e:
         parser.error(str(e))
     require("distributed", "ensemble")  # one line before the live view, not inside it
     from rich.console import Console

@@ -220,7 +220,12 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     import taichipile as tp
     from taichipile._io import check_output
     from taichipile.outputs import OutputPathError, check_recording, default_recording
-    from taichipile.recording import RecordingError, RecordingWriteError, read_checkpoint
+    from taichipile.recording import (
+        RecordingError,
+        RecordingWriteError,
+        author_name,
+        read_checkpoint,
+    )
 
     if args.resume and args.out is None:
         parser.error("--resume needs --out RECORDING, the run to continue")
@@ -232,7 +237,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     from rich.console import Console
 
     from taichipile.thermo import ThermoLog
-    from taichipile.validity import check_memory
+    from taichipile.validity import check_arch, check_memory
 
     console = Console(stderr=True)
     out = args.out or default_recording(params)
@@ -244,6 +249,8 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         check_output(log_path(out), label=f"--out's log {log_path(out)}")  # a planted link
         check_recording(out, label=f"--out {out}")
         check_memory(params.growth.n)
+        check_arch(args.arch)
+        author_name()  # TAICHIPILE_AUTHOR, checked before the growth, not at its first write
     except (cli.UserError, OutputPathError, ValueError) as e:
         parser.error(str(e))
     if out.exists() and not args.resume:
@@ -296,4 +303,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         except (KeyboardInterrupt, cli.Terminated):  # the pile is safe: say so, in one line
             print(f"{prog}: interrupted while rendering; {out} is complete", file=sys.stderr)
             return 130
+    # everything is done and said: a SIGTERM now (or while the interpreter and Taichi shut
+    # down, when Python has put the default action back) must not turn it into 143
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     return 0

@@ -118,6 +118,26 @@ def _one_recording_each(tasks: Any) -> None:
         seen[key] = t.name
 
 
+def _valid_parameters(tasks: Any) -> None:
+    """ValueError naming the task whose parameters (an edited override such as
+    ``{"mu": -5}``) are out of range: refused when the index is read, before any run.
+    Each point's parameters are checked once (its tasks differ in the seed only)."""
+    from ..params import Params
+
+    checked: set[str] = set()
+    for t in tasks:
+        rest = {k: v for k, v in t.overrides.items() if k != "seed"}
+        key = json.dumps(rest, sort_keys=True, default=repr)
+        seed = t.overrides.get("seed", t.seed)
+        if key in checked and isinstance(seed, int) and 0 <= seed < 2**63:
+            continue
+        try:
+            Params.from_kwargs(**{**rest, "seed": seed})
+        except (ValueError, TypeError) as e:
+            raise ValueError(f"task {t.name!r}: its parameters are invalid ({e})") from None
+        checked.add(key)
+
+
 def _task_record(t: Any) -> TaskRecord:
     """One task entry, refused unless it is well-typed and its recording stays inside
     the campaign directory (an edited path must never make a run write elsewhere)."""
@@ -166,6 +186,7 @@ class Index:
             data = _read_index(path)
             tasks = {t.name: t for t in map(_task_record, data["tasks"])}
             _one_recording_each(tasks.values())
+            _valid_parameters(tasks.values())
         except (OSError, ValueError, KeyError, TypeError, RecursionError) as e:
             raise CampaignDirError(f"{path}: unreadable campaign index ({e})") from e
         return cls(root, data["campaign"], tasks, data["created"], data["updated"])

@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 
 from .._io import input_problem
-from ..params import Params
+from ..params import LEGACY, Params
 from ..pile import LOG_DEFAULTS, LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
 from .schema import ABSENT, LARGE, SCHEMA, SCHEMA_1, SCHEMA_VERSION, Checkpoint, RecordingError
 
@@ -161,6 +161,12 @@ _INT_PARAMS = {
 }
 
 
+_PARAM_NAMES = {
+    group: {f.name for f in dataclasses.fields(getattr(Params(), group))}
+    for group in ("model", "growth", "relax")
+}
+
+
 class Reader:
     """Reads one open recording of schema 2, checking each piece against the file's own counts
     (n_done, the contact and snapshot counts) before reading it, so that a hostile
@@ -218,6 +224,7 @@ class Reader:
         data = self.json_attr("parameters", "json")
         if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
             self.fail("its parameters are not a JSON object of parameter groups")
+        self.every_parameter_named(data)
         for group, name in _INT_PARAMS:
             value = data.get(group, {}).get(name)
             if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
@@ -226,6 +233,21 @@ class Reader:
             return Params.from_json(json.dumps(data))
         except (ValueError, TypeError) as e:
             self.fail(f"its parameters are invalid ({e})")
+
+    def every_parameter_named(self, data: dict[str, Any]) -> None:
+        """A recording names every parameter it was grown with (today's defaults are not
+        its values): a group or a parameter missing is an error, except the parameters
+        added since recordings were made (:data:`taichipile.params.LEGACY`, whose value
+        is the one those recordings were grown with)."""
+        for group, names in _PARAM_NAMES.items():
+            if group not in data:
+                self.fail(
+                    f"its parameters have no {group!r} group (edited or damaged): the pile "
+                    "cannot be reproduced, resumed or aggregated with guessed values"
+                )
+            missing = sorted(names - set(data[group]) - set(LEGACY.get(group, {})))
+            if missing:
+                self.fail(f"its {group!r} parameters lack {', '.join(missing)} (edited or damaged)")
 
     def versions(self) -> dict[str, str]:
         data = self.json_attr("parameters", "versions")

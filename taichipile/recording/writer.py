@@ -27,10 +27,39 @@ from .schema import ABSENT, LARGE, SCHEMA, SCHEMA_VERSION, SMALL, RecordingWrite
 AUTHOR_VARIABLE = "TAICHIPILE_AUTHOR"
 
 
+AUTHOR_MAX_BYTES = 1024  # a name, not a document (HDF5 keeps attributes small)
+
+
 def author_name(author: str | None = None) -> str:
     """The person a recording names in ``h5md/author``: ``author`` if given, else the
-    environment's ``TAICHIPILE_AUTHOR``, else "unknown"."""
-    return author or os.environ.get(AUTHOR_VARIABLE) or "unknown"
+    environment's ``TAICHIPILE_AUTHOR``, else "unknown"; ValueError (naming where it came
+    from) for one that is not UTF-8 text of at most 1024 bytes on one line, so that a run
+    is refused before it grows, not at its first write.
+
+    >>> author_name("Ada")
+    'Ada'
+    >>> author_name("x" * 2000)
+    Traceback (most recent call last):
+    ...
+    ValueError: author='xxxxxxxxxxxxxxxxxxxx'... is 2000 bytes long: at most 1024 are allowed
+    """
+    where = "author"
+    if not author:
+        author, where = os.environ.get(AUTHOR_VARIABLE), AUTHOR_VARIABLE
+    if not author:
+        return "unknown"
+    shown = f"{where}={author[:20]!r}" + ("..." if len(author) > 20 else "")
+    try:
+        size = len(author.encode("utf-8"))
+    except UnicodeEncodeError:
+        raise ValueError(
+            f"{shown} cannot be stored: it is not valid UTF-8 text (set it to a plain name)"
+        ) from None
+    if size > AUTHOR_MAX_BYTES:
+        raise ValueError(f"{shown} is {size} bytes long: at most {AUTHOR_MAX_BYTES} are allowed")
+    if any(not c.isprintable() for c in author):
+        raise ValueError(f"{shown} holds control characters or line breaks: give one line")
+    return author
 
 
 def _versions() -> dict[str, str]:
