@@ -201,4 +201,3 @@ def check_arch(arch: str) -> None:
             f"arch={arch!r} is not supported for growth: {UNTESTED_ARCHS[arch]}; "
             "use 'cpu' or 'cuda'"
         )
-
