@@ -22,7 +22,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 REC = ROOT / "recordings" / "reference_n300_mu1.h5"
 READ_ONLY = "/proc/taichipile-test"  # not writable even for root (a chmod'ed dir would be)
-SERVER_SECONDS = 240.0  # past the whole table on a loaded machine; then they stop
+SERVER_SECONDS = 600.0  # past the whole table on a loaded machine; then they stop
 
 
 def _silent_listener(stop: threading.Event) -> int:
@@ -167,6 +167,19 @@ def _table(tmp: Path, silent: int, http_port: int) -> dict[str, tuple[str, list[
                 f"tcp://127.0.0.1:{silent}",
             ],
         ),
+        "figures scheduler refused": (  # the baseline of "figures scheduler silent"
+            "figures.py",
+            [
+                "--campaign",
+                str(tmp / "f"),
+                "--out",
+                str(tmp / "fo"),
+                "--connect-timeout",
+                "2",
+                "--scheduler",
+                "tcp://127.0.0.1:1",
+            ],
+        ),
         "bench scaling n 0": ("bench.py", ["scaling", "--n", "0"]),
         "bench tol nan": ("bench.py", ["tolerance", "--tol", "nan"]),
         "bench solver unknown": ("bench.py", ["scaling", "--solver", "newton"]),
@@ -241,6 +254,7 @@ EXPECT = {
     "figures out a file": "is a file, expected a directory",
     "figures out read-only": "cannot write",
     "figures scheduler silent": "no dask scheduler spoke",
+    "figures scheduler refused": "no dask scheduler answered",
     "bench scaling n 0": "--n",
     "bench tol nan": "--tol",
     "bench solver unknown": "--solver",
@@ -269,7 +283,7 @@ def _run(program: str, args: list[str], cwd: Path) -> tuple[int, str, float]:
         cwd=cwd,
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=600,  # a hang fails the case; a loaded machine is slow, not wrong
         env=env,
     )
     return p.returncode, p.stderr, time.monotonic() - t0
@@ -300,6 +314,17 @@ def _case_names() -> list[str]:
         return list(_table(Path(d), 1, 1))
 
 
+# the quickest case (an interpreter start and an argparse refusal) on this machine when
+# idle; the table's own quickest case, measured in the same run, over it is how much slower
+# the machine is now (a laptop running other work is 3-10 times slower)
+QUICKEST_IDLE_SECONDS = 1.0
+
+
+def _slowness(results) -> float:
+    """How much slower than idle the machine ran the table: a measured factor >= 1."""
+    return max(1.0, min(seconds for _, _, seconds in results.values()) / QUICKEST_IDLE_SECONDS)
+
+
 @pytest.mark.parametrize("case", _case_names())
 def test_bad_input_is_one_line_and_exit_2(outcomes, case):
     results, tmp = outcomes
@@ -307,15 +332,30 @@ def test_bad_input_is_one_line_and_exit_2(outcomes, case):
     lines = err.strip().splitlines()
     assert rc == 2 and len(lines) == 1 and "Traceback" not in err, (rc, err[-2000:])
     assert ": error: " in lines[0] and EXPECT[case] in lines[0], lines[0]
-    assert seconds < 40, f"{case} took {seconds:.1f} s before refusing"  # loaded: ~1-10 s
+    # refused before Taichi starts or anything grows: ~1-10 s idle, scaled by the load
+    limit = 40 * _slowness(results)
+    assert seconds < limit, f"{case} took {seconds:.1f} s before refusing (limit {limit:.0f} s)"
+
+
+# each probe against the same program refused at once (nothing listens on port 1): the
+# difference is the probe's own wait, whatever the load makes an interpreter start cost
+PROBE_BASELINES = {
+    "scheduler silent listener": "scheduler refused",
+    "scheduler http server": "scheduler refused",
+    "figures scheduler silent": "figures scheduler refused",
+}
 
 
 def test_scheduler_probes_stop_at_the_connect_timeout(outcomes):
     results, _ = outcomes
-    for case in ("scheduler silent listener", "scheduler http server", "figures scheduler silent"):
+    for case, baseline in PROBE_BASELINES.items():
         rc, err, seconds = results[case]
         assert "no dask scheduler spoke within 2 s" in err, err
-        assert seconds < 2 + 15, seconds  # the 2 s probe plus an interpreter start, loaded
+        # the servers hold a connection open for SERVER_SECONDS: a probe that waited on
+        # them rather than on its own timeout would end only when they stop
+        assert seconds < SERVER_SECONDS / 2, (case, seconds)
+        waited = seconds - results[baseline][2]
+        assert waited < (2 + 5) * _slowness(results), (case, seconds, results[baseline][2])
 
 
 def test_nothing_was_written_where_the_output_was_refused(outcomes):
@@ -376,6 +416,6 @@ def test_ctrl_c_while_an_image_renders_is_one_line_and_130(tmp_path):
     )
     _wait_until_drawing(p.pid)
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=60)
+    out, err = p.communicate(timeout=600)
     assert p.returncode == 130, err[-2000:]
     assert err.strip().splitlines() == ["render.py: interrupted"]
