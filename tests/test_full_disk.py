@@ -169,3 +169,21 @@ def test_a_fifo_is_refused_at_once_never_waited_on(tmp_path, where):
         assert "RecordingError" in p.stderr
     else:
         assert "Traceback" not in p.stderr, p.stderr[-2000:]
+
+
+def test_grow_with_its_standard_output_on_a_full_device_is_one_line(tmp_path):
+    out = tmp_path / "g.h5"
+    with open("/dev/full", "w") as full:
+        p = subprocess.run(
+            [sys.executable, str(ROOT / "apps" / "grow.py"), "--n", "5", "--quiet"]
+            + ["--no-render", "--out", str(out)],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=600,
+        )
+    line = _one_clean_line(p)
+    assert "standard output could not be written (No space left on device)" in line
+    from taichipile.recording import recording_progress
+
+    assert recording_progress(out) == (True, 5)  # what it says: the recording is complete

@@ -292,18 +292,56 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         return 1
     seconds = time.perf_counter() - t0
     bad = int((~pile.log["converged"]).sum())
-    print(
+    say = Stdout()
+    say(
         f"grew {pile.n} grains in {seconds:.1f} s; {bad} relaxations not converged; "
         f"recording {out}; log {log_path(out)}"
     )
     if not args.no_render:
         try:
             for path in render_images(out, console):
-                print(f"wrote {path}")
+                say(f"wrote {path}")
         except (KeyboardInterrupt, cli.Terminated):  # the pile is safe: say so, in one line
             print(f"{prog}: interrupted while rendering; {out} is complete", file=sys.stderr)
             return 130
+    say.flush()
     # everything is done and said: a SIGTERM now (or while the interpreter and Taichi shut
     # down, when Python has put the default action back) must not turn it into 143
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if say.failure is not None:
+        print(
+            f"{prog}: error: the standard output could not be written ({say.failure}); "
+            f"the recording {out} is complete",
+            file=sys.stderr,
+        )
+        return 2
     return 0
+
+
+class Stdout:
+    """print() for the closing report: a standard output that cannot take it (``> /dev/full``)
+    is noted once and then set to /dev/null, so that the interpreter's own flush at exit
+    does not fail again; a closed pipe (BrokenPipeError) is left to the caller."""
+
+    def __init__(self) -> None:
+        self.failure: str | None = None
+
+    def __call__(self, text: str) -> None:
+        if self.failure is None:
+            self._guarded(lambda: print(text))
+
+    def flush(self) -> None:
+        if self.failure is None:
+            self._guarded(sys.stdout.flush)
+
+    def _guarded(self, write: Callable[[], Any]) -> None:
+        import os
+
+        try:
+            write()
+        except BrokenPipeError:
+            raise
+        except OSError as e:
+            self.failure = os.strerror(e.errno) if e.errno else str(e)
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), sys.stdout.fileno())
