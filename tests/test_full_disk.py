@@ -187,3 +187,15 @@ def test_grow_with_its_standard_output_on_a_full_device_is_one_line(tmp_path):
     from taichipile.recording import recording_progress
 
     assert recording_progress(out) == (True, 5)  # what it says: the recording is complete
+
+
+def test_ensemble_run_on_a_full_disk_ends_in_one_line(tmp_path):
+    pytest.importorskip("distributed")
+    args = [str(ROOT / "apps" / "ensemble.py"), "run", "--grid", "mu=1", "--set", "n=20"]
+    p = _run([*args, "--out", "c", "--quiet", "--workers", "1"], 1, tmp_path)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2, (p.returncode, p.stderr[-3000:])
+    assert "Traceback (most recent call last)" not in p.stderr, p.stderr[-3000:]
+    assert "could not write its files (File too large)" in lines[-1], lines[-1]
+    assert "ensemble run --out c" in lines[-1]
+    assert len(lines) < 60, len(lines)  # dask's own log of the failed task, not 1612 lines

@@ -203,6 +203,16 @@ def cmd_run(args, parser) -> int:
                 res = run_campaign(camp, out, on_update=view.update, **kw)
     except (SchedulerUnreachable, CampaignError, CampaignDirError) as e:
         parser.error(str(e))
+    except OSError as e:  # the index or a lock on a full disk: the recordings are the truth
+        from .._io import reason
+
+        if not e.errno:  # not a file's error (a dask connection's, say)
+            raise
+        parser.error(
+            f"{out}: the campaign could not write its files ({reason(e)}); finished piles "
+            f"and checkpoints are kept in {out / 'piles'}; once there is room, resume with: "
+            f"taichipile ensemble run --out {out}"
+        )
     except (KeyboardInterrupt, cli.Terminated):
         console.print(
             f"interrupted: finished piles and checkpoints are kept in {out}; "
