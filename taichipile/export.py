@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._io import staged
 from .extras import require
 from .pile import Contacts, FloorContacts, Pile
 
@@ -250,11 +251,18 @@ def export(
     """Write ``pile`` in format ``fmt`` (one of FORMATS); returns the files written.
 
     ``frames``: ``"all"``, ``"last"`` or one frame index; ``fixed_n``: every frame with
-    all N grains (see the module docstring)."""
+    all N grains (see the module docstring). Each file is written whole, then renamed
+    into place (:func:`taichipile._io.staged`): a full disk leaves no truncated output;
+    an output that is a symbolic link or the pile's own recording (``pile.source``, hard
+    links included) is refused."""
     if fmt not in FORMATS:
         raise ValueError(f"fmt={fmt!r} is invalid: allowed values are {', '.join(FORMATS)}")
+    path = Path(path)
     writer = {"gsd": to_gsd, "lammps": to_lammps, "extxyz": to_extxyz}[fmt]
-    return writer(pile, Path(path), frames=frames, fixed_n=fixed_n)
+    inputs = [pile.source] if getattr(pile, "source", None) is not None else []
+    with staged(export_paths(path, fmt), inputs=inputs) as folder:
+        writer(pile, folder / path.name, frames=frames, fixed_n=fixed_n)
+    return export_paths(path, fmt)
 
 
 def _xyz0(a: np.ndarray) -> np.ndarray:

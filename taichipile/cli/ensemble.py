@@ -171,7 +171,13 @@ def cmd_run(args, parser) -> int:
             cli.output_dir(out)
         if camp is None:
             Index.load(out).stored_campaign()  # readable before anything starts
-    except (CampaignError, CampaignDirError, cli.UserError) as e:
+        from ..recording.writer import author_name
+
+        author_name()  # TAICHIPILE_AUTHOR: refused now, not by every worker after its pile
+        from ..validity import check_arch
+
+        check_arch(args.arch)
+    except (CampaignError, CampaignDirError, cli.UserError, ValueError) as e:
         parser.error(str(e))
     require("distributed", "ensemble")  # one line before the live view, not inside it
     from rich.console import Console
@@ -197,6 +203,16 @@ def cmd_run(args, parser) -> int:
                 res = run_campaign(camp, out, on_update=view.update, **kw)
     except (SchedulerUnreachable, CampaignError, CampaignDirError) as e:
         parser.error(str(e))
+    except OSError as e:  # the index or a lock on a full disk: the recordings are the truth
+        from .._io import reason
+
+        if not e.errno:  # not a file's error (a dask connection's, say)
+            raise
+        parser.error(
+            f"{out}: the campaign could not write its files ({reason(e)}); finished piles "
+            f"and checkpoints are kept in {out / 'piles'}; once there is room, resume with: "
+            f"taichipile ensemble run --out {out}"
+        )
     except (KeyboardInterrupt, cli.Terminated):
         console.print(
             f"interrupted: finished piles and checkpoints are kept in {out}; "
@@ -266,10 +282,15 @@ def _load_measures(spec: str, parser):
 
 
 def cmd_aggregate(args, parser) -> int:
+    from .._io import UnsafeOutputError, reason
+
     try:
         return _aggregate(args, parser)
-    except SummaryError as e:  # a damaged summary: one line naming it, nothing replaced
-        parser.error(str(e))
+    except (SummaryError, CampaignDirError, UnsafeOutputError) as e:
+        parser.error(str(e))  # a damaged summary, a planted link: one line, nothing replaced
+    except OSError as e:  # a full disk: the summary was written to a temporary, now removed
+        where = args.summary or args.dir / "summary.h5"
+        parser.error(f"{where} could not be written ({reason(e)}); the summary there is as it was")
 
 
 def _aggregate(args, parser) -> int:

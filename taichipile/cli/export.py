@@ -70,6 +70,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
 def _main(argv: Sequence[str] | None, prog: str) -> int:
     parser = build_parser(prog)
     args = parser.parse_args(argv)
+    from .._io import UnsafeOutputError, check_output, input_problem, reason
     from ..export import SUFFIXES, export, export_paths
     from ..extras import require
     from .render import LOAD_ERRORS, load_error_text
@@ -79,17 +80,19 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     try:
         for path in paths:
             cli.output_file(path)
+            # a symbolic link, a FIFO, the recording itself (a hard link to it included)
+            check_output(path, inputs=[args.recording], label=f"--out {path}")
             if path.exists() and not args.force:
                 raise cli.UserError(f"--out {path}: exists; pass --force to replace it")
-            if path.resolve() == args.recording.resolve():
-                raise cli.UserError(f"--out {path}: is the recording itself")
-    except cli.UserError as e:
+    except (cli.UserError, UnsafeOutputError) as e:
         parser.error(str(e))
     if args.format == "gsd":
         require("gsd.hoomd", "export")  # before the recording is read
-    if not args.recording.is_file():
-        parser.error(f"{args.recording}: no such file")
+    problem = input_problem(args.recording)
+    if problem is not None:
+        parser.error(f"{args.recording}: {problem}")
     import taichipile
+    from taichipile.recording import RecordingError
 
     try:
         pile = taichipile.load(args.recording)
@@ -97,8 +100,14 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         parser.error(load_error_text(args.recording, e))
     try:
         written = export(pile, out, args.format, frames=args.frames, fixed_n=args.fixed_n)
+    except RecordingError as e:  # a corrupt snapshot is found when the frames are read
+        parser.error(load_error_text(args.recording, e))
+    except UnsafeOutputError as e:  # the output turned into a link since the check
+        parser.error(str(e))
     except ValueError as e:  # a frame index out of range: known only once the pile is read
         parser.error(f"--frames: {e}")
+    except OSError as e:  # a full disk: written whole or not at all
+        parser.error(f"--out {out}: could not be written ({reason(e)}); nothing was replaced")
     for path in written:
         print(f"wrote {path}")
     return 0

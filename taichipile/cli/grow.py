@@ -170,6 +170,7 @@ class LiveView:
 
 def render_images(recording: Path, console) -> list[Path]:
     from taichipile import load
+    from taichipile._io import UnsafeOutputError
     from taichipile.render import render_scene
 
     pile = load(recording)
@@ -178,6 +179,9 @@ def render_images(recording: Path, console) -> list[Path]:
         path = recording.with_name(f"{recording.stem}_{scene}.png")
         try:
             render_scene(scene, [pile], path, size=None, dpi=120)  # sized to the pile
+        except UnsafeOutputError as e:  # a planted link, a folder: never written through
+            console.print(f"could not write the {scene} image {path}: {e}")
+            continue
         except ValueError as e:  # e.g. a pile too small for a triangle fit
             console.print(f"skipped the {scene} image: {e}")
             continue
@@ -229,8 +233,14 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     parser = build_parser(prog)
     args = parser.parse_args(argv)
     import taichipile as tp
+    from taichipile._io import check_output
     from taichipile.outputs import OutputPathError, check_recording, default_recording
-    from taichipile.recording import RecordingError, read_checkpoint
+    from taichipile.recording import (
+        RecordingError,
+        RecordingWriteError,
+        author_name,
+        read_checkpoint,
+    )
 
     if args.resume and args.out is None:
         parser.error("--resume needs --out RECORDING, the run to continue")
@@ -242,7 +252,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     from rich.console import Console
 
     from taichipile.thermo import ThermoLog
-    from taichipile.validity import check_memory
+    from taichipile.validity import check_arch, check_memory
 
     console = Console(stderr=True)
     out = args.out or default_recording(params)
@@ -250,8 +260,12 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         # does the machine have the memory?
         cli.output_file(out)
         cli.output_file(log_path(out), "--out's log")
+        check_output(out, label=f"--out {out}", suffixes=(".lock", ".log"))
+        check_output(log_path(out), label=f"--out's log {log_path(out)}")  # a planted link
         check_recording(out, label=f"--out {out}")
         check_memory(params.growth.n)
+        check_arch(args.arch)
+        author_name()  # TAICHIPILE_AUTHOR, checked before the growth, not at its first write
     except (cli.UserError, OutputPathError, ValueError) as e:
         parser.error(str(e))
     if out.exists() and not args.resume:
@@ -281,6 +295,8 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         console.print(interrupted_text(out), soft_wrap=True)  # one line, any terminal width
         return 130
+    except RecordingWriteError as e:  # a full disk: every finished grain is accounted for
+        parser.error(f"{e}; once there is room, continue with: {PROG} --out {out} --resume")
     except RecordingError as e:
         parser.error(str(e))
     except ValueError as e:  # parameters, or a state the contact law cannot represent
@@ -293,15 +309,56 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         return 1
     seconds = time.perf_counter() - t0
     bad = int((~pile.log["converged"]).sum())
-    print(
+    say = Stdout()
+    say(
         f"grew {pile.n} grains in {seconds:.1f} s; {bad} relaxations not converged; "
         f"recording {out}; log {log_path(out)}"
     )
     if not args.no_render:
         try:
             for path in render_images(out, console):
-                print(f"wrote {path}")
+                say(f"wrote {path}")
         except (KeyboardInterrupt, cli.Terminated):  # the pile is safe: say so, in one line
             print(f"{prog}: interrupted while rendering; {out} is complete", file=sys.stderr)
             return 130
+    say.flush()
+    # everything is done and said: a SIGTERM now (or while the interpreter and Taichi shut
+    # down, when Python has put the default action back) must not turn it into 143
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if say.failure is not None:
+        print(
+            f"{prog}: error: the standard output could not be written ({say.failure}); "
+            f"the recording {out} is complete",
+            file=sys.stderr,
+        )
+        return 2
     return 0
+
+
+class Stdout:
+    """print() for the closing report: a standard output that cannot take it (``> /dev/full``)
+    is noted once and then set to /dev/null, so that the interpreter's own flush at exit
+    does not fail again; a closed pipe (BrokenPipeError) is left to the caller."""
+
+    def __init__(self) -> None:
+        self.failure: str | None = None
+
+    def __call__(self, text: str) -> None:
+        if self.failure is None:
+            self._guarded(lambda: print(text))
+
+    def flush(self) -> None:
+        if self.failure is None:
+            self._guarded(sys.stdout.flush)
+
+    def _guarded(self, write: Callable[[], Any]) -> None:
+        import os
+
+        try:
+            write()
+        except BrokenPipeError:
+            raise
+        except OSError as e:
+            self.failure = os.strerror(e.errno) if e.errno else str(e)
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), sys.stdout.fileno())
