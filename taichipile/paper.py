@@ -17,6 +17,17 @@ import math
 from dataclasses import dataclass
 
 
+def printed_precision(text: str) -> float:
+    """Half a unit of a printed number's last digit: the paper's precision, the one rule
+    for every number it quotes.
+
+    >>> printed_precision("2.5"), printed_precision("24"), printed_precision("≈ 0.12")
+    (0.05, 0.5, 0.005)
+    """
+    t = text.strip().lstrip("~\u2248").strip().rstrip("\u00b0")
+    return 0.5 * 10 ** -len(t.split(".")[1]) if "." in t else 0.5
+
+
 @dataclass(frozen=True)
 class Quoted:
     """One number of the paper: ``value``, ``text`` as printed, the ``n`` it is quoted at
@@ -30,8 +41,7 @@ class Quoted:
     @property
     def precision(self) -> float:
         """Half a unit of the printed number's last digit ('2.5' -> 0.05, '24' -> 0.5)."""
-        t = self.text.strip().lstrip("~\u2248").rstrip("\u00b0")
-        return 0.5 * 10 ** -len(t.split(".")[1]) if "." in t else 0.5
+        return printed_precision(self.text)
 
 
 PADE_N = 3000  # fig. tanphi (upper panel): "for a given system size N = 3000"
@@ -46,6 +56,9 @@ PSI_CENTRE = (
     Quoted(2.77268, "2.77268", "eq. (psifit2): beta"),
     Quoted(3.872, "3.872", "eq. (psifit2): gamma"),
 )
+#: the angle at which the paper uses its centre fit: "t = pi/9.0, which corresponds to the
+#: angle of repose" (text before fig. psifit2)
+PSI_CENTRE_PHI = math.pi / 9
 TANH_BETA = Quoted(3.0, "3", "eq. (psifit): beta of the tanh closure")
 ROUGHNESS_ALPHA_SMALL_MU = Quoted(0.5, "0.5", "section on roughness: alpha ~ 0.5 at small mu")
 ROUGHNESS_ALPHA_MU1 = Quoted(0.39, "0.39", "section on roughness: alpha ~ 0.39 at mu = 1")
@@ -115,10 +128,17 @@ FIGURE_ORDER = (
 )
 
 
+def psi_centre_fit() -> dict[str, float]:
+    """The paper's centre fit of eq. (psiex) as keyword arguments (alpha, beta, gamma)."""
+    return dict(zip(("alpha", "beta", "gamma"), (q.value for q in PSI_CENTRE)))
+
+
 def pade_tan(mu: float, c1: float = C1.value, phi_max_deg: float = PHI_MAX_DEG.value) -> float:
-    """Eq. (pade) at N = 3000: tan phi = C1 mu / (1 + C2 mu), C1 / C2 = tan phi_max."""
-    c2 = c1 / math.tan(math.radians(phi_max_deg))
-    return c1 * mu / (1 + c2 * mu)
+    """Eq. (pade) at N = 3000 with the paper's numbers: tan phi = C1 mu / (1 + C2 mu),
+    C1 / C2 = tan phi_max (the law itself is :func:`taichipile.theory.pade_tanphi`)."""
+    from .theory.lengths import pade_C2, pade_tanphi  # the formula's one home
+
+    return float(pade_tanphi(mu, c1, pade_C2(c1, math.radians(phi_max_deg))))
 
 
 def tan_phi(mu: float, n: float, exponent: float = N_EXPONENT.value) -> float:

@@ -80,6 +80,8 @@ from .stress import (
     stress_field,
     weight_above,
 )
+from .verdict import THRESHOLD as VERDICT_THRESHOLD
+from .verdict import Verdict, verdict
 from .windowroughness import WindowRoughness, window_roughness
 
 __all__ = [
@@ -101,6 +103,8 @@ __all__ = [
     "chain_contacts",
     "FitQuality",
     "REJECT_P",
+    "VERDICT_THRESHOLD",
+    "Verdict",
     "fit_quality",
     "angle_of_repose",
     "fit_triangle",
@@ -152,4 +156,5 @@ __all__ = [
     "Roughness",
     "SurfaceWidth",
     "LengthScales",
+    "verdict",
 ]

@@ -71,6 +71,7 @@ import numpy as np
 
 from ..pile import Pile
 from ._util import as_piles, group_by, is_large, pile_cluster, sem
+from .verdict import THRESHOLD, verdict
 
 CELL = 4.0
 COMPONENTS = ("magnitude", "normal")
@@ -93,9 +94,10 @@ class Dip:
     peak: float
     x_peak: float
 
-    def seen(self, threshold: float = 2.0) -> bool:
-        """True when the dip is deeper than ``threshold`` error bars."""
-        return bool(np.isfinite(self.significance) and self.significance > threshold)
+    def seen(self, threshold: float = THRESHOLD) -> bool:
+        """True when the dip is deeper than ``threshold`` error bars: its significance
+        stands above zero by the one verdict rule (:func:`taichipile.analysis.verdict`)."""
+        return verdict(self.significance, 1.0, 0.0, threshold=threshold).above
 
 
 @dataclass(frozen=True, eq=False)
@@ -380,7 +382,10 @@ class CriticalSize:
     ``n`` (k,) sizes, ``significance`` (k,) dip depth / error at each, ``n_c`` (NaN when no
     size qualifies: N_c > the largest size), ``n_below``: the largest size below N_c
     without a dip (NaN when the smallest size already shows one: N_c <= min(n)), so that
-    N_c lies in (n_below, n_c]; :func:`n_c_bounds` is the one rule.
+    N_c lies in (n_below, n_c]; :func:`n_c_bounds` is the one rule. ``depth`` and ``err``
+    (k,) the dip and its standard error at each size, ``threshold`` the significance
+    above which a dip is seen. One class for the ensemble's piles (:func:`critical_size`)
+    and for a campaign summary (``taichipile.figures.extract.critical_sizes``).
     """
 
     mu: float
@@ -388,11 +393,14 @@ class CriticalSize:
     significance: np.ndarray
     n_c: float
     n_below: float
+    depth: np.ndarray | None = None
+    err: np.ndarray | None = None
+    threshold: float = THRESHOLD
 
 
 def critical_size(
     piles: Iterable[Pile],
-    threshold: float = 2.0,
+    threshold: float = THRESHOLD,
     component: str = "magnitude",
     method: str = "footprint",
     layout: str = "centred",
@@ -403,15 +411,26 @@ def critical_size(
     """
     out = []
     for mu, group in group_by(as_piles(piles), lambda p: float(p.params.model.mu)).items():
-        sizes, sig = [], []
+        sizes, dips = [], []
         for n, sub in group_by(group, lambda p: int(p.n)).items():
             sizes.append(n)
             bp = base_pressure(sub, component=component, method=method, layout=layout)
-            sig.append(bp.dip().significance)
-        sizes_a, sig_a = np.array(sizes, float), np.array(sig, float)
-        n_c, n_below = n_c_bounds(sizes_a, sig_a, threshold)
-        out.append(CriticalSize(mu, sizes_a, sig_a, n_c, n_below))
+            dips.append(bp.dip())
+        out.append(critical_size_of(mu, sizes, dips, threshold))
     return tuple(out)
+
+
+def critical_size_of(
+    mu: float, sizes: Iterable[float], dips: Iterable[Dip], threshold: float = THRESHOLD
+) -> CriticalSize:
+    """The CriticalSize at ``mu`` from the dip measured at each of ``sizes``."""
+    dips = list(dips)
+    n = np.array(list(sizes), dtype=float)
+    sig = np.array([d.significance for d in dips], dtype=float)
+    n_c, n_below = n_c_bounds(n, sig, threshold)
+    depth = np.array([d.depth for d in dips], dtype=float)
+    err = np.array([d.err for d in dips], dtype=float)
+    return CriticalSize(mu, n, sig, n_c, n_below, depth, err, threshold)
 
 
 def n_c_bounds(sizes: np.ndarray, significance: np.ndarray, threshold: float) -> tuple:
@@ -421,7 +440,7 @@ def n_c_bounds(sizes: np.ndarray, significance: np.ndarray, threshold: float) ->
     already qualifies: (its size, NaN)."""
     sizes = np.asarray(sizes, float)
     sig = np.asarray(significance, float)
-    seen = np.isfinite(sig) & (sig > threshold)
+    seen = np.array([verdict(k, 1.0, 0.0, threshold=threshold).above for k in sig], bool)
     for k in range(len(seen)):
         if seen[k:].all():
             return float(sizes[k]), float(sizes[k - 1]) if k > 0 else float("nan")

@@ -64,6 +64,7 @@ import math
 import numpy as np
 
 from .. import analysis as an
+from .. import paper
 from ..analysis.basepressure import window_dip
 from ..analysis.roughness import alpha_of_states
 from ..analysis.stress import to_paper_frame
@@ -102,9 +103,8 @@ HEIGHT_SLOPE_MIN = 0.3
 
 
 def _tan_estimate(mu: float) -> float:
-    """Rough slope from the paper's Pade law (C1 = 2.5, phi_max = 24 deg), for grid sizes."""
-    c1, tmax = 2.5, math.tan(math.radians(24.0))
-    return max(c1 * mu / (1.0 + c1 * mu / tmax), 0.01)
+    """Rough slope from the paper's Pade law (``paper.pade_tan``), for grid sizes."""
+    return max(paper.pade_tan(mu), 0.01)
 
 
 def grid_extent(params: Params) -> tuple[float, float]:

@@ -14,13 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import paper
 from .bottom import bottom_closure
 from .closures import QUARTIC_SM_MAX, SeriesPsi, TanhPsi
 from .lengths import S_m as S_m_estimate
-from .report import PAPER_FIT
 from .scaling import solve_from_surface
 from .series import CentreSeries, alpha_c, series_recursion
 
+PAPER_FIT = paper.psi_centre_fit()  # the paper's centre fit (alpha, beta, gamma)
 DEFAULT_PHIS = (0.1, 0.2, 0.3, 0.36, 0.45)
 
 
@@ -149,7 +150,8 @@ def draw_psifit2(fig, szz_phi: float, beta: float, psi_data=None) -> None:
         ax.plot(psi_data[0], psi_data[1], "o", ms=3, color="r", label="data")
     ax.set_xlabel("S")
     ax.set_ylabel("Psi(S)")
-    style.title(ax, "the paper's centre fit: alpha, beta, gamma = 1.64052, 2.77268, 3.872")
+    printed = ", ".join(q.text for q in paper.PSI_CENTRE)
+    style.title(ax, f"the paper's centre fit: alpha, beta, gamma = {printed}")
     ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
 

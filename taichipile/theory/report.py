@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from .. import paper
 from . import _validate as V
 from .bottom import axis_slope, bottom_closure, dip
 from .closures import QUARTIC_SM_MAX, SeriesPsi, TanhPsi
@@ -33,10 +34,10 @@ from .scaling import (
 from .series import CentreSeries, alpha_c, alpha_sing, resonant_alphas, series_coefficients
 
 #: the paper's fit of eq. (psiex) near the centre (caption of fig. psifit2), used at phi = pi/9
-PAPER_FIT = {"alpha": 1.64052, "beta": 2.77268, "gamma": 3.872}
-PAPER_FIT_PHI = math.pi / 9
+PAPER_FIT = paper.psi_centre_fit()
+PAPER_FIT_PHI = paper.PSI_CENTRE_PHI
 #: the paper's Pade numbers: C1 ~ 2.5, phi_max ~ 24 degrees
-PAPER_PADE = {"C1": 2.5, "phi_max": math.radians(24.0)}
+PAPER_PADE = {"C1": paper.C1.value, "phi_max": math.radians(paper.PHI_MAX_DEG.value)}
 PHI_MIN = 1e-6  # below it sin^2 phi vanishes against 1 in the scaling terms (1e-10 divided by 0)
 BETA_MAX = 1e3  # tanh(beta S) is a step at S = 1e-3 already; 1e308 overflowed cosh
 N_MAX = 1e15  # far past any pile; the lengths grow as sqrt(N)
@@ -141,7 +142,9 @@ def key_numbers(phi: float, beta: float = 3.0, N: float = 1000.0) -> dict[str, A
         "delta phi": delta_phi(N, phi),
         "S_m": S_m(N, phi),
         "N for S_m = 0.8": N_for_S_m(0.8, phi),
-        "Pade C2 (C1=2.5, phi_max=24 deg)": pade_C2(PAPER_PADE["C1"], PAPER_PADE["phi_max"]),
+        f"Pade C2 (C1={paper.C1.text}, phi_max={paper.PHI_MAX_DEG.text} deg)": pade_C2(
+            PAPER_PADE["C1"], PAPER_PADE["phi_max"]
+        ),
     }
     bottom: dict[str, Any] = {}
     sm = S_m(N, phi)
