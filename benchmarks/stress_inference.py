@@ -4,14 +4,15 @@
         campaigns/laptop_summary/summary.h5 --out docs/figures/stress
 
 Prints the inference table (markdown) and the campaign's cost, and writes
-``height_inference.png`` into ``--out`` (:func:`taichipile.figures.stress_scale.main`).
+``height_inference.png`` into ``--out``
+(:func:`taichipile.figures.quantities.stress_ensembles.main`).
 """
 
 from __future__ import annotations
 
 import sys
 
-from taichipile.figures.stress_scale import main
+from taichipile.figures.quantities.stress_ensembles import main
 
 if __name__ == "__main__":
     sys.exit(main())

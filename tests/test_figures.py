@@ -317,7 +317,7 @@ def test_verdicts_compare_at_the_measured_n_and_reject_failed_fits(synthetic):
     """The paper's tan(phi) law is carried to the measured N before any comparison, and
     a law that fails its chi^2 test gets no verdict on its parameters."""
     from taichipile import paper
-    from taichipile.figures.report import fit_note
+    from taichipile.figures.rows import verdict
 
     data = ex.load(synthetic)
     comp = comparisons(data)
@@ -333,8 +333,8 @@ def test_verdicts_compare_at_the_measured_n_and_reject_failed_fits(synthetic):
     # law carried by N^-0.12: from N = 3000 to 1000 the paper's tan at mu = 1 is 0.431
     assert paper.tan_phi(1.0, 1000) == pytest.approx(0.431, abs=5e-4)
     bad, good = an.fit_quality(160.0, 5), an.fit_quality(1.2, 5)
-    assert fit_note("consistent (0.4σ)", bad).startswith("**fit rejected** (chi2/dof = 1.6e+02")
-    assert fit_note("consistent (0.4σ)", good) == "consistent (0.4σ)"
+    assert verdict(2.51, 0.02, 2.5, "2.5", bad).startswith("**fit rejected** (chi2/dof = 1.6e+02")
+    assert verdict(2.51, 0.02, 2.5, "2.5", good) == "consistent (0.2σ)"
     pr = ex.pade(data)  # errors as fitted: not scaled by sqrt(chi2/dof)
     from taichipile import theory as th
 

@@ -10,8 +10,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from taichipile.figures import paper_report as pr
+from taichipile.figures import cost, report
+from taichipile.figures import extract as ex
 from taichipile.figures import paper_scale as ps
+from taichipile.figures.quantities import paper_points, paper_tanphi
+from taichipile.figures.rows import fmt
 from taichipile.figures.scales import SEED_STRIDE
 
 
@@ -94,7 +97,7 @@ def grow_small(root: Path, done: dict[str, int], threads: dict[str, int] | None 
             h5["observables/growth/seconds/value"][...] = PER_GRAIN[t.params.growth.n]
     idx.refresh()
     for rec in idx.tasks.values():
-        point = next(p for p in SMALL if pr._belongs(rec.task.params, p))
+        point = next(p for p in SMALL if cost._belongs(rec.task.params, p))
         rec.threads = (threads or {}).get(point.name, 1)
     idx.save()
     ens.aggregate(root, measures=ff.designed_measures, measures_id="figures-test")
@@ -110,10 +113,10 @@ def test_the_report_of_a_campaign_with_no_piles_says_so(tmp_path):
     for p in SMALL:
         assert "| no piles yet |" in table_row(text.split("## Cost")[0], p.name)
     assert "no summary" in text and "Not drawn" in text
-    for name in (pr.BASEP_FIGURE, pr.TANPHI_FIGURE):  # a picture saying why
+    for name in (paper_points.BASEP_FIGURE, paper_tanphi.TANPHI_FIGURE):  # a picture saying why
         assert (tmp_path / "out" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
     # what is short: the dips by the issue's scatter, (0.6 / 0.07)^2 -> 74 piles each
-    need = math.ceil((pr.ISSUE_SCATTER / 0.07) ** 2)
+    need = math.ceil((cost.ISSUE_SCATTER / 0.07) ** 2)
     short = text.split("## Still short")[1]
     assert table_row(short, SMALL[0].name).split(" | ")[3:6] == [
         str(need),
@@ -138,9 +141,9 @@ def test_the_report_gives_each_points_statistic_verdict_and_cost(tmp_path):
         (p.params.flat()["mu"], p.params.flat()["n"], p.params.flat()["mu_floor"]): p
         for p in Summary(root / "summary.h5").points
     }
-    data, _ = pr._load(root)
+    data, _ = report._load(root)
     assert data is not None
-    st = pr.statuses(data, SMALL)
+    st = paper_points.statuses(data, SMALL)
     # the dip: the mean and standard error over piles of each pile's window dip
     d = points[(1.0, 80, None)].per_pile("dip_window")
     s = st["dip mu=1 N=80"]
@@ -153,7 +156,7 @@ def test_the_report_gives_each_points_statistic_verdict_and_cost(tmp_path):
     t = points[(0.05, 60, None)].per_pile("tan_phi")
     assert math.isclose(st["tan mu=0.05 N=60"].value, t.mean(), rel_tol=1e-9)
     # the cost, from the recordings' per-grain seconds times the threads
-    costs = pr.point_costs(root, SMALL)
+    costs = cost.point_costs(root, SMALL)
     c, c2 = costs["dip mu=1 N=80"], costs["dip mu=0.1 N=80"]
     assert c.piles == 4 and c.grains == 320
     assert math.isclose(c.core_hours, 4 * 80 * 0.002 / 3600)
@@ -164,7 +167,7 @@ def test_the_report_gives_each_points_statistic_verdict_and_cost(tmp_path):
     assert row[1:4] == ["4", "320", f"{c.core_hours:.3g}"] and row[6] == "4.5e+04"
     # what is short: 2 piles at the one-pile point (its own cost), 3 at the empty one
     # (the campaign's cost per pile carried to N = 60 by N^1.5)
-    sf = {s.name: s for s in pr.shortfalls(st, costs, SMALL)}
+    sf = {s.name: s for s in cost.shortfalls(st, costs, SMALL)}
     assert sf["tan mu=0.3 N=60"].short == 2
     assert math.isclose(sf["tan mu=0.3 N=60"].core_hours, 2 * 60 * 0.001 / 3600)
     timed = [(p.n, costs[p.name]) for p in SMALL if costs[p.name].piles]
@@ -174,7 +177,7 @@ def test_the_report_gives_each_points_statistic_verdict_and_cost(tmp_path):
     assert (
         "Eq. (pade) fitted at N = 60" in text and "No pile of this campaign grew on a GPU" in text
     )
-    assert (tmp_path / "out" / f"{pr.BASEP_FIGURE}.png").stat().st_size > 10_000
+    assert (tmp_path / "out" / f"{paper_points.BASEP_FIGURE}.png").stat().st_size > 10_000
     # the readings table, from the recordings: its centred footprint dip is the mean of
     # the piles' own window dips as the aggregation's measures compute them
     from taichipile import pile as pile_io
@@ -186,11 +189,11 @@ def test_the_report_gives_each_points_statistic_verdict_and_cost(tmp_path):
     own = [
         pile_measures(pile_io.load(root / t.recording))["dip_window"]
         for t in idx.tasks.values()
-        if pr._belongs(t.task.params, SMALL[0]) and t.status == "done"
+        if cost._belongs(t.task.params, SMALL[0]) and t.status == "done"
     ]
     centred = table_row(readings, SMALL[0].name)  # the first row: the centred layout
     assert "| centred |" in centred
-    assert centred.split(" | ")[2].startswith(pr.fmt(np.mean(own), np.std(own, ddof=1) / 2))
+    assert centred.split(" | ")[2].startswith(fmt(np.mean(own), np.std(own, ddof=1) / 2))
     assert sum(ln.startswith("| dip ") for ln in readings.splitlines()) == 2 * sum(
         p.statistic == "dip" for p in SMALL
     )
@@ -200,23 +203,24 @@ def test_a_pade_fit_that_fails_its_chi2_test_is_reported_failed(monkeypatch):
     import numpy as np
 
     from taichipile import theory as th
-    from taichipile.figures import extract as ex
 
     mu = np.array([0.01, 0.03, 0.1, 0.3, 1.0, 2.0])
     fit = th.PadeFit(2.5, 0.01, 5.6, 0.1, np.eye(2), math.radians(24), 0.001, 40.0, 6)
     table = ex.TanTable(mu, mu, np.full(6, 3000.0), mu, mu, mu, mu, np.full(6, 8))
     monkeypatch.setattr(ex, "pade", lambda data, n: ex.PadeResult(fit, n, table, True))
-    rows = pr.pade_rows(object(), 3000)
+    rows = paper_tanphi.pade_rows(object(), 3000)
     assert "fit rejected" in rows.c1 and "fit rejected" in rows.phi_max
     assert "consistent" not in rows.c1  # C1 = 2.5 exactly, but the law fails
 
 
 def test_the_shortfall_of_a_point_below_its_target_comes_from_its_own_scatter():
     point = ps.PaperPoint("p", {"mu": [1.0], "n": [400]})
-    st = pr.PointStatus(point, piles=12, err=0.1, scatter=0.35)
+    st = paper_points.PointStatus(point, piles=12, err=0.1, scatter=0.35)
     other = ps.PaperPoint("q", {"mu": [0.1], "n": [100]})
-    costs = {"p": pr.PointCost(), "q": pr.PointCost(piles=2, core_seconds=20.0)}
-    sf = pr.shortfalls({"p": st, "q": pr.PointStatus(other, piles=2)}, costs, (point, other))
+    costs = {"p": cost.PointCost(), "q": cost.PointCost(piles=2, core_seconds=20.0)}
+    sf = cost.shortfalls(
+        {"p": st, "q": paper_points.PointStatus(other, piles=2)}, costs, (point, other)
+    )
     assert sf[0].needed == math.ceil((0.35 / 0.07) ** 2) == 25 and sf[0].short == 13
     assert math.isclose(sf[0].core_seconds_per_pile, 10.0 * 4**1.5)  # carried by N^1.5
     assert "estimated" in sf[0].basis_cost and sf[0].pile_grains == 13 * 400
@@ -250,9 +254,9 @@ def test_a_missing_dip_differs_from_the_paper_only_once_the_error_is_below_the_t
     point = ps.PaperPoint("p", {"mu": [1.0], "n": [400]}, max_piles=8)
 
     def verdict(depth, err, piles):
-        st = pr.PointStatus(point, piles=piles, value=depth, err=err)
+        st = paper_points.PointStatus(point, piles=piles, value=depth, err=err)
         st.dip = Dip(depth, err, depth / err, 1.0, 1.0 + depth, 20.0)
-        return pr._dip_verdict(st, None)
+        return paper_points._dip_verdict(st, None)
 
     assert "undecided" in verdict(0.3, 0.3, 8) and "differs" not in verdict(0.3, 0.3, 8)
     assert "not final" in verdict(0.3, 0.3, 4)  # neither the target nor the cap
@@ -304,14 +308,14 @@ def test_the_report_gives_the_roughness_of_the_dip_points_from_their_recordings(
     ]
     own = [roughness(p, min_n=ALPHA_MIN_N).alpha for p in piles]
     cells = table_row(section, f"{point.name}: W(L) over growth").split(" | ")
-    assert cells[2] == pr.fmt(np.mean(own), np.std(own, ddof=1) / math.sqrt(3))
+    assert cells[2] == fmt(np.mean(own), np.std(own, ddof=1) / math.sqrt(3))
     # the span: the summary's L(n) (designed here as 3 sqrt(n)) over the states it names
     assert "growth states N = 80..400" in cells[4]
     assert cells[3] == f"{0.5 * np.log10(400 / 80):.2f}"
     assert "over 3 piles" in cells[4]
     window = table_row(section, f"{point.name}: window W(l), final surfaces").split(" | ")
     direct = wr.window_roughness(piles)
-    assert window[2] == pr.fmt(direct.alpha, direct.err) and "3 final surfaces" in window[4]
+    assert window[2] == fmt(direct.alpha, direct.err) and "3 final surfaces" in window[4]
     assert (tmp_path / "out" / "paper_roughness.png").stat().st_size > 10_000
 
 
@@ -335,8 +339,8 @@ def test_the_pade_fit_leaves_out_a_point_without_an_error_bar_when_three_have_on
     done["tan mu=0.3 N=60"] = 1
     grow_small(root, done)
     text = ps.write_report(root, tmp_path / "out", SMALL, aggregate=False).read_text()
-    data, _ = pr._load(root)
-    fit = pr.ex.pade(data, 60)
+    data, _ = report._load(root)
+    fit = ex.pade(data, 60)
     assert fit.weighted and fit.left_out == (0.3,)
     tans = {
         p.params.flat()["mu"]: p.per_pile("tan_phi")

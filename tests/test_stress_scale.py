@@ -1,6 +1,6 @@
 """N of the paper's stress ensembles from heights (analysis.pileheight) and their campaign
-(figures.stress_scale, the scale 'stress'): analytic piles, the inversion's error, the
-campaign's seeds, protocol and cost. Fast: nothing grows."""
+(figures.quantities.stress_ensembles, the scale 'stress'): analytic piles, the
+inversion's error, the campaign's seeds, protocol and cost. Fast: nothing grows."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import pytest
 
 from taichipile import paper
 from taichipile.analysis import pileheight as ph
-from taichipile.figures import scales
-from taichipile.figures import stress_scale as ss
+from taichipile.figures import cost, scales
+from taichipile.figures.quantities import stress_ensembles as se
 from taichipile.params import PROTOCOLS
 
 
@@ -91,10 +91,10 @@ def test_deepest_row_to_height_follows_the_floor_anchored_grid():
         assert np.allclose(steps, np.round(steps), atol=1e-6)
 
 
-def _heights(mu: float, t: float, a: float = 5.4) -> ss.Heights:
+def _heights(mu: float, t: float, a: float = 5.4) -> se.Heights:
     n = np.array([120, 240, 500, 1000])
     h = np.array([ph.triangle_height(k, t, a) for k in n])
-    return ss.Heights(mu, n, h, 0.01 * h, np.full(4, 16), np.full(4, a))
+    return se.Heights(mu, n, h, 0.01 * h, np.full(4, 16), np.full(4, a))
 
 
 def test_infer_on_triangle_piles_gives_the_paper_heights_back():
@@ -102,30 +102,30 @@ def test_infer_on_triangle_piles_gives_the_paper_heights_back():
     z + 1.2, and the floor row left out (z + 3.6) asks for a larger pile."""
     slopes = {0.01: 0.02, 0.1: 0.22, 1.0: 0.46}
     heights = {mu: _heights(mu, t) for mu, t in slopes.items()}
-    inferred = ss.infer(heights)
+    inferred = se.infer(heights)
     for mu, inf in inferred.items():
         h = paper.STRESS_DEEPEST_Z[mu].value + 1.2
         assert inf.nominal.n == pytest.approx(ph.triangle_n(h, slopes[mu], 5.4), rel=1e-6)
         assert inf.floor_row_left_out.n > inf.nominal.n
         assert inf.law.b == pytest.approx(0.5)
-    assert len(ss.table(inferred)) == 2 + len(inferred)
+    assert len(se.table(inferred)) == 2 + len(inferred)
 
 
 def test_rejected_law_falls_back_to_the_bracketing_sizes():
     """A law rejected over all sizes is replaced by the two sizes around the target."""
     n = np.array([120, 240, 500, 1000])
     h = np.array([6.0, 6.5, 8.0, 11.0])
-    q = ss.Heights(0.01, n, h, 0.01 * h, np.full(4, 16), np.full(4, 6.0))
-    assert ss.bracket(q, 9.48).tolist() == [2, 3]
+    q = se.Heights(0.01, n, h, 0.01 * h, np.full(4, 16), np.full(4, 6.0))
+    assert se.bracket(q, 9.48).tolist() == [2, 3]
     with pytest.raises(ValueError, match="brackets"):
-        ss.bracket(q, 20.0)
+        se.bracket(q, 20.0)
 
 
 def test_campaign_has_the_paper_counts_protocol_and_own_seeds():
-    d = ss.campaign_dict()
+    d = scales.stress_campaign_dict()
     assert {g["mu"][0]: g["seeds"] for g in d["grid"]} == paper.STRESS_ENSEMBLES
-    assert {g["mu"][0]: g["n"][0] for g in d["grid"]} == ss.STRESS_N
-    for k, v in PROTOCOLS[ss.PROTOCOL].items():
+    assert {g["mu"][0]: g["n"][0] for g in d["grid"]} == scales.STRESS_N
+    for k, v in PROTOCOLS[scales.STRESS_PROTOCOL].items():
         assert d["base"][k] == v
     tasks = list(scales.campaign("stress").tasks())
     assert len(tasks) == sum(paper.STRESS_ENSEMBLES.values())
@@ -139,13 +139,15 @@ def test_campaign_has_the_paper_counts_protocol_and_own_seeds():
 
 
 def test_cost_counts_pile_grains_and_scales_the_measured_speed():
-    c = ss.cost()
+    c = se.campaign_cost()
     assert c.piles == 718 + 1123 + 555
-    assert c.pile_grains == sum(paper.STRESS_ENSEMBLES[mu] * n for mu, n in ss.STRESS_N.items())
+    assert c.pile_grains == sum(paper.STRESS_ENSEMBLES[mu] * n for mu, n in scales.STRESS_N.items())
     # the speed law goes through both measured points
-    for n, t in ss.PILE_SECONDS.items():
-        assert ss.pile_seconds(n) == pytest.approx(t)
-    direct = sum(paper.STRESS_ENSEMBLES[mu] * ss.pile_seconds(n) for mu, n in ss.STRESS_N.items())
+    for n, t in cost.PILE_SECONDS.items():
+        assert cost.pile_seconds(n) == pytest.approx(t)
+    direct = sum(
+        paper.STRESS_ENSEMBLES[mu] * cost.pile_seconds(n) for mu, n in scales.STRESS_N.items()
+    )
     assert c.core_hours == pytest.approx(direct / 3600)
 
 
@@ -156,7 +158,7 @@ def test_cost_counts_pile_grains_and_scales_the_measured_speed():
         (lambda: ph.triangle_n(-1.0, 0.3, 5.0), "height"),
         (lambda: ph.height_from_row(8.0, rows_below=-1), "rows_below"),
         (lambda: ph.fit_height_law([100, 100], [5.0, 5.0], [0.1, 0.1]), "two distinct"),
-        (lambda: ss.campaign_dict({0.1: 500}), "n_by_mu"),
+        (lambda: scales.stress_campaign_dict({0.1: 500}), "n_by_mu"),
     ],
 )
 def test_bad_input_names_the_parameter(call, match):
@@ -207,7 +209,7 @@ def test_heights_from_summaries_pool_piles_once(tmp_path):
         triangle_grow(t.params, recording=path)
     ens.aggregate(tmp_path, measures=_designed_heights, measures_id="stress-test")
     summary = tmp_path / "summary.h5"
-    heights = ss.heights_from_summaries([summary, summary])
+    heights = se.heights_from_summaries([summary, summary])
     assert set(heights) == set(paper.STRESS_ENSEMBLES)
     for mu, h in heights.items():
         assert h.n.tolist() == [40, 80] and h.count.tolist() == [3, 3]
@@ -281,11 +283,11 @@ def test_the_stress_ensembles_are_found_by_their_seeds_and_checked_for_height():
             return 0.01
 
     def data(seeds, h):
-        n = ss.STRESS_N[1.0]
+        n = scales.STRESS_N[1.0]
         pt = SimpleNamespace(summary=Summary(seeds, h), n=n, n_piles=len(seeds))
         return SimpleNamespace(standard={(1.0, n): pt})
 
-    start = ss.seed_start(ss.STRESS_N[1.0])
+    start = scales.stress_seed_start(scales.STRESS_N[1.0])
     h_paper = paper.STRESS_DEEPEST_Z[1.0].value + ph.SIDE / 2
     count, height = se.rows(data(range(start, start + 10), h_paper + 0.05))
     assert count.verdict == f"**short**: 10 of {paper.STRESS_ENSEMBLES[1.0]}"

@@ -15,11 +15,14 @@ reads from the campaign's :class:`.extract.Data`, its figures (``FIGURES``: file
 it, so a new quantity is one module and one line there (docs/figures.md, "Adding a
 quantity"). Around them:
 
-- :mod:`.scales`: the campaign of each scale; :mod:`.paper_scale`: the paper-scale plan;
+- :mod:`.scales`: each scale's points (its campaign) and quantities; :mod:`.paper_scale`:
+  the paper scale's driver (its points grown in batches);
 - :mod:`.extract`: numbers and curves from a summary, cached on its points (the
   statistics themselves are in :mod:`taichipile.analysis`);
-- :mod:`.report`: :class:`.report.Row`, :func:`.report.fmt`, the verdict rules and
-  report.md; :mod:`.plots`: the drawing helpers the quantities share;
+- :mod:`.rows`: :class:`.rows.Row`, :func:`.rows.fmt` and the verdict (the analysis
+  library's :func:`taichipile.analysis.verdict`); :mod:`.report`: report.md, in the table
+  layout or, for the paper scale's points, the points layout; :mod:`.cost`: what a
+  campaign cost and what it still needs; :mod:`.plots`: the drawing helpers;
 - the paper's numbers are in :mod:`taichipile.paper`, never typed here.
 
 ``taichipile figures`` is the command line. Importing this package imports neither
@@ -111,18 +114,26 @@ def make_figures(
     timings: dict[str, float] | None = None,
     only: tuple[str, ...] | None = None,
     on_figure: Callable[[str, str], None] | None = None,
+    points: tuple[Any, ...] | None = None,
 ) -> FigureResult:
     """Draw every figure of the paper from ``root``'s summary into ``out`` and write
-    ``out/report.md``. A figure that the campaign cannot give is a PNG saying why (and
-    listed in ``FigureResult.failed`` and in the report); the others are drawn anyway.
-    ``on_figure(name, status)`` is called after each figure (for a progress bar)."""
+    ``out/report.md``, the quantities of ``scale`` (:data:`.scales.QUANTITIES`). A figure
+    that the campaign cannot give is a PNG saying why (and listed in
+    ``FigureResult.failed`` and in the report); the others are drawn anyway.
+    ``on_figure(name, status)`` is called after each figure (for a progress bar). The
+    ``paper`` scale reports on its ``points`` (default :data:`.scales.POINTS`)."""
     from . import plots
     from .registry import figures
-    from .report import write_report
+    from .report import write_points_report, write_report
 
     t0 = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    if scale == "paper":
+        from .scales import POINTS
+
+        report = write_points_report(root, out, points or POINTS, dpi, scale)
+        return FigureResult(out, report, {}, time.perf_counter() - t0)
     data = load(root, summary)
     drawers = figures()
     status: dict[str, str] = {}

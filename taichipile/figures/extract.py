@@ -41,15 +41,15 @@ from .. import analysis as an
 from .. import paper
 from .. import theory as th
 from ..analysis._util import weighted_linear_fit
-from ..analysis.basepressure import DIP_WINDOW, n_c_bounds
+from ..analysis.basepressure import DIP_WINDOW, critical_size_of
 from ..analysis.roughness import ALPHA_MIN_N
 from ..ensemble.aggregate import PointSummary, Summary
 
 #: growth states with fewer grains are left out of the roughness fits (too few surface
 #: points for a meaningful width)
 ROUGHNESS_MIN_N = ALPHA_MIN_N  # one rule for the pooled fit and the per-pile exponents
-#: a dip is "seen" when it is deeper than this many error bars (an.critical_size's default)
-DIP_THRESHOLD = 2.0
+#: a dip is "seen" when it is deeper than this many error bars: the verdict's threshold
+DIP_THRESHOLD = an.VERDICT_THRESHOLD
 #: the rows along the floor whose Psi maximum is read for S_m (0 = next to the floor)
 S_M_ROWS = (0, 1, 2)
 BOTTOM_ROWS = 1  # plaquette rows next to the floor kept out of the bulk's fits
@@ -498,43 +498,19 @@ def _dip(point: Point, method: str) -> an.Dip:
     )
 
 
-@dataclass(frozen=True, eq=False)
-class CriticalSize:
-    """N_c at one mu from the standard points: the smallest N from which on every larger N
-    shows a dip deeper than ``threshold`` error bars; N_c lies in (n_below, n_c]. NaN n_c:
-    no such N up to the largest size (N_c > max(n)); NaN n_below with a finite n_c: the
-    dip is seen already at the smallest size (N_c <= min(n))."""
-
-    mu: float
-    n: np.ndarray
-    significance: np.ndarray
-    depth: np.ndarray
-    err: np.ndarray
-    n_c: float
-    n_below: float
-    threshold: float
+CriticalSize = an.CriticalSize  # one class: taichipile.analysis.basepressure
 
 
 def critical_sizes(
     data: Data, threshold: float = DIP_THRESHOLD, method: str = "footprint"
-) -> dict[float, CriticalSize]:
-    """N_c per mu from the dips of ``method`` (see :func:`dip`)."""
+) -> dict[float, an.CriticalSize]:
+    """N_c per mu from the dips of ``method`` (see :func:`dip`), by the analysis' rule
+    (:func:`taichipile.analysis.basepressure.critical_size_of`)."""
     out = {}
     for mu in data.mus():
         ns = data.sizes(mu)
         dips = [dip(data.standard[(mu, n)], method) for n in ns]
-        sig = np.array([d.significance for d in dips], dtype=float)
-        n_c, n_below = n_c_bounds(np.array(ns, float), sig, threshold)  # the analysis' rule
-        out[mu] = CriticalSize(
-            mu,
-            np.array(ns, dtype=float),
-            sig,
-            np.array([d.depth for d in dips]),
-            np.array([d.err for d in dips]),
-            n_c,
-            n_below,
-            threshold,
-        )
+        out[mu] = critical_size_of(mu, ns, dips, threshold)
     return out
 
 

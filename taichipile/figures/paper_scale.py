@@ -2,10 +2,10 @@
 error bar reaches a target (or a pile cap), in one campaign directory that every step
 extends, so that the work spans as many runs (and machines) as it needs.
 
-The points are issue 11's, in its order: the base-pressure dip at N = 4000 (mu = 1,
-mu = 0.1, mu = 1 with mu_f = 4), until the dip's standard error is below 0.07 or 150
-piles; then tan(phi) at N = 3000 for eight mu, 8 piles each (the Pade law at the paper's
-own N). Seeds follow :mod:`.scales` (disjoint between sizes).
+The points are issue 11's (:data:`.scales.POINTS`, in its order): the base-pressure dip
+at N = 4000 (mu = 1, mu = 0.1, mu = 1 with mu_f = 4), until the dip's standard error is
+below 0.07 or 150 piles; then tan(phi) at N = 3000 for eight mu, 8 piles each (the Pade
+law at the paper's own N). Seeds follow :mod:`.scales` (disjoint between sizes).
 
 >>> [p.name for p in POINTS][:3]
 ['dip mu=1 N=4000', 'dip mu=0.1 N=4000', 'dip mu=1 mu_f=4 N=4000']
@@ -18,44 +18,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..params import PROTOCOLS
-from .scales import SEED_STRIDE
+from .scales import PAPER_CAMPAIGN_NAME as CAMPAIGN_NAME
+from .scales import PAPER_PROTOCOL as PROTOCOL
+from .scales import POINTS, TAN_MUS, PaperPoint
+from .scales import points_campaign_dict as campaign_dict
 
-#: the growth protocol of every paper-scale pile (params.PROTOCOLS; docs/benchmarks.md,
-#: "Growth protocols": the seated protocol moves the dip these points measure)
-PROTOCOL = "classic"
-
-
-@dataclass(frozen=True)
-class PaperPoint:
-    """One point: its grid (parameter lists of one value each), the statistic to watch
-    ('dip' or None: a fixed count), the target error and the pile cap, and the batch."""
-
-    name: str
-    grid: dict[str, list[Any]]
-    statistic: str | None = "dip"
-    target_err: float = 0.07
-    max_piles: int = 150
-    batch: int = 25
-
-    @property
-    def n(self) -> int:
-        return int(self.grid["n"][0])
-
-    def grid_with(self, seeds: int) -> dict[str, Any]:
-        return {**self.grid, "seeds": seeds, "seed_start": self.n * SEED_STRIDE}
-
-
-TAN_MUS = (0.01, 0.03, 0.1, 0.2, 0.35, 0.6, 1.0, 2.0)
-POINTS: tuple[PaperPoint, ...] = (
-    PaperPoint("dip mu=1 N=4000", {"mu": [1.0], "n": [4000]}),
-    PaperPoint("dip mu=0.1 N=4000", {"mu": [0.1], "n": [4000]}),
-    PaperPoint("dip mu=1 mu_f=4 N=4000", {"mu": [1.0], "mu_floor": [4.0], "n": [4000]}),
-    *(
-        PaperPoint(f"tan phi mu={m:g} N=3000", {"mu": [m], "n": [3000]}, None, 0.0, 8, 8)
-        for m in TAN_MUS
-    ),
-)
+__all__ = [
+    "CAMPAIGN_NAME",
+    "POINTS",
+    "PROTOCOL",
+    "TAN_MUS",
+    "PaperPoint",
+    "campaign_dict",
+    "dip_of",
+    "run_points",
+    "write_report",
+]
 
 
 @dataclass
@@ -72,21 +50,6 @@ class PaperScaleResult:
     outcomes: list[PointOutcome] = field(default_factory=list)
 
 
-CAMPAIGN_NAME = "figures-paper-points"
-
-
-def campaign_dict(
-    points: tuple[PaperPoint, ...] = POINTS, done: dict[str, int] | None = None
-) -> dict[str, Any]:
-    """The campaign of the points with ``done[name]`` piles each (default: every point at
-    its pile cap, the most the driver grows), as Campaign.from_dict takes it."""
-    done = {p.name: p.max_piles for p in points} if done is None else done
-    grids = [p.grid_with(done[p.name]) for p in points if done.get(p.name, 0) > 0]
-    # the protocol pinned: every pile of a point grows under one, whatever the defaults
-    base = {"snapshot_every": 100, **PROTOCOLS[PROTOCOL]}
-    return {"name": CAMPAIGN_NAME, "base": base, "grid": grids}
-
-
 def _campaign(points: tuple[PaperPoint, ...], done: dict[str, int]):
     from ..ensemble import Campaign
 
@@ -101,16 +64,17 @@ def write_report(
     aggregate: bool = True,
 ) -> Path:
     """``out/report.md`` and its figures from the campaign in ``root``: every point's piles,
-    statistic, verdict and cost, and what is still short (:mod:`.paper_report`). With
-    ``aggregate`` the finished piles are first folded into the summary (incremental)."""
+    statistic, verdict and cost, and what is still short (the scale's quantities,
+    :func:`.report.write_points_report`). With ``aggregate`` the finished piles are first
+    folded into the summary (incremental)."""
     from ..ensemble.index import Index
-    from .paper_report import write_report as write
+    from .report import write_points_report
 
     if aggregate and Index.exists(root):
         from ..ensemble import aggregate as fold
 
         fold(root)
-    return write(root, out, points, dpi)
+    return write_points_report(root, out, points, dpi)
 
 
 def dip_of(root: Path, point: PaperPoint) -> tuple[float, float]:

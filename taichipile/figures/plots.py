@@ -27,23 +27,10 @@ from ..render.scenes import draw_curves, frame_pile, grains_by_size
 from . import extract as ex
 from .extract import Data, Unavailable
 
-TITLE = style.TITLE_SIZE
 
-
-def _fig(w: float, h: float) -> Figure:
-    return Figure(figsize=(w, h), layout="constrained")
-
-
-def _wrap(text: str, width: int) -> str:
+def wrap_text(text: str, width: int) -> str:
+    """``text`` wrapped to ``width`` characters, line by line."""
     return "\n".join(textwrap.fill(line, width) for line in text.split("\n"))
-
-
-def _title(ax, text: str) -> None:
-    style.title(ax, text)
-
-
-def _suptitle(fig: Figure, text: str) -> None:
-    style.suptitle(fig, text)
 
 
 def _save(fig: Figure, path: Path, dpi: float) -> Path:
@@ -58,8 +45,9 @@ def _save(fig: Figure, path: Path, dpi: float) -> Path:
     return path
 
 
-def _plain_log(ax, which: str = "both") -> None:
-    """Log axes with plain tick labels (1, 2, 5 per decade: 0.01 0.02 0.05 0.1 ...)."""
+def plain_log(ax, which: str = "both") -> None:
+    """Log axes with plain tick labels (1, 2, 5 per decade: 0.01 0.02 0.05 0.1 ...), no
+    minor labels (the rule of every figure)."""
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
 
     axes = {"x": [ax.xaxis], "y": [ax.yaxis], "both": [ax.xaxis, ax.yaxis]}[which]
@@ -69,18 +57,14 @@ def _plain_log(ax, which: str = "both") -> None:
         a.set_minor_formatter(NullFormatter())
 
 
-def _colors(k: int):
-    return style.sequence_colours(k)
-
-
-def _piles_text(points) -> str:
+def piles_text(points) -> str:
     counts = sorted({p.n_piles for p in points})
     if len(counts) == 1:
         return f"{counts[0]} piles per point"
     return f"{counts[0]}-{counts[-1]} piles per point"
 
 
-def _pile_of(data: Data, point: ex.Point):
+def pile_of(data: Data, point: ex.Point):
     """The first recording of a point (lowest seed), loaded."""
     import taichipile as tp
     from taichipile.ensemble.index import Index
@@ -101,32 +85,32 @@ def _pile_of(data: Data, point: ex.Point):
 
 
 # --------------------------------------------------------------------------- sandpiles
-def _draw_grains(ax, p) -> None:
+def draw_grains(ax, p) -> None:
     grains_by_size(ax, p)
     frame_pile(ax, p, pad=0.02, long_labels=False)
 
 
-def _aspect(height: float, width: float) -> float:
+def panel_aspect(height: float, width: float) -> float:
     """Height/width of an aspect-locked panel, within [0.12, 0.7]."""
     return float(np.clip(height / max(width, 1e-9), 0.12, 0.7))
 
 
-def _stack(width: float, aspects: list[float], extra: float = 0.75) -> tuple[Figure, list]:
+def stacked_panels(width: float, aspects: list[float], extra: float = 0.75) -> tuple[Figure, list]:
     """A figure of aspect-locked panels stacked vertically, each as tall as its aspect
     needs (plus ``extra`` inches for its title and axis labels)."""
     inner = 0.82 * width
     heights = [inner * a + extra for a in aspects]
-    fig = _fig(width, sum(heights) + 0.5)
+    fig = style.figure(width, sum(heights) + 0.5)
     axes = fig.subplots(len(aspects), 1, gridspec_kw={"height_ratios": heights})
     return fig, list(np.atleast_1d(axes))
 
 
-def _pile_aspect(p) -> float:
+def pile_aspect(p) -> float:
     w = float((p.x[:, 0] + p.radius).max() - (p.x[:, 0] - p.radius).min())
-    return _aspect(float((p.x[:, 1] + p.radius).max()) + 1, w)
+    return panel_aspect(float((p.x[:, 1] + p.radius).max()) + 1, w)
 
 
-def _curves(ax, curves: an.Curves, ylabel: str) -> None:
+def curves_against_s(ax, curves: an.Curves, ylabel: str) -> None:
     draw_curves(ax, curves, ylabel, cmap="viridis")
     ax.set_xlim(-1.3, 1.3)
     ax.grid(alpha=0.3)
@@ -134,13 +118,13 @@ def _curves(ax, curves: an.Curves, ylabel: str) -> None:
 
 def placeholder(path: Path, name: str, why: str, label: str, dpi: float) -> Path:
     """A PNG saying that figure ``name`` could not be drawn, and why."""
-    fig = _fig(6.4, 2.4)
+    fig = style.figure(6.4, 2.4)
     ax = fig.add_subplot()
     ax.axis("off")
     ax.text(
         0.5,
         0.5,
-        _wrap(f"fig. {name} could not be drawn from campaign {label}:\n{why}", 80),
+        wrap_text(f"fig. {name} could not be drawn from campaign {label}:\n{why}", 80),
         ha="center",
         va="center",
         fontsize=9,

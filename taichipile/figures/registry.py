@@ -3,9 +3,12 @@
 optionally ``ROW_LABELS``, the labels its rows always start with, and ``caveat(data)``,
 lines the report puts at its top).
 
-A new quantity is one new module and one line (its file name) in :data:`MODULES`. The report's rows
-and discussion follow this order; its figures follow the paper's order of figures
-(``paper.FIGURE_ORDER``), then the figures that the paper does not have, in this order.
+A new quantity is one new module and one line (its file name) in its scale's list,
+:data:`.scales.QUANTITIES` (:data:`MODULES`: the table of every scale but ``paper``,
+whose quantities have ``figures(ctx)`` and ``section(ctx)`` instead,
+:mod:`.quantities.paper_points`). The report's rows and discussion follow this order;
+its figures follow the paper's order of figures (``paper.FIGURE_ORDER``), then the
+figures that the paper does not have, in this order.
 
 >>> len(set(figure_names())) == len(figure_names())
 True
@@ -22,32 +25,12 @@ from types import ModuleType
 
 from .. import paper
 from .extract import Data
+from .scales import QUANTITIES as SCALE_QUANTITIES
+from .scales import TABLE_QUANTITIES
 
-#: the quantity modules of :mod:`.quantities` by file name, in the report's order
-MODULES = (
-    "stress_ensembles",
-    "sandpiles",
-    "angle",
-    "forcechains",
-    "bifurcations",
-    "roughness",
-    "window_roughness",
-    "s_m",
-    "dip",
-    "artefact",
-    "floor_friction",
-    "muf_mechanism",
-    "psi_centre",
-    "size_laws",
-    "stability",
-    "collapse",
-    "sizecollapse",
-    "stress_fields",
-    "theory",
-    "closures",
-    "bottom_closure",
-    "robustness",
-)
+#: the quantity modules of :mod:`.quantities` by file name, in the report's order (the
+#: table of every scale but ``paper``: :data:`.scales.TABLE_QUANTITIES`)
+MODULES = TABLE_QUANTITIES
 QUANTITIES: tuple[ModuleType, ...] = tuple(
     import_module(f"{__package__}.quantities.{name}") for name in MODULES
 )
@@ -59,6 +42,13 @@ ROW_LABELS: tuple[str, ...] = tuple(
 )
 
 Drawer = Callable[[Data, Path, float], Path]
+
+
+def quantities(scale: str) -> tuple[ModuleType, ...]:
+    """The quantity modules of ``scale``'s report, in its order (:data:`.scales.QUANTITIES`)."""
+    if scale not in SCALE_QUANTITIES:
+        raise ValueError(f"unknown scale {scale!r}; scales: {', '.join(SCALE_QUANTITIES)}")
+    return tuple(import_module(f"{__package__}.quantities.{n}") for n in SCALE_QUANTITIES[scale])
 
 
 def caveats(data: Data) -> list[str]:

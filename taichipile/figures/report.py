@@ -2,112 +2,38 @@
 
 The rows and the discussion come from the quantity modules of :mod:`.registry`, in its
 order (:func:`comparisons`); :func:`write_report` renders them with the figures and the
-points table. This module owns what the modules share: :class:`Row`, :func:`fmt`, the
-verdict rules (:func:`verdict`, :func:`fit_note`), :func:`unavailable` and
-:func:`paragraphs`. Every number comes from the summary; the paper's are quoted from its
+points table. What the rows share (:class:`~.rows.Row`, :func:`~.rows.fmt`, the verdict)
+is in :mod:`.rows`. Every number comes from the summary; the paper's are quoted from its
 text (``taichipile.paper``) with the precision it gives them (``2.5`` is read as
 2.5 +- 0.05), and a row is *consistent* when the two differ by less than twice the
-combined uncertainty.
-
->>> fmt(0.4251, 0.0043)
-'0.4251 \u00b1 0.0043'
->>> verdict(2.6, 0.02, 2.5, "2.5")  # 0.1 against hypot(0.02, 0.05): within 2 sigma
-'consistent (1.9\u03c3)'
->>> verdict(2.7, 0.02, 2.5, "2.5")
-'**differs** (3.7\u03c3)'
+combined uncertainty (:func:`taichipile.analysis.verdict`).
 """
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from .. import analysis as an
+from .. import paper
+from . import cost
 from . import extract as ex
 from .extract import Data
-
-FAILURES = (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError)
-
-
-def _precision(text: str) -> float:
-    """Half a unit of the last digit of a quoted number ('2.5' -> 0.05, '24' -> 0.5)."""
-    t = text.strip().lstrip("~\u2248")
-    if "." in t:
-        return 0.5 * 10 ** -(len(t.split(".")[1]))
-    return 0.5
+from .rows import FAILURES, Row, fmt, unavailable
+from .scales import POINTS, PaperPoint
 
 
-def fmt(v: float, e: float | None = None, unit: str = "") -> str:
-    """``v +- e`` with e to 2 significant digits (v to the same decimal)."""
-    if v is None or not np.isfinite(v):
-        return "n/a"
-    if e is None or not np.isfinite(e) or e <= 0:
-        return f"{v:.4g}{unit}"
-    d = max(0, 1 - int(math.floor(math.log10(e))))
-    d = min(d, 8)
-    return f"{v:.{d}f} \u00b1 {e:.{d}f}{unit}"
-
-
-@dataclass
-class Row:
-    """One comparison: ``label`` (starting with one of the registry's ROW_LABELS where it
-    is one of those), the paper's text, the measured text, where it comes from, and the
-    verdict."""
-
-    label: str
-    paper: str
-    measured: str
-    source: str
-    verdict: str
-    value: float = float("nan")
-    err: float = float("nan")
-    paper_value: float | None = None
-    notes: list[str] = field(default_factory=list)
-
-
-def verdict(v: float, e: float, paper: float | None, paper_text: str | None) -> str:
-    """'consistent (k sigma)' within 2 combined uncertainties (e and the paper's printed
-    precision), else '**differs**'; '-' with nothing to compare."""
-    if paper is None or not np.isfinite(v):
-        return "-"
-    prec = _precision(paper_text) if paper_text else 0.0
-    tot = math.hypot(e if np.isfinite(e) else 0.0, prec)
-    if tot <= 0:
-        return "no error bar"
-    k = abs(v - paper) / tot
-    if not np.isfinite(e):
-        return f"{'close' if k <= 2 else 'differs'} (no error bar; {k:.1f}x the paper's precision)"
-    return f"consistent ({k:.1f}\u03c3)" if k <= 2 else f"**differs** ({k:.1f}\u03c3)"
-
-
-def fit_note(verdict_text: str, quality: an.FitQuality) -> str:
-    """A fitted parameter's verdict, unless its fit fails the chi^2 test: then the law does
-    not describe the points and its parameters are compared with nothing."""
-    if quality.rejected:
-        return f"**fit rejected** ({quality.text()}): no verdict on its parameters"
-    return verdict_text
-
-
-def unavailable(label: str, paper: str, why: str) -> Row:
-    """The row of a quantity that the campaign cannot give, saying why."""
-    return Row(label, paper, "not measured", why, "-")
-
-
-def paragraphs(data: Data, *items: Callable[[Data], list[str]]) -> list[str]:
-    """The discussion paragraphs of ``items`` (``_d_<what>(data)`` each); one that fails
-    says so in one line instead."""
-    out = []
-    for item in items:
-        try:
-            out += item(data)
-        except FAILURES as e:
-            out.append(f"({item.__name__[3:]}: no discussion, {type(e).__name__}: {e})")
-    return out
+def campaign_text(root: str | Path) -> str:
+    """The campaign as the command named it: a relative path as given (relative to the
+    working directory where it lies inside it), else its directory's name, never an
+    absolute path of the machine that grew it."""
+    root = Path(root)
+    if not root.is_absolute():
+        return str(root)
+    try:
+        return str(root.relative_to(Path.cwd()))
+    except ValueError:
+        return root.name
 
 
 @dataclass
@@ -155,7 +81,7 @@ def render_markdown(
         f"# taichipile against the paper: campaign `{data.label}` (scale `{scale}`)",
         "",
         f"Generated {time.strftime('%Y-%m-%d %H:%M', time.localtime())} by "
-        f"`taichipile figures --scale {scale}` from `{data.root}/summary.h5` "
+        f"`taichipile figures --scale {scale}` from `{campaign_text(data.root)}/summary.h5` "
         f"(updated {time.strftime('%Y-%m-%d %H:%M', time.localtime(s.updated))}): "
         f"{data.n_piles()} piles in {len(data.all_points())} parameter points"
         + (
@@ -175,7 +101,7 @@ def render_markdown(
         lines += [part for line in caveats(data) for part in (line, "")]  # paragraphs
     except FAILURES as e:
         lines += [f"(caveats: none drawn, {type(e).__name__}: {e})", ""]
-    gt = ex.growth_time(data)
+    gt = cost.growth_time(data)
     if gt is not None:
         lines += [
             f"Growth (from the campaign index): {gt['piles']:.0f} piles, "
@@ -225,6 +151,13 @@ def render_markdown(
     return "\n".join(lines)
 
 
+def _write(path: Path, text: str) -> Path:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+    return path
+
+
 def write_report(
     data: Data,
     out: Path,
@@ -233,9 +166,93 @@ def write_report(
     timings: dict[str, float] | None = None,
 ) -> Path:
     comp = comparisons(data)
-    text = render_markdown(data, comp, figures, scale, timings)
-    path = Path(out) / "report.md"
-    tmp = path.with_name(".report.md.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-    return path
+    return _write(Path(out) / "report.md", render_markdown(data, comp, figures, scale, timings))
+
+
+# --------------------------------------------------------------------------- points layout
+def _load(root: Path) -> tuple[Data | None, str]:
+    try:
+        return ex.load(root), ""
+    except FileNotFoundError:
+        return None, f"no summary in {root} (nothing aggregated yet)"
+    except ex.Unavailable as e:
+        return None, str(e)
+
+
+def _draw_points_figures(ctx, quantities, out: Path, dpi: float) -> None:
+    from . import plots
+
+    label = ctx.data.label if ctx.data is not None else "(no summary)"
+    for q in quantities:
+        for name, job in q.figures(ctx).items():
+            try:
+                job(out / f"{name}.png", dpi)
+                ctx.status[name] = "ok"
+            except (ex.Unavailable, ValueError, RuntimeError) as e:
+                ctx.status[name] = str(e)
+                plots.placeholder(out / f"{name}.png", name, str(e), label, dpi)
+
+
+def render_points(ctx, quantities, costs: dict[str, cost.PointCost]) -> str:
+    """The paper scale's report: its header, each quantity's section in the scale's
+    order, then the cost of each point and what is still short (:mod:`.cost`)."""
+    from .quantities import paper_points
+
+    st, points, data = paper_points.of(ctx), ctx.points, ctx.data
+    total = sum(s.piles for s in st.values())
+    lines = [
+        "# The paper's scale (issue 11): base pressure at N = 4000, tan(phi) at N = 3000",
+        "",
+        f"Generated {time.strftime('%Y-%m-%d %H:%M', time.localtime())} by "
+        f"`taichipile figures --scale paper` from `{campaign_text(ctx.root)}`: "
+        + (
+            f"{total} piles in the summary over {sum(s.piles > 0 for s in st.values())} of the "
+            f"{len(points)} points."
+            if data is not None
+            else f"{ctx.why_none}; no point has piles in a summary."
+        ),
+        "Errors are one standard error over piles. The dip is each pile's window dip "
+        "(the mean of its folded base pressure over 0.05-0.25 x_max minus its centre cell, "
+        "in M g/(2 x_max)), averaged over piles; it is *seen* beyond "
+        f"{ex.DIP_THRESHOLD:g} error bars. tan(phi) is compared with the paper's law at the "
+        f"same N (eq. pade at N = {paper.PADE_N} with its printed precision).",
+        "",
+    ]
+    for q in quantities:
+        lines += q.section(ctx)
+    behind = {k: c.piles - st[k].piles for k, c in costs.items() if c.piles > st[k].piles}
+    if behind:
+        lines += [
+            "The index holds finished piles that the summary does not ("
+            + ", ".join(f"{k}: {v}" for k, v in behind.items())
+            + "): aggregate the campaign and write the report again.",
+            "",
+        ]
+    lines += cost.cost_lines(costs, points)
+    lines += cost.short_lines(cost.shortfalls(st, costs, points))
+    lines.append("")
+    return "\n".join(lines)
+
+
+def write_points_report(
+    root: str | Path,
+    out: str | Path,
+    points: tuple[PaperPoint, ...] = POINTS,
+    dpi: float = 110,
+    scale: str = "paper",
+) -> Path:
+    """Write ``out/report.md`` and its figures for the points campaign in ``root`` (its
+    summary as aggregated last, its index and recordings for the cost): the quantities
+    of ``scale`` (:data:`.scales.QUANTITIES`), each point's statistic and verdict, its
+    cost and what is still short."""
+    from .quantities.paper_points import PointsContext
+    from .registry import quantities
+
+    root, out = Path(root), Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    data, why = _load(root)
+    ctx = PointsContext(root, data, why, tuple(points))
+    qs = quantities(scale)
+    _draw_points_figures(ctx, qs, out, dpi)
+    text = render_points(ctx, qs, cost.point_costs(root, points))
+    return _write(out / "report.md", text)

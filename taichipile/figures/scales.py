@@ -14,7 +14,13 @@ mu_f study reuses the plain mu = 1 point for mu_f = 2 mu = 2).
   meant for a cluster (``--scheduler``).
 * ``stress``: the paper's three stress-field ensembles (718, 1123, 555 piles at mu = 0.01,
   0.1, 1) at the N its caption heights give with this model's piles
-  (:mod:`.stress_scale`: the inference, the classic protocol pinned, its own seeds).
+  (:func:`stress_campaign_dict`: the classic protocol pinned, its own seeds; the
+  inference of N is :mod:`.quantities.stress_ensembles`).
+
+A scale is a list of points and a list of quantities: :data:`SCALES` the points (a
+campaign dict; ``paper``'s report follows issue 11's :data:`POINTS`, grown in batches by
+:mod:`.paper_scale`) and :data:`QUANTITIES` the modules of :mod:`.quantities` its report
+is made of (:mod:`.registry`).
 
 The figures do not depend on these exact grids: :mod:`.extract` finds the mu sweep, the N
 sweeps, the mu_f study and the single piles in whatever summary it is given.
@@ -28,11 +34,113 @@ of an N sweep and understate the error of every exponent fitted against N.
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 from typing import Any
 
 from .. import paper
 from ..ensemble.campaign import Campaign
-from . import stress_scale
+from ..params import PROTOCOLS
+
+SEED_STRIDE = 1000  # seeds of size N: N * SEED_STRIDE, N * SEED_STRIDE + 1, ...
+
+# ------------------------------------------------------------------ the stress ensembles
+STRESS_PROTOCOL = "classic"  # as the paper-scale points (PAPER_PROTOCOL)
+STRESS_CAMPAIGN_NAME = "figures-stress"
+#: N of each ensemble: the inference of :mod:`.quantities.stress_ensembles`, rounded to 10
+#: (README of docs/figures/stress)
+STRESS_N = {0.01: 760, 0.1: 500, 1.0: 430}
+#: seeds of the point at N start at STRESS_SEED_BASE + N * STRESS_SEED_STRIDE: above every
+#: seed of the other scales (N * SEED_STRIDE + count, N <= 10^5), and room for 10^4 per point
+STRESS_SEED_BASE = 10**9
+STRESS_SEED_STRIDE = 10**4
+#: snapshots every this many grains (the roughness measures need a few growth states)
+STRESS_SNAPSHOT_EVERY = 100
+
+
+def stress_seed_start(n: int) -> int:
+    return STRESS_SEED_BASE + int(n) * STRESS_SEED_STRIDE
+
+
+def stress_campaign_dict(n_by_mu: dict[float, int] | None = None) -> dict[str, Any]:
+    """The stress ensembles' campaign as Campaign.from_dict takes it: one grid per mu at
+    its N (default :data:`STRESS_N`) with the paper's number of realizations.
+
+    >>> sum(g["seeds"] for g in stress_campaign_dict()["grid"])
+    2396
+    """
+    n_by_mu = dict(STRESS_N if n_by_mu is None else n_by_mu)
+    if set(n_by_mu) != set(paper.STRESS_ENSEMBLES):
+        raise ValueError(f"n_by_mu: must give N for mu = {sorted(paper.STRESS_ENSEMBLES)}")
+    grids = []
+    for mu, count in paper.STRESS_ENSEMBLES.items():
+        n = int(n_by_mu[mu])
+        if not 0 < n < STRESS_SEED_STRIDE:
+            raise ValueError(f"n_by_mu[{mu}]={n!r}: must be in 1..{STRESS_SEED_STRIDE - 1}")
+        grids.append({"mu": [mu], "n": [n], "seeds": count, "seed_start": stress_seed_start(n)})
+    base = {"snapshot_every": STRESS_SNAPSHOT_EVERY, **PROTOCOLS[STRESS_PROTOCOL]}
+    return {
+        "name": STRESS_CAMPAIGN_NAME,
+        "description": "the paper's stress-field ensembles (718, 1123, 555 piles) at the N "
+        "of its caption heights",
+        "base": base,
+        "grid": grids,
+    }
+
+
+# ------------------------------------------------------------------ the paper's points
+#: the growth protocol of every paper-scale pile (params.PROTOCOLS; docs/benchmarks.md,
+#: "Growth protocols": the seated protocol moves the dip these points measure)
+PAPER_PROTOCOL = "classic"
+PAPER_CAMPAIGN_NAME = "figures-paper-points"
+
+
+@dataclass(frozen=True)
+class PaperPoint:
+    """One point of the paper scale: its grid (parameter lists of one value each), the
+    statistic to watch ('dip' or None: a fixed count), the target error and the pile cap,
+    and the batch."""
+
+    name: str
+    grid: dict[str, list[Any]]
+    statistic: str | None = "dip"
+    target_err: float = 0.07
+    max_piles: int = 150
+    batch: int = 25
+
+    @property
+    def n(self) -> int:
+        return int(self.grid["n"][0])
+
+    def grid_with(self, seeds: int) -> dict[str, Any]:
+        return {**self.grid, "seeds": seeds, "seed_start": self.n * SEED_STRIDE}
+
+
+#: issue 11's points, in its order: the base-pressure dip at N = 4000 (mu = 1, mu = 0.1,
+#: mu = 1 with mu_f = 4) until the dip's standard error is below 0.07 or 150 piles; then
+#: tan(phi) at N = 3000 for eight mu, 8 piles each (the Pade law at the paper's own N)
+TAN_MUS = (0.01, 0.03, 0.1, 0.2, 0.35, 0.6, 1.0, 2.0)
+POINTS: tuple[PaperPoint, ...] = (
+    PaperPoint("dip mu=1 N=4000", {"mu": [1.0], "n": [4000]}),
+    PaperPoint("dip mu=0.1 N=4000", {"mu": [0.1], "n": [4000]}),
+    PaperPoint("dip mu=1 mu_f=4 N=4000", {"mu": [1.0], "mu_floor": [4.0], "n": [4000]}),
+    *(
+        PaperPoint(f"tan phi mu={m:g} N=3000", {"mu": [m], "n": [3000]}, None, 0.0, 8, 8)
+        for m in TAN_MUS
+    ),
+)
+
+
+def points_campaign_dict(
+    points: tuple[PaperPoint, ...] = POINTS, done: dict[str, int] | None = None
+) -> dict[str, Any]:
+    """The campaign of the points with ``done[name]`` piles each (default: every point at
+    its pile cap, the most the driver grows), as Campaign.from_dict takes it."""
+    done = {p.name: p.max_piles for p in points} if done is None else done
+    grids = [p.grid_with(done[p.name]) for p in points if done.get(p.name, 0) > 0]
+    # the protocol pinned: every pile of a point grows under one, whatever the defaults
+    base = {"snapshot_every": 100, **PROTOCOLS[PAPER_PROTOCOL]}
+    return {"name": PAPER_CAMPAIGN_NAME, "base": base, "grid": grids}
+
 
 SCALES: dict[str, dict[str, Any]] = {
     "quick": {
@@ -111,15 +219,44 @@ SCALES: dict[str, dict[str, Any]] = {
         ],
     },
     # grids of one N each with their own seed_start (above every other scale's seeds)
-    "stress": stress_scale.campaign_dict(),
+    "stress": stress_campaign_dict(),
+}
+
+#: the modules of :mod:`.quantities` each scale's report is made of (:mod:`.registry`):
+#: every scale but ``paper`` has the full table; ``paper`` its points, the Pade law at its
+#: N and the roughness of its dip piles (with the cost and what is still short, :mod:`.cost`)
+TABLE_QUANTITIES = (
+    "stress_ensembles",
+    "sandpiles",
+    "angle",
+    "forcechains",
+    "bifurcations",
+    "roughness",
+    "window_roughness",
+    "s_m",
+    "dip",
+    "artefact",
+    "floor_friction",
+    "muf_mechanism",
+    "psi_centre",
+    "size_laws",
+    "stability",
+    "collapse",
+    "sizecollapse",
+    "stress_fields",
+    "theory",
+    "closures",
+    "bottom_closure",
+    "robustness",
+)
+PAPER_QUANTITIES = ("paper_points", "paper_tanphi", "paper_roughness")
+QUANTITIES: dict[str, tuple[str, ...]] = {
+    name: PAPER_QUANTITIES if name == "paper" else TABLE_QUANTITIES for name in SCALES
 }
 
 
 def scale_names() -> tuple[str, ...]:
     return tuple(SCALES)
-
-
-SEED_STRIDE = 1000  # seeds of size N: N * SEED_STRIDE, N * SEED_STRIDE + 1, ...
 
 
 def _split_by_n(grid: dict[str, Any]) -> list[dict[str, Any]]:

@@ -46,14 +46,3 @@ def _without_seed(params) -> dict:
     flat.pop("seed", None)
     flat.pop("checkpoint_every", None)  # does not change the pile
     return flat
-
-
-def plain_log(ax, which: str = "both") -> None:
-    """Log axes with plain tick labels (1, 2, 5 per decade), no minor labels (the same
-    rule as the paper's figures)."""
-    from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
-
-    for a in {"x": [ax.xaxis], "y": [ax.yaxis], "both": [ax.xaxis, ax.yaxis]}[which]:
-        a.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-        a.set_major_formatter(FormatStrFormatter("%g"))
-        a.set_minor_formatter(NullFormatter())

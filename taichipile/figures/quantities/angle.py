@@ -17,8 +17,8 @@ from ... import theory as th
 from ...render import style
 from .. import extract as ex
 from ..extract import Data, Unavailable
-from ..plots import _colors, _fig, _piles_text, _plain_log, _save, _suptitle, _title
-from ..report import FAILURES, Row, fit_note, fmt, paragraphs, unavailable, verdict
+from ..plots import _save, piles_text, plain_log
+from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 
 NAME = "angle"
 ROW_LABELS = (
@@ -97,7 +97,7 @@ def _pade_rows(data: Data) -> list[Row]:
                 c1.text,
                 fmt(f.C1, f.C1_err),
                 src,
-                fit_note(verdict(f.C1, f.C1_err, c1.value, c1.text), pr.quality),
+                verdict(f.C1, f.C1_err, c1.value, c1.text, pr.quality),
                 f.C1,
                 f.C1_err,
                 c1.value,
@@ -111,7 +111,7 @@ def _pade_rows(data: Data) -> list[Row]:
                 PHI_MAX_TEXT,
                 fmt(pm, pe, "\u00b0"),
                 src,
-                fit_note(verdict(pm, pe, pmq.value, pmq.text), pr.quality),
+                verdict(pm, pe, pmq.value, pmq.text, pr.quality),
                 pm,
                 pe,
                 pmq.value,
@@ -137,7 +137,7 @@ def _exponent_rows(data: Data) -> list[Row]:
                 f"tan phi ~ A_mu N^-x over mu = {', '.join(f'{m:g}' for m in se.mus)}, "
                 f"N = {', '.join(str(n) for n in sorted({n for _, n in data.standard}))}; "
                 f"chi2/dof = {se.chi2_dof:.2g}",
-                fit_note(verdict(se.x, se.err, q.value, q.text), se.quality),
+                verdict(se.x, se.err, q.value, q.text, se.quality),
                 se.x,
                 se.err,
                 q.value,
@@ -254,7 +254,7 @@ def discussion(data: Data) -> list[str]:
 
 def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
     pr = ex.pade(data)
-    fig = _fig(6.4, 7.6)
+    fig = style.figure(6.4, 7.6)
     ax1, ax2 = fig.subplots(2, 1)
     t = pr.table
     ax1.errorbar(t.mu, t.tan, yerr=t.tan_err, fmt="o", ms=4, capsize=2, label="measured")
@@ -279,15 +279,15 @@ def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
         label=f"paper: C1 = {paper.C1.text}, \u03c6_max = {PHI_MAX_TEXT}",
     )
     ax1.set_xscale("log")
-    _plain_log(ax1, "x")
+    plain_log(ax1, "x")
     ax1.set_xlabel("\u03bc (grain-grain friction)")
     ax1.set_ylabel("tan \u03c6")
     ax1.legend(fontsize=style.LEGEND_SIZE)
     ax1.grid(alpha=0.3)
-    _title(
+    style.title(
         ax1,
         f"tan \u03c6 against \u03bc at N = {pr.n} (triangle fit per pile, mean \u00b1 standard "
-        f"error; {_piles_text([data.standard[(m, pr.n)] for m in t.mu])})",
+        f"error; {piles_text([data.standard[(m, pr.n)] for m in t.mu])})",
     )
     try:
         se = ex.size_exponents(data)
@@ -298,7 +298,7 @@ def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
         x = paper.N_EXPONENT.value
         xt = f"x = {paper.N_EXPONENT.text} (the paper's; ours unavailable: {e})"
     ns = sorted({n for _, n in data.standard})
-    for n, col in zip(ns, _colors(len(ns))):
+    for n, col in zip(ns, style.sequence_colours(len(ns))):
         tt = ex.tan_vs_mu(data, n)
         sc = tt.n**x
         ax2.errorbar(
@@ -313,13 +313,13 @@ def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
             label=f"N = {n}",
         )
     ax2.set_xscale("log")
-    _plain_log(ax2, "x")
+    plain_log(ax2, "x")
     ax2.set_xlabel("\u03bc")
     ax2.set_ylabel(f"tan \u03c6 \u00b7 N^{x:.3f}")
     ax2.legend(fontsize=style.LEGEND_SIZE, ncol=2)
     ax2.grid(alpha=0.3)
-    _title(ax2, f"data collapse tan \u03c6 \u00b7 N^x (paper: x {N_EXPONENT_TEXT}); {xt}")
-    _suptitle(fig, f"angle of repose (fig. tanphi) - campaign {data.label}")
+    style.title(ax2, f"data collapse tan \u03c6 \u00b7 N^x (paper: x {N_EXPONENT_TEXT}); {xt}")
+    style.suptitle(fig, f"angle of repose (fig. tanphi) - campaign {data.label}")
     return _save(fig, path, dpi)
 
 

@@ -22,7 +22,7 @@ from ...pile import Pile
 from ...render import style
 from ..extract import DIP_THRESHOLD, Data, Unavailable
 from ..plots import _save as save
-from ..report import Row, fmt
+from ..rows import Row, fmt
 from ._piles import piles
 
 NAME = "artefact"

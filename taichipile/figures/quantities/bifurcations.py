@@ -18,8 +18,9 @@ from ...analysis.chains import BifurcationLength, bifurcation_length
 from ...render import style
 from ..extract import Data, Unavailable
 from ..plots import _save as save
-from ..report import Row, fmt
-from ._piles import plain_log, point_piles
+from ..plots import plain_log
+from ..rows import Row, fmt
+from ._piles import point_piles
 
 NAME = "bifurcations"
 PAPER = (

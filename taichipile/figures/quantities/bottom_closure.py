@@ -138,7 +138,7 @@ def _dip_verdict(c: BottomCase) -> str:
 
 
 def rows(data: Data) -> list:
-    from ..report import Row, fmt
+    from ..rows import Row, fmt
 
     out = []
     for mu, c in cases(data).items():

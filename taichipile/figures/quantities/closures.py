@@ -191,7 +191,7 @@ def _test_text(t: ct.ModelTest, phi: float) -> str:
 
 
 def ex_fmt(v: float, e: float) -> str:
-    from ..report import fmt
+    from ..rows import fmt
 
     return fmt(v, e)
 
@@ -215,7 +215,7 @@ def _weighted_mean(v: np.ndarray, e: np.ndarray) -> tuple[float, float, ct.Model
 
 
 def rows(data: Data) -> list:
-    from ..report import Row
+    from ..rows import Row
 
     out = []
     for mu, c in cases(data).items():

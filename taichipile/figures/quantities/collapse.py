@@ -16,8 +16,8 @@ from ... import analysis as an
 from ...render import style
 from .. import extract as ex
 from ..extract import Data
-from ..plots import _curves, _fig, _save, _suptitle, _title
-from ..report import FAILURES, Row
+from ..plots import _save, curves_against_s
+from ..rows import FAILURES, Row
 
 NAME = "collapse"
 
@@ -52,26 +52,26 @@ def discussion(data: Data) -> list[str]:
 
 def fig_psilines(data: Data, path: Path, dpi: float) -> Path:
     mus = data.three_mus()
-    fig = _fig(6.4, 3.1 * len(mus) + 0.4)
+    fig = style.figure(6.4, 3.1 * len(mus) + 0.4)
     axes = np.atleast_1d(fig.subplots(len(mus), 1))
     for ax, mu in zip(axes, mus):
         pt = data.largest(mu)
         sf = ex.stress_field(pt)
         heights, chosen = ex.plotted_rows(pt, sf)
         curves = an.psi_curves(sf, heights)
-        _curves(ax, curves, "\u03a8 (rad)")
+        curves_against_s(ax, curves, "\u03a8 (rad)")
         a = (np.pi - 2 * sf.phi) / 4
         for s in (a, -a):
             ax.axhline(s, color="0.4", ls=":", lw=0.8)
         ax.text(1.28, a, "(\u03c0-2\u03c6)/4", fontsize=style.LEGEND_SIZE, va="bottom", ha="right")
         ax.set_ylim(-np.pi / 2 - 0.25, np.pi / 2 + 0.25)
         ax.legend(fontsize=style.LEGEND_SIZE, ncol=2, loc="lower right")
-        _title(
+        style.title(
             ax,
             f"\u03bc = {mu:g}, N = {pt.n}: \u03a8(S, z) along plaquette rows, from the mean "
             f"stress of {pt.n_piles} piles; \u03c6 = {sf.phi:.3f}; z from the apex; {chosen}",
         )
-    _suptitle(fig, f"\u03a8(S, z) (fig. psilines) - campaign {data.label}")
+    style.suptitle(fig, f"\u03a8(S, z) (fig. psilines) - campaign {data.label}")
     return _save(fig, path, dpi)
 
 

@@ -20,8 +20,8 @@ from ... import paper
 from ...render import style
 from .. import extract as ex
 from ..extract import Data, Unavailable
-from ..plots import _colors, _fig, _plain_log, _save, _suptitle, _title
-from ..report import FAILURES, Row, fmt, paragraphs, unavailable
+from ..plots import _save, plain_log
+from ..rows import FAILURES, Row, fmt, paragraphs, unavailable
 
 NAME = "dip"
 ROW_LABELS = ("base-pressure dip", "N_c")
@@ -158,7 +158,7 @@ def _d_dips(data: Data) -> list[str]:
         for mu, c in sorted(cs.items())
     ]
     sig = np.concatenate([c.significance for c in cs.values()])
-    seen = np.isfinite(sig) & (sig > ex.DIP_THRESHOLD)
+    seen = np.array([an.verdict(k, 1.0, 0.0, threshold=ex.DIP_THRESHOLD).above for k in sig])
     if seen.all():
         tail = (
             ". Every point shows a 'dip', at every mu, where the paper sees none at small mu "
@@ -287,25 +287,25 @@ def profile_axes(ax) -> None:
 
 
 def fig_basep(data: Data, path: Path, dpi: float) -> Path:
-    fig = _fig(6.4, 8.0)
+    fig = style.figure(6.4, 8.0)
     ax1, ax2 = fig.subplots(2, 1)
     n = data.main_n()
     mus = data.mus_at(n)
-    for mu, col in zip(mus, _colors(len(mus))):
+    for mu, col in zip(mus, style.sequence_colours(len(mus))):
         profile(ax1, data.standard[(mu, n)], col, f"\u03bc = {mu:g}")
     profile_axes(ax1)
-    _title(
+    style.title(
         ax1,
         f"N = {n}, several \u03bc (paper: N = {paper.BASE_PRESSURE_N}): mean \u00b1 standard "
         "error over piles",
     )
     mu1 = data.nearest_mu(1.0)
     ns = data.sizes(mu1)
-    for k, col in zip(ns, _colors(len(ns))):
+    for k, col in zip(ns, style.sequence_colours(len(ns))):
         profile(ax2, data.standard[(mu1, k)], col, f"N = {k}")
     profile_axes(ax2)
-    _title(ax2, f"\u03bc = {mu1:g}, several N: mean \u00b1 standard error over piles")
-    _suptitle(
+    style.title(ax2, f"\u03bc = {mu1:g}, several N: mean \u00b1 standard error over piles")
+    style.suptitle(
         fig,
         "base pressure (fig. basep): each floor grain's |F| over its share of the floor, "
         f"averaged in 4\u03bb cells, normalised by M g/(2 x_max) - campaign {data.label}",
@@ -319,10 +319,10 @@ def fig_Nc(data: Data, path: Path, dpi: float) -> Path:
         matched = ex.critical_sizes(data, method="small")
     except Unavailable:
         matched = {}
-    fig = _fig(6.4, 7.6)
+    fig = style.figure(6.4, 7.6)
     ax1, ax2 = fig.subplots(2, 1)
     mus = sorted(cs)
-    for mu, col in zip(mus, _colors(len(mus))):
+    for mu, col in zip(mus, style.sequence_colours(len(mus))):
         c = cs[mu]
         if np.isfinite(c.n_c):
             lo = c.n_below if np.isfinite(c.n_below) else 0.5 * c.n_c
@@ -342,11 +342,11 @@ def fig_Nc(data: Data, path: Path, dpi: float) -> Path:
             ax2.plot(m.n, m.significance, "s--", color=col, ms=3, lw=0.8, alpha=0.8)
     ax1.set_xscale("log")
     ax1.set_yscale("log")
-    _plain_log(ax1)
+    plain_log(ax1)
     ax1.set_xlabel("\u03bc")
     ax1.set_ylabel("N_c")
     ax1.grid(alpha=0.3)
-    _title(
+    style.title(
         ax1,
         f"N_c(\u03bc): the smallest N from which every larger N shows a dip > "
         f"{ex.DIP_THRESHOLD:g} error bars; bar = (largest N without, N_c]; \u25bc: dip already "
@@ -354,17 +354,17 @@ def fig_Nc(data: Data, path: Path, dpi: float) -> Path:
     )
     ax2.axhline(ex.DIP_THRESHOLD, color="k", ls="--", lw=0.8)
     ax2.set_xscale("log")
-    _plain_log(ax2, "x")
+    plain_log(ax2, "x")
     ax2.set_xlabel("N")
     ax2.set_ylabel("dip depth / its error")
     ax2.legend(fontsize=style.LEGEND_SIZE)
     ax2.grid(alpha=0.3)
-    _title(
+    style.title(
         ax2,
         "significance of the base-pressure dip (folded profiles, mean over piles); "
         "dashed: size-matched (small floor grains only)",
     )
-    _suptitle(fig, f"critical size (fig. Nc) - campaign {data.label}")
+    style.suptitle(fig, f"critical size (fig. Nc) - campaign {data.label}")
     return _save(fig, path, dpi)
 
 

@@ -13,10 +13,11 @@ import math
 from pathlib import Path
 
 from ... import paper
+from ...render import style
 from .. import extract as ex
 from ..extract import Data
-from ..plots import _colors, _fig, _save, _title
-from ..report import FAILURES, Row, fmt, paragraphs, unavailable
+from ..plots import _save
+from ..rows import FAILURES, Row, fmt, paragraphs, unavailable
 from .dip import dip_text, floor_rows, profile, profile_axes, seen_text
 
 NAME = "floor_friction"
@@ -77,13 +78,13 @@ def discussion(data: Data) -> list[str]:
 
 def fig_muf(data: Data, path: Path, dpi: float) -> Path:
     mu, n, group = ex.muf_group(data)
-    fig = _fig(6.4, 4.6)
+    fig = style.figure(6.4, 4.6)
     ax = fig.add_subplot()
     keys = sorted(group)
-    for mf, col in zip(keys, _colors(len(keys))):
+    for mf, col in zip(keys, style.sequence_colours(len(keys))):
         profile(ax, group[mf], col, f"\u03bc_f = {mf:g}")
     profile_axes(ax)
-    _title(
+    style.title(
         ax,
         f"base pressure for floor friction \u03bc_f = {', '.join(f'{k:g}' for k in keys)} at "
         f"\u03bc = {mu:g}, N = {n} (fig. muf; paper N = {paper.BASE_PRESSURE_N}): mean "

@@ -10,9 +10,10 @@ import math
 from pathlib import Path
 
 from ... import paper
+from ...render import style
 from ..extract import Data
-from ..plots import _fig, _pile_aspect, _pile_of, _save, _suptitle
-from ..report import Row
+from ..plots import _save, pile_aspect, pile_of
+from ..rows import Row
 
 NAME = "forcechains"
 
@@ -31,10 +32,10 @@ def fig_forcechains(data: Data, path: Path, dpi: float) -> Path:
     mu = data.nearest_mu(paper.FORCECHAINS_MU)
     n = min(data.sizes(mu), key=lambda k: (abs(math.log(k / paper.FORCECHAINS_N)), -k))
     pt = data.standard[(mu, n)]
-    pile, seed = _pile_of(data, pt)
-    fig = _fig(9, 0.82 * 9 * _pile_aspect(pile) + 1.6)
+    pile, seed = pile_of(data, pt)
+    fig = style.figure(9, 0.82 * 9 * pile_aspect(pile) + 1.6)
     draw_chains(fig, [pile])
-    _suptitle(
+    style.suptitle(
         fig,
         f"force chains (fig. forcechains; paper: N = {paper.FORCECHAINS_N}, \u03bc = "
         f"{paper.FORCECHAINS_MU:g}): one pile, seed {seed}, of the {pt.n_piles} at "

@@ -3,10 +3,10 @@ alpha of eq. (kpz) at each base-pressure point (N = 4000) with two piles or more
 two readings the other reports make, with the decades of length each spans.
 
 * **Growth**: W against the flank length L over each pile's growth states (the paper's
-  own measurement, :func:`.quantities.roughness.fit_row`): each pile's slope, mean and
+  own measurement, :func:`.roughness.fit_row`): each pile's slope, mean and
   standard error over piles.
 * **Window**: the window width W(l) of the final surfaces with the grain-scale noise
-  removed (:func:`.quantities.window_roughness.point_row`), jackknifed over piles.
+  removed (:func:`.window_roughness.point_row`), jackknifed over piles.
 
 Both rows are judged against :func:`taichipile.paper.roughness_alpha` at the point's mu.
 Figure ``paper_roughness``: W(L) over growth and W_c(l), one curve per point.
@@ -19,14 +19,16 @@ from pathlib import Path
 import numpy as np
 from matplotlib.ticker import LogLocator
 
-from ..render import style
-from . import extract as ex
-from .plots import _save
-from .quantities import roughness as growth
-from .quantities import window_roughness as window
-from .quantities._piles import plain_log
-from .report import Row
+from ...render import style
+from .. import extract as ex
+from ..plots import _save, plain_log
+from ..rows import Row
+from . import paper_points
+from . import roughness as growth
+from . import window_roughness as window
+from .paper_points import PointsContext, figure_lines
 
+NAME = "paper_roughness"
 FIGURE = "paper_roughness"
 MIN_PILES = 2  # an error over piles needs two
 
@@ -146,3 +148,15 @@ def draw(data: ex.Data, st: dict, points, path: Path, dpi: float) -> Path:
     sizes = ", ".join(str(n) for n in sorted({sp.n for _, sp in pts}))
     style.suptitle(fig, f"Surface roughness of the base-pressure piles, N = {sizes} (eq. kpz)")
     return _save(fig, path, dpi)
+
+
+def figures(ctx: PointsContext) -> dict:
+    st = paper_points.of(ctx)
+    if ctx.data is None or not roughness_points(st, ctx.points):
+        return {}
+    return {FIGURE: lambda path, dpi: draw(ctx.data, st, ctx.points, path, dpi)}
+
+
+def section(ctx: PointsContext) -> list[str]:
+    rough = lines(ctx.data, paper_points.of(ctx), ctx.points)
+    return rough + figure_lines(FIGURE, ctx.status) if rough else []

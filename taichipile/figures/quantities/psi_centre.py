@@ -22,8 +22,8 @@ from ... import theory as th
 from ...render import style
 from .. import extract as ex
 from ..extract import Data
-from ..plots import _fig, _save, _title
-from ..report import FAILURES, Row, fit_note, fmt, paragraphs, unavailable, verdict
+from ..plots import _save
+from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 from .s_m import field_analysis
 
 NAME = "psi_centre"
@@ -91,7 +91,7 @@ def _series_rows(pa: ex.PsiAnalysis | None, why_failed: str | None) -> list[Row]
                 ptxt,
                 fmt(v, e),
                 src,
-                fit_note(verdict(v, e, pv, ptxt), an.fit_quality(s.chi2_dof, s.n_points - 3)),
+                verdict(v, e, pv, ptxt, an.fit_quality(s.chi2_dof, s.n_points - 3)),
                 v,
                 e,
                 pv,
@@ -107,9 +107,7 @@ def _tanh_row(pa: ex.PsiAnalysis) -> Row:
         q.text,
         fmt(t.beta, t.err),
         f"phi = {t.phi:.3f} fixed, {t.n_points} plaquettes, chi2/dof = {t.chi2_dof:.2g}",
-        fit_note(
-            verdict(t.beta, t.err, q.value, q.text), an.fit_quality(t.chi2_dof, t.n_points - 1)
-        ),
+        verdict(t.beta, t.err, q.value, q.text, an.fit_quality(t.chi2_dof, t.n_points - 1)),
         t.beta,
         t.err,
         q.value,
@@ -184,7 +182,7 @@ def fig_fit(data: Data, path: Path, dpi: float) -> Path:
     mu = data.nearest_mu(1.0)
     pa = ex.psi_analysis(data.largest(mu))
     S, v, e = pa.points
-    fig = _fig(6.4, 4.6)
+    fig = style.figure(6.4, 4.6)
     ax = fig.add_subplot()
     yerr = e if np.isfinite(e).all() else None
     ax.errorbar(
@@ -215,7 +213,7 @@ def fig_fit(data: Data, path: Path, dpi: float) -> Path:
     ax.set_ylabel("\u03a8 (rad)")
     ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
-    _title(
+    style.title(
         ax,
         f"\u03a8_fit(S) = ((\u03c0-2\u03c6)/4) tanh(\u03b2S)/tanh \u03b2 (eq. psifit, fig. fit) "
         f"against the data at \u03bc = {mu:g}, N = {pa.point.n}, \u03c6 = {pa.phi:.3f} fixed to "
@@ -229,7 +227,7 @@ def fig_psifit2(data: Data, path: Path, dpi: float) -> Path:
     pa = ex.psi_analysis(data.largest(mu))
     S, v, e = pa.points
     near = S <= 0.6
-    fig = _fig(6.4, 4.6)
+    fig = style.figure(6.4, 4.6)
     ax = fig.add_subplot()
     yerr = e[near] if np.isfinite(e[near]).all() else None
     ax.errorbar(
@@ -265,7 +263,7 @@ def fig_psifit2(data: Data, path: Path, dpi: float) -> Path:
     ax.set_ylabel("\u03a8 (rad)")
     ax.legend(fontsize=style.LEGEND_SIZE)
     ax.grid(alpha=0.3)
-    _title(
+    style.title(
         ax,
         f"\u03a8(S) near the centre, \u03b1S - \u03b2S\u00b3 + \u03b3S\u2075 (eq. psiex, fig. "
         f"psifit2) at \u03bc = {mu:g}, N = {pa.point.n} - campaign {data.label}",

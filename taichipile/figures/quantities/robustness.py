@@ -27,8 +27,8 @@ from ...params import Params
 from ...render import style
 from .. import extract as ex
 from ..extract import Data, Point, Unavailable
-from ..plots import _colors, _fig, _plain_log, _save, _suptitle, _title
-from ..report import Row, fmt
+from ..plots import _save, plain_log
+from ..rows import Row, fmt
 from .angle import law_pull
 
 NAME = "robustness"
@@ -386,11 +386,11 @@ def discussion(data: Data) -> list[str]:
 
 def draw(data: Data, path: Path, dpi: float) -> Path:
     ss = studies(data)
-    fig = _fig(6.2 * len(ss), 4.6)
+    fig = style.figure(6.2 * len(ss), 4.6)
     axes = fig.subplots(2, len(ss), squeeze=False, sharex="col")
     for col, s in enumerate(ss):
         top, bottom = axes[0][col], axes[1][col]
-        colours = _colors(len(s.variants))
+        colours = style.sequence_colours(len(s.variants))
         for k, (value, pts) in enumerate(s.variants.items()):
             if not pts:  # nothing measurable (no pile formed): in the table only
                 continue
@@ -423,15 +423,15 @@ def draw(data: Data, path: Path, dpi: float) -> Path:
         )
         top.set_xscale("log")
         top.set_yscale("log")
-        _plain_log(top)
+        plain_log(top)
         top.set_ylabel("tan \u03c6")
         top.legend(fontsize=style.LEGEND_SIZE, loc="lower right")
-        _title(top, f"{s.what}: angle of repose, N = {s.n}")
+        style.title(top, f"{s.what}: angle of repose, N = {s.n}")
         bottom.axhline(0, color="0.5", lw=0.8)
         bottom.set_xlabel("\u03bc")
         bottom.set_ylabel("dip [M g / (2 x_max)]")
-        _title(bottom, f"{s.what}: base-pressure dip (window)")
-    _suptitle(
+        style.title(bottom, f"{s.what}: base-pressure dip (window)")
+    style.suptitle(
         fig,
         "Robustness: the conclusions under each floor reading and solver "
         "(mean and standard error over piles)",

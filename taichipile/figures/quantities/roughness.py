@@ -16,8 +16,8 @@ from ... import paper
 from ...render import style
 from .. import extract as ex
 from ..extract import Data
-from ..plots import _colors, _fig, _plain_log, _save, _suptitle, _title
-from ..report import FAILURES, Row, fit_note, fmt, paragraphs, unavailable, verdict
+from ..plots import _save, plain_log
+from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 
 NAME = "roughness"
 ROW_LABELS = ("roughness exponent alpha",)
@@ -44,8 +44,9 @@ def row_value(rf: ex.RoughnessFit) -> tuple[float, float]:
 
 
 def fit_row(rf: ex.RoughnessFit, label: str) -> Row:
-    """The row of one point's W(L) over growth (:func:`row_value`; the pooled fit carries
-    its chi^2 test), judged against :func:`taichipile.paper.roughness_alpha` at its mu."""
+    """The row of one point's W(L) over growth (:func:`row_value`), judged against
+    :func:`taichipile.paper.roughness_alpha` at its mu; the pooled fit's chi^2 test decides
+    whether W(L) is a power law at all (no verdict where it is rejected)."""
     q = paper.roughness_alpha(rf.point.mu)
     pv, ptxt = (q.value, q.text) if q is not None else (None, None)
     states = (
@@ -59,10 +60,11 @@ def fit_row(rf: ex.RoughnessFit, label: str) -> Row:
             f"{rf.n_alpha_piles} piles; pooled W(L) fit {fmt(rf.alpha, rf.err)} "
             f"({rf.quality.text()})"
         )
-        verdict_text = verdict(a, e, pv, ptxt)
     else:
         src = f"pooled W(L) over {states}, {rf.point.n_piles} piles; {rf.quality.text()}"
-        verdict_text = fit_note(verdict(a, e, pv, ptxt), rf.quality)
+    # a power law that its W(L) rejects has no exponent to compare, whichever estimate of
+    # it the row quotes (the per-pile mean included)
+    verdict_text = verdict(a, e, pv, ptxt, rf.quality)
     between = f"\u2248 {SMALL.text} (small mu) ... {MU1.text} (mu = 1)"
     return Row(
         label,
@@ -100,10 +102,10 @@ def discussion(data: Data) -> list[str]:
 
 def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
     fits = ex.roughness_by_mu(data)
-    fig = _fig(6.4, 8.0)
+    fig = style.figure(6.4, 8.0)
     ax1, ax2 = fig.subplots(2, 1)
     mus = sorted(fits)
-    for mu, col in zip(mus, _colors(len(mus))):
+    for mu, col in zip(mus, style.sequence_colours(len(mus))):
         f = fits[mu]
         yerr = f.W_err if np.isfinite(f.W_err).all() else None
         ax1.errorbar(f.L, f.W, yerr=yerr, fmt="o", ms=2.5, color=col, capsize=1)
@@ -119,12 +121,12 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
         )
     ax1.set_xscale("log")
     ax1.set_yscale("log")
-    _plain_log(ax1)
+    plain_log(ax1)
     ax1.set_xlabel("flank length L / \u03bb")
     ax1.set_ylabel("surface width W / \u03bb")
     ax1.legend(fontsize=style.LEGEND_SIZE)
     ax1.grid(alpha=0.3, which="both")
-    _title(
+    style.title(
         ax1,
         f"W(L) over the growth states (N \u2265 {ex.ROUGHNESS_MIN_N}) of each \u03bc's largest "
         "piles: mean \u00b1 standard error over piles, fit W = A L^\u03b1",
@@ -140,17 +142,17 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
     )
     ax2.axhline(0.5, color="0.6", ls=":", lw=0.8)  # alpha = 1/2, a random walk
     ax2.set_xscale("log")
-    _plain_log(ax2, "x")
+    plain_log(ax2, "x")
     ax2.set_xlabel("\u03bc")
     ax2.set_ylabel("\u03b1")
     ax2.legend(fontsize=style.LEGEND_SIZE)
     ax2.grid(alpha=0.3)
-    _title(
+    style.title(
         ax2,
         "roughness exponent \u03b1(\u03bc) (eq. kpz): each pile's \u03b1, mean \u00b1 "
         "standard error over piles (the pooled fit where one pile)",
     )
-    _suptitle(fig, f"surface roughness (fig. WandL) - campaign {data.label}")
+    style.suptitle(fig, f"surface roughness (fig. WandL) - campaign {data.label}")
     return _save(fig, path, dpi)
 
 

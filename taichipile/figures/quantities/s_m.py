@@ -16,7 +16,7 @@ from ... import paper
 from ... import theory as th
 from .. import extract as ex
 from ..extract import Data
-from ..report import FAILURES, Row, fmt, paragraphs, unavailable, verdict
+from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 
 NAME = "s_m"
 ROW_LABELS = ("S_m",)

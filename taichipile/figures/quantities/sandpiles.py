@@ -15,8 +15,8 @@ from matplotlib.lines import Line2D
 from ... import paper
 from ...render import style
 from ..extract import Data
-from ..plots import _draw_grains, _pile_aspect, _pile_of, _save, _stack, _suptitle, _title
-from ..report import Row, paragraphs
+from ..plots import _save, draw_grains, pile_aspect, pile_of, stacked_panels
+from ..rows import Row, paragraphs
 
 NAME = "sandpiles"
 
@@ -50,12 +50,12 @@ def fig_sandpiles(data: Data, path: Path, dpi: float) -> Path:
     loaded = []
     for mu in mus:
         pt = data.largest(mu)
-        loaded.append((mu, pt, *_pile_of(data, pt)))
-    fig, axes = _stack(9, [_pile_aspect(p) for _, _, p, _ in loaded])
+        loaded.append((mu, pt, *pile_of(data, pt)))
+    fig, axes = stacked_panels(9, [pile_aspect(p) for _, _, p, _ in loaded])
     for ax, (mu, pt, pile, seed) in zip(axes, loaded):
-        _draw_grains(ax, pile)
+        draw_grains(ax, pile)
         s = pt.summary
-        _title(
+        style.title(
             ax,
             f"\u03bc = {mu:g}, N = {pile.n}: one pile (seed {seed}) of the {pt.n_piles} at this "
             f"point; ensemble tan \u03c6 = {s.mean('tan_phi'):.3g} \u00b1 {s.sem('tan_phi'):.2g}",
@@ -68,7 +68,7 @@ def fig_sandpiles(data: Data, path: Path, dpi: float) -> Path:
         loc="upper right",
         fontsize=style.LEGEND_SIZE,
     )
-    _suptitle(fig, f"sandpiles (fig. sandpiles) - campaign {data.label}")
+    style.suptitle(fig, f"sandpiles (fig. sandpiles) - campaign {data.label}")
     return _save(fig, path, dpi)
 
 

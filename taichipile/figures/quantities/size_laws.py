@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .. import extract as ex
 from ..extract import Data
-from ..report import FAILURES, Row, fit_note, fmt, unavailable, verdict
+from ..rows import FAILURES, Row, fmt, unavailable, verdict
 
 NAME = "size_laws"
 ROW_LABELS = ("size law of",)
@@ -37,7 +37,7 @@ def rows(data: Data) -> list[Row]:
                     f"N^{fmt(law.x, law.err)}",
                     f"N = {', '.join(str(int(v)) for v in law.n)}, disjoint seeds; "
                     + law.quality.text(),
-                    fit_note(verdict(law.x, law.err, law.predicted, None), law.quality),
+                    verdict(law.x, law.err, law.predicted, None, law.quality),
                     law.x,
                     law.err,
                     law.predicted,

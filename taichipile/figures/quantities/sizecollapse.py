@@ -19,7 +19,7 @@ from ...analysis.stress import StressField
 from ...render import style
 from ..extract import Data, Unavailable, stress_field
 from ..plots import _save as save
-from ..report import Row
+from ..rows import Row
 
 NAME = "sizecollapse"
 MIN_PILES = 4

@@ -11,7 +11,7 @@ from __future__ import annotations
 from ... import analysis as an
 from .. import extract as ex
 from ..extract import Data
-from ..report import FAILURES, Row, fmt, unavailable, verdict
+from ..rows import FAILURES, Row, fmt, unavailable, verdict
 
 NAME = "stability"
 ROW_LABELS = ("stability Y",)

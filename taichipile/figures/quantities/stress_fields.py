@@ -17,8 +17,8 @@ from ... import analysis as an
 from ...render import style
 from .. import extract as ex
 from ..extract import Data
-from ..plots import _aspect, _curves, _fig, _save, _stack, _suptitle, _title
-from ..report import Row
+from ..plots import _save, curves_against_s, panel_aspect, stacked_panels
+from ..rows import Row
 
 NAME = "stress_fields"
 
@@ -64,18 +64,18 @@ def fig_psidir(data: Data, path: Path, dpi: float) -> Path:
             mus.append(m)
     fields = [(mu, data.largest(mu)) for mu in mus]
     fields = [(mu, pt, ex.stress_field(pt)) for mu, pt in fields]
-    fig, axes = _stack(
-        10, [_aspect(sf.apex_height, 2 * sf.apex_height / sf.tan_phi) for _, _, sf in fields]
+    fig, axes = stacked_panels(
+        10, [panel_aspect(sf.apex_height, 2 * sf.apex_height / sf.tan_phi) for _, _, sf in fields]
     )
     for ax, (mu, pt, sf) in zip(axes, fields):
         _psi_map(fig, ax, sf)
-        _title(
+        style.title(
             ax,
             f"\u03bc = {mu:g}, N = {pt.n}: major principal axis of the mean stress of "
             f"{pt.n_piles} piles on 2.4\u03bb plaquettes (coverage \u2265 1/2), "
             f"\u03c6 = {sf.phi:.3f}",
         )
-    _suptitle(
+    style.suptitle(
         fig, f"direction \u03a8(x, z) of the principal stress (fig. psidir) - campaign {data.label}"
     )
     return _save(fig, path, dpi)
@@ -86,12 +86,12 @@ def fig_simsol(data: Data, path: Path, dpi: float) -> Path:
     pt = data.largest(mu)
     sf = ex.stress_field(pt)
     heights, chosen = ex.plotted_rows(pt, sf)
-    fig = _fig(6.4, 9.0)
+    fig = style.figure(6.4, 9.0)
     axes = fig.subplots(3, 1, sharex=True)
     for ax, name in zip(axes, ("zz", "xz", "xx")):
-        _curves(ax, an.scaled_curves(sf, name, heights), f"s_{name}")
+        curves_against_s(ax, an.scaled_curves(sf, name, heights), f"s_{name}")
     axes[0].legend(fontsize=style.LEGEND_SIZE, ncol=2)
-    _suptitle(
+    style.suptitle(
         fig,
         f"scaled stresses s_ij(S, z) = \u03c3_ij/(\u03c1 g z) (fig. simsol) at \u03bc = {mu:g}, "
         f"N = {pt.n}: mean stress of {pt.n_piles} piles, \u03c6 = {sf.phi:.3f}, "

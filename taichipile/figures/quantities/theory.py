@@ -21,7 +21,7 @@ from ... import paper
 from ... import theory as th
 from .. import extract as ex
 from ..extract import Data, Unavailable
-from ..report import Row
+from ..rows import Row
 
 NAME = "theory"
 THEORY_FILES = ("numsol", "stab", "szzxxfig", "half", "dip")

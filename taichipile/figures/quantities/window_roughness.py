@@ -16,11 +16,13 @@ import numpy as np
 
 from ... import paper
 from ...analysis import windowroughness as wr
+from ...analysis.verdict import FIT_REJECTED, NOT_MEASURABLE
 from ...render import style
 from ..extract import Data, Point, Unavailable
 from ..plots import _save as save
-from ..report import Row, fmt, verdict
-from ._piles import plain_log, point_piles
+from ..plots import plain_log
+from ..rows import Row, fmt, judge
+from ._piles import point_piles
 
 NAME = "window_roughness"
 MIN_PILES = 2  # an error over piles needs two
@@ -62,14 +64,17 @@ def point_row(data: Data, p: Point, label: str) -> Row:
         f"raw W (noise floor kept): alpha = {fmt(r.alpha_raw, r.raw_err)}; noise floor "
         f"sigma_0 = {r.sigma0:.2f} lambda; power law through W_c: {fit.text()}"
     ]
-    if fit.rejected:
-        said = "power law rejected"
-    elif not usable:
-        said = "W_c undefined at some widths (the surface is at its noise floor)"
-    elif q is None:
-        said = "-"
-    else:
-        said = verdict(r.alpha, r.err, q.value, q.text)
+    v = judge(
+        r.alpha if usable else float("nan"),
+        r.err,
+        q.value if q else None,
+        q.text if q else None,
+        fit,
+    )
+    said = {
+        FIT_REJECTED: "power law rejected",
+        NOT_MEASURABLE: "W_c undefined at some widths (the surface is at its noise floor)",
+    }.get(v.kind, v.text)
     return Row(
         label=label,
         paper=f"{q.text} ({q.source})" if q else "- (no number between small mu and 1)",
