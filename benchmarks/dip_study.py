@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from taichipile.figures import extract as ex
+from taichipile.figures.quantities import dip
 
 ROOT = Path(__file__).resolve().parents[1]  # the checkout (results, docs)
 
@@ -43,8 +44,8 @@ def rows(campaigns: list[Path], mu: float | None) -> list[tuple]:
         for (m, n), pt in sorted(data.standard.items()):
             if mu is not None and not np.isclose(m, mu):
                 continue
-            dips = {k: ex.dip(pt, k) for k in METHODS}
-            fc = ex.floor_cells(pt)
+            dips = {k: dip.dip(pt, k) for k in METHODS}
+            fc = dip.floor_cells(pt)
             size_only = (1 - fc.size_bias) * fc.centre_small * dips["footprint"].peak
             out.append((root.name, m, n, pt, dips, fc, size_only))
     return out

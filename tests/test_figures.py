@@ -26,6 +26,8 @@ from taichipile.figures.report import comparisons
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import figures_fakes as ff  # noqa: E402
 
+from taichipile.figures.quantities import angle, dip, roughness
+
 ROOT = Path(__file__).resolve().parents[1]
 APP = ROOT / "apps" / "figures.py"
 
@@ -135,23 +137,23 @@ def test_extraction_recovers_the_designed_laws(synthetic):
     assert data.sweep_n() == 160 and data.main_n() == 160
     assert sorted(data.muf) == [(1.0, 160)] and sorted(data.muf[(1.0, 160)]) == [1.0, 2.0, 4.0]
     # Pade law at N = 160: C1 (N/100)^-X, C2
-    pr = ex.pade(data)
+    pr = angle.pade(data)
     c1 = ff.C1 * 1.6 ** (-ff.X)
     assert abs(pr.fit.C1 - c1) < 4 * pr.fit.C1_err + 0.02 * c1
     assert abs(pr.fit.phi_max - math.atan(c1 / ff.C2)) < 4 * pr.fit.phi_max_err + 0.01
-    se = ex.size_exponents(data)
+    se = angle.size_exponents(data)
     assert abs(se.x - ff.X) < 4 * se.err + 0.01
     assert set(se.per_mu) == {0.05, 0.1, 0.3, 1.0}
-    for mu, rf in ex.roughness_by_mu(data).items():
+    for mu, rf in roughness.roughness_by_mu(data).items():
         assert abs(rf.alpha - ff.alpha_of(mu)) < 4 * rf.err + 0.02, mu
-    v = ex.phi_at(data, 1.0)
+    v = angle.phi_at(data, 1.0)
     assert v.value == pytest.approx(data.largest(1.0).summary.mean("phi"))
     # dips: seen at mu = 1 at every size, never at mu = 0.05 (its depth is 0.0075 at most)
-    cs = ex.critical_sizes(data)
+    cs = dip.critical_sizes(data)
     assert cs[1.0].n_c == 40 and math.isnan(cs[1.0].n_below)
     assert math.isnan(cs[0.05].n_c) and cs[0.05].n_below == 160
     mu, n, group = ex.muf_group(data)
-    depths = [ex.dip(group[k]).depth for k in sorted(group)]
+    depths = [dip.dip(group[k]).depth for k in sorted(group)]
     assert depths == sorted(depths) and depths[-1] > depths[0] + 0.05
 
 
@@ -159,12 +161,12 @@ def test_report_rows_carry_the_extracted_numbers(synthetic):
     data = ex.load(synthetic)
     comp = comparisons(data)
     by = {r.label: r for r in comp.rows}
-    pr = ex.pade(data)
+    pr = angle.pade(data)
     assert by["C1 of the Pade law"].value == pytest.approx(pr.fit.C1)
     assert by["C1 of the Pade law"].paper_value == 2.5
     assert by["phi_max of the Pade law"].value == pytest.approx(math.degrees(pr.fit.phi_max))
     assert by["N exponent of tan phi (joint, one x for all mu)"].value == pytest.approx(
-        ex.size_exponents(data).x
+        angle.size_exponents(data).x
     )
     assert by["roughness exponent alpha at mu = 1"].paper_value == 0.39
     assert by["roughness exponent alpha at mu = 0.05"].paper_value == 0.5
@@ -180,7 +182,7 @@ def test_report_rows_carry_the_extracted_numbers(synthetic):
 
 
 def test_summary_adapters_equal_the_analysis_on_the_same_piles(tmp_path):
-    """extract.dip and extract.stress_field read the summary as taichipile.analysis
+    """quantities.dip.dip and extract.stress_field read the summary as taichipile.analysis
     reads all the piles at once (default measures, no designed numbers)."""
     from taichipile.ensemble.measures import stress_grid
 
@@ -195,7 +197,7 @@ def test_summary_adapters_equal_the_analysis_on_the_same_piles(tmp_path):
     (pt,) = data.standard.values()
     piles = [tp.load(root / t.recording) for t in camp.tasks()]
     want = an.base_pressure(piles).dip()
-    got = ex.dip(pt)
+    got = dip.dip(pt)
     for k in ("depth", "err", "significance", "centre", "peak", "x_peak"):
         assert getattr(got, k) == pytest.approx(getattr(want, k), rel=1e-9, abs=1e-12), k
     sf = an.stress_field(piles, grid=stress_grid(piles[0].params))
@@ -326,7 +328,7 @@ def test_verdicts_compare_at_the_measured_n_and_reject_failed_fits(synthetic):
     n1 = data.largest(mu1).n
     assert row.paper_value == pytest.approx(paper.tan_phi(mu1, n1))
     assert row.paper_value != pytest.approx(paper.tan_phi(mu1, paper.PADE_N))  # carried
-    assert row.value == pytest.approx(math.tan(ex.phi_at(data, mu1).value))
+    assert row.value == pytest.approx(math.tan(angle.phi_at(data, mu1).value))
     free = [r for r in comp.rows if "model-free" in r.label]
     assert len(free) == 2
     assert all(r.verdict.split()[0] in ("consistent", "**differs**") for r in free)
@@ -335,7 +337,7 @@ def test_verdicts_compare_at_the_measured_n_and_reject_failed_fits(synthetic):
     bad, good = an.fit_quality(160.0, 5), an.fit_quality(1.2, 5)
     assert verdict(2.51, 0.02, 2.5, "2.5", bad).startswith("**fit rejected** (chi2/dof = 1.6e+02")
     assert verdict(2.51, 0.02, 2.5, "2.5", good) == "consistent (0.2σ)"
-    pr = ex.pade(data)  # errors as fitted: not scaled by sqrt(chi2/dof)
+    pr = angle.pade(data)  # errors as fitted: not scaled by sqrt(chi2/dof)
     from taichipile import theory as th
 
     direct = th.fit_pade(pr.table.mu, pr.table.tan, pr.table.tan_err)

@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 
 from taichipile.figures import cost, report
-from taichipile.figures import extract as ex
 from taichipile.figures import paper_scale as ps
-from taichipile.figures.quantities import paper_points, paper_tanphi
+from taichipile.figures.quantities import angle, paper_points, paper_tanphi
 from taichipile.figures.rows import fmt
 from taichipile.figures.scales import SEED_STRIDE
 
@@ -206,8 +205,8 @@ def test_a_pade_fit_that_fails_its_chi2_test_is_reported_failed(monkeypatch):
 
     mu = np.array([0.01, 0.03, 0.1, 0.3, 1.0, 2.0])
     fit = th.PadeFit(2.5, 0.01, 5.6, 0.1, np.eye(2), math.radians(24), 0.001, 40.0, 6)
-    table = ex.TanTable(mu, mu, np.full(6, 3000.0), mu, mu, mu, mu, np.full(6, 8))
-    monkeypatch.setattr(ex, "pade", lambda data, n: ex.PadeResult(fit, n, table, True))
+    table = angle.TanTable(mu, mu, np.full(6, 3000.0), mu, mu, mu, mu, np.full(6, 8))
+    monkeypatch.setattr(angle, "pade", lambda data, n: angle.PadeResult(fit, n, table, True))
     rows = paper_tanphi.pade_rows(object(), 3000)
     assert "fit rejected" in rows.c1 and "fit rejected" in rows.phi_max
     assert "consistent" not in rows.c1  # C1 = 2.5 exactly, but the law fails
@@ -340,7 +339,7 @@ def test_the_pade_fit_leaves_out_a_point_without_an_error_bar_when_three_have_on
     grow_small(root, done)
     text = ps.write_report(root, tmp_path / "out", SMALL, aggregate=False).read_text()
     data, _ = report._load(root)
-    fit = ex.pade(data, 60)
+    fit = angle.pade(data, 60)
     assert fit.weighted and fit.left_out == (0.3,)
     tans = {
         p.params.flat()["mu"]: p.per_pile("tan_phi")

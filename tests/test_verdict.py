@@ -21,6 +21,7 @@ from taichipile.analysis.verdict import (
     NO_REFERENCE,
     NOT_MEASURABLE,
 )
+from taichipile.figures.quantities import roughness
 
 
 def test_the_threshold_is_two_combined_standard_errors():
@@ -107,13 +108,14 @@ def test_the_dip_rule_is_the_verdict_against_zero():
 def _roughness_fit(chi2_dof: float):
     """A W(L) over 20 growth states whose per-pile mean alpha (0.40 +- 0.05) agrees with
     the paper's 0.39 at mu = 1, with a pooled fit of reduced chi^2 ``chi2_dof``."""
-    from taichipile.figures import extract as ex
 
     point = SimpleNamespace(mu=1.0, n=240, n_piles=4)
     n = np.arange(50, 250, 10)
     L = 3.0 * np.sqrt(n)
     W = 0.3 * L**0.4
-    return ex.RoughnessFit(point, n, L, W, 0.01 * W, 0.41, 0.02, 0.3, chi2_dof, 50, 0.40, 0.05, 4)
+    return roughness.RoughnessFit(
+        point, n, L, W, 0.01 * W, 0.41, 0.02, 0.3, chi2_dof, 50, 0.40, 0.05, 4
+    )
 
 
 def test_a_roughness_row_whose_power_law_is_rejected_has_no_verdict():

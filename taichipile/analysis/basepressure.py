@@ -385,7 +385,7 @@ class CriticalSize:
     N_c lies in (n_below, n_c]; :func:`n_c_bounds` is the one rule. ``depth`` and ``err``
     (k,) the dip and its standard error at each size, ``threshold`` the significance
     above which a dip is seen. One class for the ensemble's piles (:func:`critical_size`)
-    and for a campaign summary (``taichipile.figures.extract.critical_sizes``).
+    and for a campaign summary (``taichipile.figures.quantities.dip.critical_sizes``).
     """
 
     mu: float

@@ -1,8 +1,14 @@
-"""Numbers and curves for the figures and the report, read from a campaign summary.
+"""The campaign's summary as the quantities read it: its points sorted into families, and
+the summary adapters that several quantities share (the mean stress field, the Psi
+analysis of a point, the mu_f study).
 
-Everything here comes from ``DIR/summary.h5`` (:class:`taichipile.ensemble.Summary`) and,
-for the single-pile pictures, from the recordings it lists. Nothing is assumed about the
-campaign's grids: the points are sorted into families by their parameters.
+Everything here comes from ``DIR/summary.h5`` (:class:`taichipile.ensemble.Summary`).
+The readers of one quantity live in its module (tan(phi) and the Pade fit in
+:mod:`.quantities.angle`, W(L) in :mod:`.quantities.roughness`, the size laws of the
+fluctuations in :mod:`.quantities.size_laws`, the dip, N_c and the floor cells in
+:mod:`.quantities.dip`), the statistics themselves in :mod:`taichipile.analysis`.
+Nothing is assumed about the campaign's grids: the points are sorted into families by
+their parameters.
 
 * **standard** points: the floor friction left at its default (mu_f = 2 mu) and every
   parameter other than mu and N at the campaign's most common values; keyed (mu, N).
@@ -31,7 +37,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -39,9 +45,6 @@ import numpy as np
 
 from .. import analysis as an
 from .. import paper
-from .. import theory as th
-from ..analysis._util import weighted_linear_fit
-from ..analysis.basepressure import DIP_WINDOW, critical_size_of
 from ..analysis.roughness import ALPHA_MIN_N
 from ..ensemble.aggregate import PointSummary, Summary
 
@@ -213,370 +216,6 @@ class Value:
 def _finite_pos(a) -> bool:
     a = np.asarray(a, dtype=float)
     return bool(len(a) and np.all(np.isfinite(a)) and np.all(a > 0))
-
-
-# --------------------------------------------------------------------------- angle of repose
-@dataclass(frozen=True, eq=False)
-class TanTable:
-    """tan(phi) and phi per point: arrays over the points, sorted by ``key``."""
-
-    key: np.ndarray
-    mu: np.ndarray
-    n: np.ndarray
-    tan: np.ndarray
-    tan_err: np.ndarray
-    phi: np.ndarray
-    phi_err: np.ndarray
-    count: np.ndarray
-
-
-def _tan_table(points: list[Point], by: str) -> TanTable:
-    rows = []
-    for p in points:
-        s = p.summary
-        rows.append(
-            (
-                p.mu if by == "mu" else p.n,
-                p.mu,
-                p.n,
-                float(s.mean("tan_phi")),
-                float(s.sem("tan_phi")),
-                float(s.mean("phi")),
-                float(s.sem("phi")),
-                p.n_piles,
-            )
-        )
-    rows.sort()
-    a = np.array(rows, dtype=float).reshape(-1, 8)
-    return TanTable(*(a[:, k] for k in range(7)), a[:, 7].astype(int))
-
-
-def tan_vs_mu(data: Data, n: int) -> TanTable:
-    return _tan_table([p for (m, k), p in data.standard.items() if k == n], "mu")
-
-
-def tan_vs_n(data: Data, mu: float) -> TanTable:
-    return _tan_table([p for (m, k), p in data.standard.items() if m == mu], "n")
-
-
-@dataclass(frozen=True, eq=False)
-class PadeResult:
-    """The Pade fit at the mu sweep's N, with its errors as fitted (never scaled by
-    sqrt(chi2/dof)): ``quality`` says whether the law describes the points at all."""
-
-    fit: th.PadeFit
-    n: int
-    table: TanTable
-    weighted: bool
-    left_out: tuple[float, ...] = ()  # mu of points without an error bar, not fitted
-
-    @property
-    def quality(self) -> an.FitQuality:
-        dof = len(self.table.mu) - 2 if self.weighted else 0
-        return an.fit_quality(self.fit.chi2_dof, dof)
-
-
-def pade(data: Data, n: int | None = None) -> PadeResult:
-    """Eq. (pade) fitted to tan(phi) against mu at ``n`` (default: the mu sweep's N)
-    (th.fit_pade): weighted by the errors over piles, over the points that have one when
-    three or more do (the others are ``left_out``), else unweighted over every point."""
-    n = data.sweep_n() if n is None else int(n)
-    t = tan_vs_mu(data, n)
-    if len(t.mu) < 3:
-        raise Unavailable(f"a Pade fit needs >= 3 values of mu at one N; N = {n} has {len(t.mu)}")
-    has_err = np.isfinite(t.tan_err) & (t.tan_err > 0)
-    left_out: tuple[float, ...] = ()
-    if has_err.sum() >= 3 and not has_err.all():
-        left_out = tuple(float(m) for m in t.mu[~has_err])
-        t = TanTable(*(getattr(t, f.name)[has_err] for f in fields(TanTable)))
-    w = _finite_pos(t.tan_err)
-    try:
-        fit = th.fit_pade(t.mu, t.tan, t.tan_err if w else None)
-    except (RuntimeError, ValueError) as e:
-        raise Unavailable(f"the Pade fit failed: {e}") from None
-    if not (np.isfinite(fit.C1) and np.isfinite(fit.C2) and fit.C2 > 0):
-        raise Unavailable(f"the Pade fit gave no saturation (C1 = {fit.C1:.3g}, C2 = {fit.C2:.3g})")
-    return PadeResult(fit, n, t, w, left_out)
-
-
-@dataclass(frozen=True, eq=False)
-class SizeExponents:
-    """tan(phi) ~ A_mu N^-x: ``per_mu`` {mu: (x, err, sizes)} for mu with >= 3 sizes, and
-    the joint fit with one x for every mu with >= 2 sizes (its own amplitude per mu; its
-    error as fitted, ``quality`` its chi^2 test)."""
-
-    per_mu: dict[float, tuple[float, float, int]]
-    x: float
-    err: float
-    chi2_dof: float
-    mus: tuple[float, ...]
-    amplitude: dict[float, float]
-    weighted: bool
-    dof: int = 0
-
-    @property
-    def quality(self) -> an.FitQuality:
-        return an.fit_quality(self.chi2_dof, self.dof if self.weighted else 0)
-
-
-def size_exponents(data: Data) -> SizeExponents:
-    per_mu: dict[float, tuple[float, float, int]] = {}
-    tables = {mu: tan_vs_n(data, mu) for mu in data.mus()}
-    tables = {mu: t for mu, t in tables.items() if len(t.n) >= 2}
-    if not tables:
-        raise Unavailable("no mu has tan(phi) at two sizes N or more")
-    for mu, t in tables.items():
-        if len(t.n) >= 3:
-            w = _finite_pos(t.tan_err)
-            x, e, _ = an.fit_size_exponent(t.n, t.tan, t.tan_err if w else None)
-            per_mu[mu] = (x, e, len(t.n))
-    mus = tuple(sorted(tables))
-    rows, y, err = [], [], []
-    for k, mu in enumerate(mus):
-        t = tables[mu]
-        for n, tan, te in zip(t.n, t.tan, t.tan_err):
-            r = np.zeros(len(mus) + 1)
-            r[k] = 1.0
-            r[-1] = -math.log(n)
-            rows.append(r)
-            y.append(math.log(tan))
-            err.append(te / tan)
-    basis = np.array(rows)
-    if len(y) < len(mus) + 2:
-        raise Unavailable(
-            f"a joint size exponent needs more sizes than mu values + 1 ({len(y)} points, "
-            f"{len(mus)} mu)"
-        )
-    w = _finite_pos(err)
-    c, cov, chi2 = weighted_linear_fit(basis, np.array(y), np.array(err) if w else None)
-    return SizeExponents(
-        per_mu=per_mu,
-        x=float(c[-1]),
-        err=float(math.sqrt(cov[-1, -1])),
-        chi2_dof=float(chi2),
-        mus=mus,
-        amplitude={mu: float(math.exp(c[k])) for k, mu in enumerate(mus)},
-        weighted=w,
-        dof=len(y) - len(mus) - 1,
-    )
-
-
-def phi_at(data: Data, mu: float) -> Value:
-    p = data.largest(mu)
-    s = p.summary
-    return Value(float(s.mean("phi")), float(s.sem("phi")), p.label(), p.n_piles)
-
-
-# --------------------------------------------------------------------------- roughness
-@dataclass(frozen=True, eq=False)
-class RoughnessFit:
-    """W(L) of one point over its growth states and W = A L^alpha fitted on log-log axes.
-
-    ``err`` is the fit's error as fitted; ``quality`` its chi^2 test. The states of one
-    pile are correlated (each grows from the last), so the error understates the scatter
-    of alpha over piles; compare alphas of different mu with that in mind."""
-
-    point: Point
-    n: np.ndarray
-    L: np.ndarray
-    W: np.ndarray
-    W_err: np.ndarray
-    alpha: float
-    err: float
-    amplitude: float
-    chi2_dof: float
-    min_n: int
-    alpha_piles: float = float("nan")  # mean over piles of each pile's own alpha
-    alpha_piles_err: float = float("nan")  # its standard error over piles
-    n_alpha_piles: int = 0
-
-    @property
-    def quality(self) -> an.FitQuality:
-        return an.fit_quality(self.chi2_dof, len(self.L) - 2)
-
-
-def roughness_fit(point: Point, min_n: int = ROUGHNESS_MIN_N) -> RoughnessFit:
-    r = point.summary.roughness()
-    ok = np.isfinite(r["W"]) & np.isfinite(r["L"]) & (r["W"] > 0) & (r["n"] >= min_n)
-    if ok.sum() < 3:
-        raise Unavailable(
-            f"{point.label()}: {int(ok.sum())} growth states with N >= {min_n}, need 3 for alpha"
-        )
-    n, L, W, We = r["n"][ok], r["L"][ok], r["W"][ok], r["W_err"][ok]
-    lerr = We / W if _finite_pos(We) and np.all(r["count"][ok] >= 2) else None
-    basis = np.column_stack([np.ones(len(L)), np.log(L)])
-    c, cov, chi2 = weighted_linear_fit(basis, np.log(W), lerr)
-    err = float(math.sqrt(cov[1, 1]))
-    s = point.summary
-    try:
-        per = (float(s.mean("roughness_alpha")), float(s.sem("roughness_alpha")))
-        k = int(s.count("roughness_alpha"))
-    except KeyError:  # a summary made before the per-pile exponent was measured
-        per, k = (float("nan"), float("nan")), 0
-    return RoughnessFit(
-        point, n, L, W, We, float(c[1]), err, float(math.exp(c[0])), float(chi2), min_n,
-        per[0], per[1] if k >= 2 else float("nan"), k,
-    )  # fmt: skip
-
-
-def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:
-    out = {}
-    for mu in data.mus():
-        try:
-            out[mu] = roughness_fit(data.largest(mu))
-        except Unavailable:
-            continue
-    if not out:
-        raise Unavailable("no mu has enough growth states for a roughness exponent")
-    return out
-
-
-# --------------------------------------------------------------------------- fluctuations
-def fluctuation_laws(data: Data, mu: float) -> dict[str, an.SizeLaw]:
-    """delta phi(N), the spread of phi over the piles of each size, against eq. (finW)
-    (delta phi ~ (L/lambda)^(alpha - 1) ~ N^((alpha - 1)/2), -1/4 for alpha = 1/2), and
-    R(N) = W / z_max at the final state against eq. (R) (the same exponent); sizes on
-    disjoint seeds (figures.scales), so the points are independent."""
-    ns, dphi, dphi_err, R, R_err = [], [], [], [], []
-    for n in data.sizes(mu):
-        s = data.standard[(mu, n)].summary
-        k = int(s.count("phi"))
-        if k < 3:
-            continue
-        sd = float(np.sqrt(s.var("phi")))
-        ns.append(n)
-        dphi.append(sd)
-        dphi_err.append(an.spread_err(sd, k))
-        r = s.roughness()
-        last = int(np.argmax(r["n"]))
-        z = float(s.mean("apex_height"))
-        R.append(float(r["W"][last]) / z if r["n"][last] == n else float("nan"))
-        R_err.append(float(r["W_err"][last]) / z if r["n"][last] == n else float("nan"))
-    out = {}
-    for name, y, e in (("delta_phi", dphi, dphi_err), ("R", R, R_err)):
-        try:
-            out[name] = an.size_law(ns, y, e, predicted=-0.25)
-        except ValueError:
-            continue
-    if not out:
-        raise Unavailable(f"mu = {mu:g}: fewer than 3 sizes with 3 piles or more")
-    return out
-
-
-# --------------------------------------------------------------------------- base pressure
-def dip(point: Point, method: str = "footprint") -> an.Dip:
-    """The ensemble dip, exactly as ``an.BasePressure.dip``: the mean over piles of each
-    pile's window dip (0.05-0.25 x_max minus the centre) and its standard error over piles.
-    ``method``: the pressure of ``an.base_pressure`` ('cell_sum' for the comparison,
-    'small' for the size-matched profile of the small floor grains)."""
-    key = ("dip", method)
-    if key in point.cache:
-        return point.cache[key]
-    point.cache[key] = out = _dip(point, method)
-    return out
-
-
-def _dip(point: Point, method: str) -> an.Dip:
-    try:
-        bp = point.summary.base_pressure(folded=True, method=method)
-    except KeyError:
-        raise Unavailable(f"the summary of {point.label()} has no {method} profile") from None
-    name = {"footprint": "dip_window", "cell_sum": "dip_window_cellsum"}.get(
-        method, f"dip_window_{method}"
-    )
-    s = point.summary
-    try:
-        depth, err, count = float(s.mean(name)), float(s.sem(name)), int(s.count(name))
-    except KeyError:
-        raise Unavailable(f"the summary of {point.label()} has no {name}") from None
-    if count < 2:
-        err = float("nan")
-    centre = float(bp["p"][0])
-    x_mid = 0.5 * sum(DIP_WINDOW) * float(s.mean("x_max"))
-    return an.Dip(
-        depth, err, depth / err if err > 0 else float("nan"), centre, centre + depth, x_mid
-    )
-
-
-CriticalSize = an.CriticalSize  # one class: taichipile.analysis.basepressure
-
-
-def critical_sizes(
-    data: Data, threshold: float = DIP_THRESHOLD, method: str = "footprint"
-) -> dict[float, an.CriticalSize]:
-    """N_c per mu from the dips of ``method`` (see :func:`dip`), by the analysis' rule
-    (:func:`taichipile.analysis.basepressure.critical_size_of`)."""
-    out = {}
-    for mu in data.mus():
-        ns = data.sizes(mu)
-        dips = [dip(data.standard[(mu, n)], method) for n in ns]
-        out[mu] = critical_size_of(mu, ns, dips, threshold)
-    return out
-
-
-def _index(data: Data):
-    from ..ensemble.index import Index
-
-    if "index" not in data.cache:
-        try:
-            data.cache["index"] = Index.load(data.root)
-        except Exception:  # noqa: BLE001 - no index: the standard layout, no timings
-            data.cache["index"] = None
-    return data.cache["index"]
-
-
-def growth_time(data: Data) -> dict[str, float] | None:
-    """From the campaign index: piles done, their summed growth seconds (all attempts)
-    and the span from the first start to the last finish [s]; None without an index."""
-    idx = _index(data)
-    if idx is None:
-        return None
-    done = [t for t in idx.tasks.values() if t.status == "done"]
-    if not done:
-        return None
-    starts = [t.started for t in done if t.started]
-    ends = [t.finished for t in done if t.finished]
-    return {
-        "piles": float(len(done)),
-        "pile_seconds": float(sum(t.seconds_total or 0.0 for t in done)),
-        "span": float(max(ends) - min(starts)) if starts and ends else float("nan"),
-    }
-
-
-@dataclass(frozen=True, eq=False)
-class FloorCells:
-    """How the floor grains fill the base cells of a point, and the dip the cell-sum
-    pressure reads from it (a diagnostic, from the summary).
-
-    ``x`` cell centres (k >= 0, folded), ``counts`` the mean number of floor grains of the
-    pile proper per cell (mean of the two mirror cells); ``cell_sum``: the dip of the
-    cell-sum profile; ``centre_small``: the mean fraction of the centre cell's floor
-    grains that are small ones; ``size_bias`` and ``size_bias_err``: the mean and
-    standard error of ``an.floor_size_bias`` over the piles."""
-
-    point: Point
-    x: np.ndarray
-    counts: np.ndarray
-    cell_sum: an.Dip
-    centre_small: float
-    size_bias: float = math.nan
-    size_bias_err: float = math.nan
-
-
-def floor_cells(point: Point) -> FloorCells:
-    s = point.summary
-    try:
-        counts = s.mean("floor_counts_folded")
-        small = float(s.mean("centre_small"))
-    except KeyError:
-        raise Unavailable(f"the summary of {point.label()} has no floor-cell counts") from None
-    try:
-        bias, bias_err = float(s.mean("floor_size_bias")), float(s.sem("floor_size_bias"))
-    except KeyError:
-        bias = bias_err = math.nan
-    return FloorCells(
-        point, s.grid("base_x_folded"), counts, dip(point, "cell_sum"), small, bias, bias_err
-    )
 
 
 def muf_group(data: Data) -> tuple[float, int, dict[float, Point]]:
@@ -757,14 +396,6 @@ def _psi_analysis(point: Point, s_max_series: float) -> PsiAnalysis:
     else:
         why["surface"] = f"{int(near.sum())} plaquettes with 0.8 < S <= 1"
     return PsiAnalysis(point, folded.phi, tanh, series, s_m, coll, surface, (S, v, e), why, bottom)
-
-
-def area_per_grain(point: Point) -> float:
-    """The pile's triangle area per grain [lambda^2]: M / (density N) with M = N <m>."""
-    s = point.summary
-    m = point.summary.params.model
-    mass_per_grain = 0.5 * (m.mass_small + m.mass_large)
-    return float(mass_per_grain / s.mean("density"))
 
 
 def describe_points(data: Data) -> list[dict[str, Any]]:

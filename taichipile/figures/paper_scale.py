@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .quantities import dip
 from .scales import PAPER_CAMPAIGN_NAME as CAMPAIGN_NAME
 from .scales import PAPER_PROTOCOL as PROTOCOL
 from .scales import POINTS, TAN_MUS, PaperPoint
@@ -89,7 +90,7 @@ def dip_of(root: Path, point: PaperPoint) -> tuple[float, float]:
     for p in points:
         same_floor = (not p.explicit_mu_f) if mu_f is None else p.mu_f == float(mu_f)
         if p.n == point.n and p.mu == mu and same_floor:
-            d = ex.dip(p)
+            d = dip.dip(p)
             return d.depth, d.err
     raise ValueError(f"{point.name}: not in the summary of {root}")
 

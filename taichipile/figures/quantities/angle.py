@@ -1,22 +1,26 @@
 """The angle of repose: tan(phi) against mu (eq. pade) and against N (tan phi ~ N^-x).
 
-Reads the standard points' tan(phi). Figure ``tanphi``; rows C1 and phi_max of the Pade
-law (fitted, and model-free at the smallest and largest mu), the N exponent (joint and
-per mu), phi at mu = 1 against the paper's law carried to the same N.
+Reads the standard points' tan(phi) (:func:`tan_vs_mu`, :func:`tan_vs_n`, the Pade fit
+:func:`pade`, the size exponents :func:`size_exponents`, :func:`phi_at`). Figure
+``tanphi``; rows C1 and phi_max of the Pade law (fitted, and model-free at the smallest
+and largest mu), the N exponent (joint and per mu), phi at mu = 1 against the paper's
+law carried to the same N.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
+from ... import analysis as an
 from ... import paper
 from ... import theory as th
+from ...analysis._util import weighted_linear_fit
 from ...render import style
-from .. import extract as ex
-from ..extract import Data, Unavailable
+from ..extract import Data, Point, Unavailable, Value, _finite_pos
 from ..plots import _save, piles_text, plain_log
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 
@@ -30,6 +34,158 @@ ROW_LABELS = (
 PAPER_PADE = (paper.C1.value, math.radians(paper.PHI_MAX_DEG.value))  # C1, phi_max
 PHI_MAX_TEXT = f"{paper.PHI_MAX_DEG.text}\u00b0"
 N_EXPONENT_TEXT = f"\u2248 {paper.N_EXPONENT.text}"
+
+
+# --------------------------------------------------------------------------- angle of repose
+@dataclass(frozen=True, eq=False)
+class TanTable:
+    """tan(phi) and phi per point: arrays over the points, sorted by ``key``."""
+
+    key: np.ndarray
+    mu: np.ndarray
+    n: np.ndarray
+    tan: np.ndarray
+    tan_err: np.ndarray
+    phi: np.ndarray
+    phi_err: np.ndarray
+    count: np.ndarray
+
+
+def _tan_table(points: list[Point], by: str) -> TanTable:
+    rows = []
+    for p in points:
+        s = p.summary
+        rows.append(
+            (
+                p.mu if by == "mu" else p.n,
+                p.mu,
+                p.n,
+                float(s.mean("tan_phi")),
+                float(s.sem("tan_phi")),
+                float(s.mean("phi")),
+                float(s.sem("phi")),
+                p.n_piles,
+            )
+        )
+    rows.sort()
+    a = np.array(rows, dtype=float).reshape(-1, 8)
+    return TanTable(*(a[:, k] for k in range(7)), a[:, 7].astype(int))
+
+
+def tan_vs_mu(data: Data, n: int) -> TanTable:
+    return _tan_table([p for (m, k), p in data.standard.items() if k == n], "mu")
+
+
+def tan_vs_n(data: Data, mu: float) -> TanTable:
+    return _tan_table([p for (m, k), p in data.standard.items() if m == mu], "n")
+
+
+@dataclass(frozen=True, eq=False)
+class PadeResult:
+    """The Pade fit at the mu sweep's N, with its errors as fitted (never scaled by
+    sqrt(chi2/dof)): ``quality`` says whether the law describes the points at all."""
+
+    fit: th.PadeFit
+    n: int
+    table: TanTable
+    weighted: bool
+    left_out: tuple[float, ...] = ()  # mu of points without an error bar, not fitted
+
+    @property
+    def quality(self) -> an.FitQuality:
+        dof = len(self.table.mu) - 2 if self.weighted else 0
+        return an.fit_quality(self.fit.chi2_dof, dof)
+
+
+def pade(data: Data, n: int | None = None) -> PadeResult:
+    """Eq. (pade) fitted to tan(phi) against mu at ``n`` (default: the mu sweep's N)
+    (th.fit_pade): weighted by the errors over piles, over the points that have one when
+    three or more do (the others are ``left_out``), else unweighted over every point."""
+    n = data.sweep_n() if n is None else int(n)
+    t = tan_vs_mu(data, n)
+    if len(t.mu) < 3:
+        raise Unavailable(f"a Pade fit needs >= 3 values of mu at one N; N = {n} has {len(t.mu)}")
+    has_err = np.isfinite(t.tan_err) & (t.tan_err > 0)
+    left_out: tuple[float, ...] = ()
+    if has_err.sum() >= 3 and not has_err.all():
+        left_out = tuple(float(m) for m in t.mu[~has_err])
+        t = TanTable(*(getattr(t, f.name)[has_err] for f in fields(TanTable)))
+    w = _finite_pos(t.tan_err)
+    try:
+        fit = th.fit_pade(t.mu, t.tan, t.tan_err if w else None)
+    except (RuntimeError, ValueError) as e:
+        raise Unavailable(f"the Pade fit failed: {e}") from None
+    if not (np.isfinite(fit.C1) and np.isfinite(fit.C2) and fit.C2 > 0):
+        raise Unavailable(f"the Pade fit gave no saturation (C1 = {fit.C1:.3g}, C2 = {fit.C2:.3g})")
+    return PadeResult(fit, n, t, w, left_out)
+
+
+@dataclass(frozen=True, eq=False)
+class SizeExponents:
+    """tan(phi) ~ A_mu N^-x: ``per_mu`` {mu: (x, err, sizes)} for mu with >= 3 sizes, and
+    the joint fit with one x for every mu with >= 2 sizes (its own amplitude per mu; its
+    error as fitted, ``quality`` its chi^2 test)."""
+
+    per_mu: dict[float, tuple[float, float, int]]
+    x: float
+    err: float
+    chi2_dof: float
+    mus: tuple[float, ...]
+    amplitude: dict[float, float]
+    weighted: bool
+    dof: int = 0
+
+    @property
+    def quality(self) -> an.FitQuality:
+        return an.fit_quality(self.chi2_dof, self.dof if self.weighted else 0)
+
+
+def size_exponents(data: Data) -> SizeExponents:
+    per_mu: dict[float, tuple[float, float, int]] = {}
+    tables = {mu: tan_vs_n(data, mu) for mu in data.mus()}
+    tables = {mu: t for mu, t in tables.items() if len(t.n) >= 2}
+    if not tables:
+        raise Unavailable("no mu has tan(phi) at two sizes N or more")
+    for mu, t in tables.items():
+        if len(t.n) >= 3:
+            w = _finite_pos(t.tan_err)
+            x, e, _ = an.fit_size_exponent(t.n, t.tan, t.tan_err if w else None)
+            per_mu[mu] = (x, e, len(t.n))
+    mus = tuple(sorted(tables))
+    rows, y, err = [], [], []
+    for k, mu in enumerate(mus):
+        t = tables[mu]
+        for n, tan, te in zip(t.n, t.tan, t.tan_err):
+            r = np.zeros(len(mus) + 1)
+            r[k] = 1.0
+            r[-1] = -math.log(n)
+            rows.append(r)
+            y.append(math.log(tan))
+            err.append(te / tan)
+    basis = np.array(rows)
+    if len(y) < len(mus) + 2:
+        raise Unavailable(
+            f"a joint size exponent needs more sizes than mu values + 1 ({len(y)} points, "
+            f"{len(mus)} mu)"
+        )
+    w = _finite_pos(err)
+    c, cov, chi2 = weighted_linear_fit(basis, np.array(y), np.array(err) if w else None)
+    return SizeExponents(
+        per_mu=per_mu,
+        x=float(c[-1]),
+        err=float(math.sqrt(cov[-1, -1])),
+        chi2_dof=float(chi2),
+        mus=mus,
+        amplitude={mu: float(math.exp(c[k])) for k, mu in enumerate(mus)},
+        weighted=w,
+        dof=len(y) - len(mus) - 1,
+    )
+
+
+def phi_at(data: Data, mu: float) -> Value:
+    p = data.largest(mu)
+    s = p.summary
+    return Value(float(s.mean("phi")), float(s.sem("phi")), p.label(), p.n_piles)
 
 
 def law_pull(mu: float, n: int, tan: float, tan_err: float) -> tuple[float, float, float]:
@@ -59,7 +215,7 @@ def matched_tan_row(label: str, mu: float, n: int, phi: float, phi_err: float, s
     )
 
 
-def _model_free_pade_rows(pr: ex.PadeResult) -> list[Row]:
+def _model_free_pade_rows(pr: PadeResult) -> list[Row]:
     """What the Pade law's parameters stand for, read without the law: tan(phi) / mu at
     the smallest mu (-> C1) and tan(phi) at the largest (-> tan phi_max), each against the
     paper's law at the same mu and N."""
@@ -81,7 +237,7 @@ def _model_free_pade_rows(pr: ex.PadeResult) -> list[Row]:
 
 def _pade_rows(data: Data) -> list[Row]:
     try:
-        pr = ex.pade(data)
+        pr = pade(data)
         f = pr.fit
         src = (
             f"N = {pr.n}, mu = {', '.join(f'{m:g}' for m in pr.table.mu)} "
@@ -128,7 +284,7 @@ def _pade_rows(data: Data) -> list[Row]:
 def _exponent_rows(data: Data) -> list[Row]:
     q = paper.N_EXPONENT
     try:
-        se = ex.size_exponents(data)
+        se = size_exponents(data)
         rows = [
             Row(
                 "N exponent of tan phi (joint, one x for all mu)",
@@ -164,7 +320,7 @@ def _exponent_rows(data: Data) -> list[Row]:
 def _phi1_row(data: Data) -> Row:
     try:
         mu1 = data.nearest_mu(1.0)
-        v = ex.phi_at(data, mu1)
+        v = phi_at(data, mu1)
         n1 = data.largest(mu1).n
         lab = f"phi at mu = 1, N = {n1}" + ("" if mu1 == 1.0 else f" (nearest: mu = {mu1:g})")
         return matched_tan_row(lab, mu1, n1, v.value, v.err, f"{v.where}, {v.piles} piles")
@@ -184,7 +340,7 @@ def _floor_model(data: Data) -> str | None:
 
 def _d_pade(data: Data) -> list[str]:
     try:
-        pr = ex.pade(data)
+        pr = pade(data)
     except FAILURES:
         return []
     floor = _floor_model(data)
@@ -217,7 +373,7 @@ def _d_pade(data: Data) -> list[str]:
 
 def _d_size(data: Data) -> list[str]:
     try:
-        se, pr = ex.size_exponents(data), ex.pade(data)
+        se, pr = size_exponents(data), pade(data)
     except FAILURES:
         return []
     target = paper.PADE_N
@@ -234,7 +390,7 @@ def _d_size(data: Data) -> list[str]:
 def _d_phi1(data: Data) -> list[str]:
     try:
         mu1 = data.nearest_mu(1.0)
-        v = ex.phi_at(data, mu1)
+        v = phi_at(data, mu1)
     except FAILURES:
         return []
     n = data.largest(mu1).n
@@ -253,7 +409,7 @@ def discussion(data: Data) -> list[str]:
 
 
 def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
-    pr = ex.pade(data)
+    pr = pade(data)
     fig = style.figure(6.4, 7.6)
     ax1, ax2 = fig.subplots(2, 1)
     t = pr.table
@@ -290,7 +446,7 @@ def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
         f"error; {piles_text([data.standard[(m, pr.n)] for m in t.mu])})",
     )
     try:
-        se = ex.size_exponents(data)
+        se = size_exponents(data)
         x, xe = se.x, se.err
         mus_txt = ", ".join(f"{m:g}" for m in se.mus)
         xt = f"x = {x:.3f} \u00b1 {xe:.3f} (joint fit over \u03bc = {mus_txt})"
@@ -299,7 +455,7 @@ def fig_tanphi(data: Data, path: Path, dpi: float) -> Path:
         xt = f"x = {paper.N_EXPONENT.text} (the paper's; ours unavailable: {e})"
     ns = sorted({n for _, n in data.standard})
     for n, col in zip(ns, style.sequence_colours(len(ns))):
-        tt = ex.tan_vs_mu(data, n)
+        tt = tan_vs_mu(data, n)
         sc = tt.n**x
         ax2.errorbar(
             tt.mu,

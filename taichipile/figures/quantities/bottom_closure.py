@@ -5,7 +5,7 @@ pressure, and the dip every closure predicts against the measured one.
 
 Reads, per mu (the point ``Data.largest`` picks): the floor row's Psi points
 (``extract.psi_analysis(...).bottom``), the folded base pressure and its dip
-(``extract.dip``: mean of the DIP_WINDOW cells minus the centre, per pile, over piles), and
+(``dip.dip``: mean of the DIP_WINDOW cells minus the centre, per pile, over piles), and
 the bulk closures of :mod:`.closures` for comparison.
 
 * **bottom quartic**: :func:`taichipile.analysis.closure_tests.fit_bottom_quartic` (S_m,
@@ -38,6 +38,7 @@ from ...theory import classic
 from .. import extract as ex
 from ..extract import Data, Unavailable
 from . import closures as cq
+from . import dip
 
 NAME = "bottom_closure"
 #: the paper's S_m ~ 0.8 (N ~ 1000), quoted in taichipile.paper
@@ -104,7 +105,7 @@ def _case(point: ex.Point) -> BottomCase:
             prof = classic.floor_pressure(s, S, cq.FLOOR_COMPONENT)
             dips[name] = window_dip(S * x_max, prof, x_max)
         try:
-            measured = ex.dip(point)
+            measured = dip.dip(point)
         except Unavailable as u:
             why["dip"] = str(u)
     return BottomCase(point, phi, floor, fit, sols, base_test, dips, measured, why)

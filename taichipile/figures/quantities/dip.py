@@ -1,30 +1,121 @@
 """The base-pressure dip and the critical size N_c(mu) below which there is none.
 
-Reads the folded floor-force profiles of the standard points (``extract.dip``: per pile,
+Reads the folded floor-force profiles of the standard points (:func:`dip`: per pile,
 the mean of 0.05-0.25 x_max minus the centre, with the standard error over piles), the
 size-matched reading (small floor grains only) and the cell-sum reading with the floor
-grains per cell (``extract.floor_cells``). Figures ``basep`` and ``Nc``; rows: the dip at
+grains per cell (:func:`floor_cells`). Figures ``basep`` and ``Nc``; rows: the dip at
 the main N for each mu and at mu ~ 1 for each N, each with its size-matched and cell-sum
 readings, and N_c per mu; discussion: the significance per size, and what the cells hold.
-:func:`floor_rows` and :func:`profile` serve :mod:`.floor_friction` too.
+:func:`dip`, :func:`floor_rows` and :func:`profile` serve other quantities too
+(:mod:`.floor_friction`, :mod:`.robustness`, :mod:`.paper_points`).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ... import analysis as an
 from ... import paper
+from ...analysis.basepressure import DIP_WINDOW, critical_size_of
 from ...render import style
 from .. import extract as ex
-from ..extract import Data, Unavailable
+from ..extract import DIP_THRESHOLD, Data, Point, Unavailable
 from ..plots import _save, plain_log
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable
 
 NAME = "dip"
 ROW_LABELS = ("base-pressure dip", "N_c")
+
+
+# --------------------------------------------------------------------------- base pressure
+def dip(point: Point, method: str = "footprint") -> an.Dip:
+    """The ensemble dip, exactly as ``an.BasePressure.dip``: the mean over piles of each
+    pile's window dip (0.05-0.25 x_max minus the centre) and its standard error over piles.
+    ``method``: the pressure of ``an.base_pressure`` ('cell_sum' for the comparison,
+    'small' for the size-matched profile of the small floor grains)."""
+    key = ("dip", method)
+    if key in point.cache:
+        return point.cache[key]
+    point.cache[key] = out = _dip(point, method)
+    return out
+
+
+def _dip(point: Point, method: str) -> an.Dip:
+    try:
+        bp = point.summary.base_pressure(folded=True, method=method)
+    except KeyError:
+        raise Unavailable(f"the summary of {point.label()} has no {method} profile") from None
+    name = {"footprint": "dip_window", "cell_sum": "dip_window_cellsum"}.get(
+        method, f"dip_window_{method}"
+    )
+    s = point.summary
+    try:
+        depth, err, count = float(s.mean(name)), float(s.sem(name)), int(s.count(name))
+    except KeyError:
+        raise Unavailable(f"the summary of {point.label()} has no {name}") from None
+    if count < 2:
+        err = float("nan")
+    centre = float(bp["p"][0])
+    x_mid = 0.5 * sum(DIP_WINDOW) * float(s.mean("x_max"))
+    return an.Dip(
+        depth, err, depth / err if err > 0 else float("nan"), centre, centre + depth, x_mid
+    )
+
+
+CriticalSize = an.CriticalSize  # one class: taichipile.analysis.basepressure
+
+
+def critical_sizes(
+    data: Data, threshold: float = DIP_THRESHOLD, method: str = "footprint"
+) -> dict[float, an.CriticalSize]:
+    """N_c per mu from the dips of ``method`` (see :func:`dip`), by the analysis' rule
+    (:func:`taichipile.analysis.basepressure.critical_size_of`)."""
+    out = {}
+    for mu in data.mus():
+        ns = data.sizes(mu)
+        dips = [dip(data.standard[(mu, n)], method) for n in ns]
+        out[mu] = critical_size_of(mu, ns, dips, threshold)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class FloorCells:
+    """How the floor grains fill the base cells of a point, and the dip the cell-sum
+    pressure reads from it (a diagnostic, from the summary).
+
+    ``x`` cell centres (k >= 0, folded), ``counts`` the mean number of floor grains of the
+    pile proper per cell (mean of the two mirror cells); ``cell_sum``: the dip of the
+    cell-sum profile; ``centre_small``: the mean fraction of the centre cell's floor
+    grains that are small ones; ``size_bias`` and ``size_bias_err``: the mean and
+    standard error of ``an.floor_size_bias`` over the piles."""
+
+    point: Point
+    x: np.ndarray
+    counts: np.ndarray
+    cell_sum: an.Dip
+    centre_small: float
+    size_bias: float = math.nan
+    size_bias_err: float = math.nan
+
+
+def floor_cells(point: Point) -> FloorCells:
+    s = point.summary
+    try:
+        counts = s.mean("floor_counts_folded")
+        small = float(s.mean("centre_small"))
+    except KeyError:
+        raise Unavailable(f"the summary of {point.label()} has no floor-cell counts") from None
+    try:
+        bias, bias_err = float(s.mean("floor_size_bias")), float(s.sem("floor_size_bias"))
+    except KeyError:
+        bias = bias_err = math.nan
+    return FloorCells(
+        point, s.grid("base_x_folded"), counts, dip(point, "cell_sum"), small, bias, bias_err
+    )
 
 
 def dip_text(d: an.Dip) -> str:
@@ -74,12 +165,12 @@ def floor_rows(point: ex.Point, where: str) -> list[Row]:
     """The dip a point reads with small floor grains only and with a cell-sum pressure,
     and how the floor row fills the cells."""
     try:
-        fc = ex.floor_cells(point)
+        fc = floor_cells(point)
     except FAILURES as e:
         return [unavailable(f"cell-sum dip at {where}", "-", str(e))]
     out = []
     try:
-        dm = ex.dip(point, "small")
+        dm = dip(point, "small")
     except FAILURES:
         dm = None
     if dm is not None and np.isfinite(dm.depth):
@@ -114,10 +205,10 @@ def floor_rows(point: ex.Point, where: str) -> list[Row]:
 def rows(data: Data) -> list[Row]:
     out = []
     try:
-        cs = ex.critical_sizes(data)
+        cs = critical_sizes(data)
         for mu, n in dip_points(data):
             pt = data.standard[(mu, n)]
-            d = ex.dip(pt)
+            d = dip(pt)
             out.append(
                 Row(
                     f"base-pressure dip at mu = {mu:g}, N = {n}",
@@ -133,7 +224,7 @@ def rows(data: Data) -> list[Row]:
             )
             out += floor_rows(pt, f"mu = {mu:g}, N = {n}")
         try:
-            matched = ex.critical_sizes(data, method="small")
+            matched = critical_sizes(data, method="small")
         except FAILURES:
             matched = {}
         for mu, c in sorted(cs.items()):
@@ -148,7 +239,7 @@ def rows(data: Data) -> list[Row]:
 
 def _d_dips(data: Data) -> list[str]:
     try:
-        cs = ex.critical_sizes(data)
+        cs = critical_sizes(data)
     except FAILURES:
         return []
     if not cs:
@@ -177,7 +268,7 @@ def _shown_points(data: Data) -> list[ex.Point]:
     """Every point whose dip the report shows: the dip rows', then the mu_f study's."""
     points = []
     try:
-        ex.critical_sizes(data)
+        critical_sizes(data)
         points += [data.standard[k] for k in dip_points(data)]
     except FAILURES:
         pass
@@ -188,13 +279,13 @@ def _shown_points(data: Data) -> list[ex.Point]:
     return points
 
 
-def _floor_cells_of(points: list[ex.Point]) -> dict[str, ex.FloorCells]:
+def _floor_cells_of(points: list[ex.Point]) -> dict[str, FloorCells]:
     out = {}
     for p in points:
         if p.name in out:
             continue
         try:
-            out[p.name] = ex.floor_cells(p)
+            out[p.name] = floor_cells(p)
         except FAILURES:
             continue
     return out
@@ -226,7 +317,7 @@ def _d_floor_cells(data: Data) -> list[str]:
     for fc in fcs.values():
         if not np.isfinite(fc.size_bias):
             continue
-        d = ex.dip(fc.point)
+        d = dip(fc.point)
         # a size-blind pile with a small centre grain: the centre reads r x its pressure
         size_only = (1 - fc.size_bias) * fc.centre_small * d.peak
         parts.append(
@@ -258,7 +349,7 @@ def profile(ax, point: ex.Point, color, label: str) -> an.Dip:
     bp = point.summary.base_pressure()
     x_max = float(point.summary.mean("x_max"))
     keep = np.abs(bp["x"]) <= x_max + 4
-    d = ex.dip(point)
+    d = dip(point)
     err = bp["err"][keep] if point.n_piles >= 2 else None
     if np.isfinite(d.significance):
         dtxt = f"dip {d.depth:.3f} \u00b1 {d.err:.3f} ({d.significance:.1f}\u03c3)"
@@ -314,9 +405,9 @@ def fig_basep(data: Data, path: Path, dpi: float) -> Path:
 
 
 def fig_Nc(data: Data, path: Path, dpi: float) -> Path:
-    cs = ex.critical_sizes(data)
+    cs = critical_sizes(data)
     try:
-        matched = ex.critical_sizes(data, method="small")
+        matched = critical_sizes(data, method="small")
     except Unavailable:
         matched = {}
     fig = style.figure(6.4, 7.6)

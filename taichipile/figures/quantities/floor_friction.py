@@ -18,6 +18,7 @@ from .. import extract as ex
 from ..extract import Data
 from ..plots import _save
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable
+from . import dip
 from .dip import dip_text, floor_rows, profile, profile_axes, seen_text
 
 NAME = "floor_friction"
@@ -30,7 +31,7 @@ def rows(data: Data) -> list[Row]:
         mu, n, group = ex.muf_group(data)
         out = []
         for mf, p in group.items():
-            d = ex.dip(p)
+            d = dip.dip(p)
             out.append(
                 Row(
                     f"floor friction mu_f = {mf:g}: dip at mu = {mu:g}, N = {n}",
@@ -52,7 +53,7 @@ def rows(data: Data) -> list[Row]:
 def _d_muf(data: Data) -> list[str]:
     try:
         mu, n, group = ex.muf_group(data)
-        depths = {mf: ex.dip(p) for mf, p in group.items()}
+        depths = {mf: dip.dip(p) for mf, p in group.items()}
     except FAILURES:
         return []
     ks = sorted(depths)

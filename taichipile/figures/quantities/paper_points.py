@@ -3,7 +3,7 @@ piles reached, its statistic with the error over piles and the verdict against t
 at the same N; the base-pressure profiles of the dip points (figure ``paper_basep``) and
 their dip in every reading and cell layout.
 
-The dip is the mean over piles of each pile's window dip (:func:`.extract.dip`), *seen*
+The dip is the mean over piles of each pile's window dip (:func:`.dip.dip`), *seen*
 when its significance stands above zero by the one verdict rule
 (:func:`taichipile.analysis.verdict`); tan(phi) the mean over piles against the paper's
 law at the same N (:func:`.angle.matched_tan_row`). A point without piles, one pile
@@ -32,6 +32,7 @@ from ..extract import Unavailable
 from ..plots import _save
 from ..rows import fmt
 from ..scales import POINTS, PaperPoint
+from . import dip
 from .angle import matched_tan_row
 from .dip import profile as _profile
 from .dip import profile_axes as _bp_axes
@@ -198,7 +199,7 @@ def statuses(
         if pt.statistic is None:
             _tan_status(st)
             continue
-        st.dip = d = ex.dip(sp)
+        st.dip = d = dip.dip(sp)
         st.value, st.err = d.depth, d.err
         st.scatter = d.err * math.sqrt(st.piles) if np.isfinite(d.err) else float("nan")
     for pt in points:

@@ -23,7 +23,7 @@ from ...render import style
 from .. import extract as ex
 from ..plots import _save, plain_log
 from ..rows import Row
-from . import paper_points
+from . import paper_points, roughness
 from . import roughness as growth
 from . import window_roughness as window
 from .paper_points import PointsContext, figure_lines
@@ -56,7 +56,7 @@ def rows(data: ex.Data, st: dict, points) -> list[tuple[Row, float]]:
     out = []
     for name, sp in roughness_points(st, points):
         try:
-            rf = ex.roughness_fit(sp)
+            rf = roughness.roughness_fit(sp)
             out.append(
                 (growth.fit_row(rf, f"{name}: W(L) over growth"), decades(rf.L.min(), rf.L.max()))
             )
@@ -108,7 +108,7 @@ def draw(data: ex.Data, st: dict, points, path: Path, dpi: float) -> Path:
     for k, (name, sp) in enumerate(pts):
         col = f"C{k}"
         try:
-            rf = ex.roughness_fit(sp)
+            rf = roughness.roughness_fit(sp)
         except ex.Unavailable:
             rf = None
         if rf is not None:

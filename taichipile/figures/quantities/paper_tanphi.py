@@ -17,6 +17,7 @@ from .. import extract as ex
 from ..extract import Data, Unavailable
 from ..plots import _save, plain_log
 from ..rows import fmt, verdict
+from . import angle
 from .paper_points import PointsContext, figure_lines
 
 NAME = "paper_tanphi"
@@ -48,7 +49,7 @@ def pade_rows(data: ex.Data | None, n: int) -> PadeRows:
         out.why = "no summary yet"
         return out
     try:
-        pr = ex.pade(data, n)
+        pr = angle.pade(data, n)
     except ex.Unavailable as e:
         out.why = str(e)
         return out
@@ -77,7 +78,7 @@ def fig_paper_tanphi(data: Data | None, n: int, pade, path: Path, dpi: float) ->
     extract.PadeResult, or None) and the paper's law at the same N."""
     if data is None:
         raise Unavailable("no summary yet")
-    t = ex.tan_vs_mu(data, n)
+    t = angle.tan_vs_mu(data, n)
     if not len(t.mu):
         raise Unavailable(f"no tan(phi) point at N = {n} has piles yet")
     fig = style.figure(6.4, 4.8)

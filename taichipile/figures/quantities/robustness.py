@@ -6,7 +6,7 @@ Variants are found in the summary: the points that differ from the standard ones
 ``floor`` (the floor study: the N with the most readings) or only in ``solver`` (the
 solver study: the N with both solvers). Each conclusion of :data:`CONCLUSIONS` is judged
 per variant from per-pile moments (Welch's test, :mod:`taichipile.analysis.robustness`;
-the dip of :func:`taichipile.figures.extract.dip`). Figure ``robustness``; rows
+the dip of :func:`taichipile.figures.quantities.dip.dip`). Figure ``robustness``; rows
 ``robustness: ...`` (every variant's tan(phi) and dip against the default's); the table
 of which conclusions hold under all variants, and the caveat the report puts at its top
 (:func:`caveat`).
@@ -29,6 +29,7 @@ from .. import extract as ex
 from ..extract import Data, Point, Unavailable
 from ..plots import _save, plain_log
 from ..rows import Row, fmt
+from . import dip
 from .angle import law_pull
 
 NAME = "robustness"
@@ -226,7 +227,7 @@ def _dip_at_large_mu(pts: dict[float, Point]) -> Verdict:
     mu = max(pts)
     if mu <= SMALL_MU or floor_share(pts[mu]) >= FLOOR_SHARE_MAX:
         return "n/a", "no pile at large mu"
-    d = ex.dip(pts[mu])
+    d = dip.dip(pts[mu])
     text = f"mu = {mu:g}: {fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
     return ("holds" if d.seen(ex.DIP_THRESHOLD) else "fails"), text
 
@@ -235,7 +236,7 @@ def _no_dip_at_small_mu(pts: dict[float, Point]) -> Verdict:
     small = {mu: p for mu, p in _formed(pts).items() if mu <= SMALL_MU}
     if not small:
         return "n/a", f"no pile at mu <= {SMALL_MU:g}"
-    dips = {mu: ex.dip(p) for mu, p in small.items()}
+    dips = {mu: dip.dip(p) for mu, p in small.items()}
     text = ", ".join(f"mu = {mu:g}: {d.significance:.1f}\u03c3" for mu, d in dips.items())
     seen = any(d.seen(ex.DIP_THRESHOLD) for d in dips.values())
     return ("fails" if seen else "holds"), text
@@ -397,7 +398,7 @@ def draw(data: Data, path: Path, dpi: float) -> Path:
             mus = np.array(sorted(pts))
             shift = 1.0 + 0.04 * (k - (len(s.variants) - 1) / 2)  # side by side
             tan = np.array([moment(pts[m], "tan_phi")[:2] for m in mus])
-            dips = [ex.dip(pts[m]) for m in mus]
+            dips = [dip.dip(pts[m]) for m in mus]
             kw = dict(color=colours[k], marker="os^"[k % 3], capsize=3, ls="-", lw=1)
             top.errorbar(mus * shift, tan[:, 0], tan[:, 1], label=_label(s, value), **kw)
             bottom.errorbar(mus * shift, [d.depth for d in dips], [d.err for d in dips], **kw)

@@ -1,21 +1,26 @@
 """Surface roughness: W(L) over the growth states of each mu's largest piles, and the
 exponent alpha of W ~ L^alpha (eq. kpz) against mu.
 
-Reads the snapshots' surface widths (N >= ``extract.ROUGHNESS_MIN_N``). Figure ``WandL``;
+Reads the snapshots' surface widths (N >= ``extract.ROUGHNESS_MIN_N``; :func:`roughness_fit`,
+:func:`roughness_by_mu`). Figure ``WandL``;
 one row per mu (each pile's alpha with the standard error over piles, else the pooled
 fit); one discussion paragraph (the range of L the fit spans).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ... import analysis as an
 from ... import paper
+from ...analysis._util import weighted_linear_fit
 from ...render import style
 from .. import extract as ex
-from ..extract import Data
+from ..extract import ROUGHNESS_MIN_N, Data, Point, Unavailable, _finite_pos
 from ..plots import _save, plain_log
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 
@@ -25,9 +30,73 @@ SMALL, MU1 = paper.ROUGHNESS_ALPHA_SMALL_MU, paper.ROUGHNESS_ALPHA_MU1
 PAPER_ALPHA = ((0.01, SMALL.value), (1.0, MU1.value))  # where the paper's two values stand
 
 
+# --------------------------------------------------------------------------- roughness
+@dataclass(frozen=True, eq=False)
+class RoughnessFit:
+    """W(L) of one point over its growth states and W = A L^alpha fitted on log-log axes.
+
+    ``err`` is the fit's error as fitted; ``quality`` its chi^2 test. The states of one
+    pile are correlated (each grows from the last), so the error understates the scatter
+    of alpha over piles; compare alphas of different mu with that in mind."""
+
+    point: Point
+    n: np.ndarray
+    L: np.ndarray
+    W: np.ndarray
+    W_err: np.ndarray
+    alpha: float
+    err: float
+    amplitude: float
+    chi2_dof: float
+    min_n: int
+    alpha_piles: float = float("nan")  # mean over piles of each pile's own alpha
+    alpha_piles_err: float = float("nan")  # its standard error over piles
+    n_alpha_piles: int = 0
+
+    @property
+    def quality(self) -> an.FitQuality:
+        return an.fit_quality(self.chi2_dof, len(self.L) - 2)
+
+
+def roughness_fit(point: Point, min_n: int = ROUGHNESS_MIN_N) -> RoughnessFit:
+    r = point.summary.roughness()
+    ok = np.isfinite(r["W"]) & np.isfinite(r["L"]) & (r["W"] > 0) & (r["n"] >= min_n)
+    if ok.sum() < 3:
+        raise Unavailable(
+            f"{point.label()}: {int(ok.sum())} growth states with N >= {min_n}, need 3 for alpha"
+        )
+    n, L, W, We = r["n"][ok], r["L"][ok], r["W"][ok], r["W_err"][ok]
+    lerr = We / W if _finite_pos(We) and np.all(r["count"][ok] >= 2) else None
+    basis = np.column_stack([np.ones(len(L)), np.log(L)])
+    c, cov, chi2 = weighted_linear_fit(basis, np.log(W), lerr)
+    err = float(math.sqrt(cov[1, 1]))
+    s = point.summary
+    try:
+        per = (float(s.mean("roughness_alpha")), float(s.sem("roughness_alpha")))
+        k = int(s.count("roughness_alpha"))
+    except KeyError:  # a summary made before the per-pile exponent was measured
+        per, k = (float("nan"), float("nan")), 0
+    return RoughnessFit(
+        point, n, L, W, We, float(c[1]), err, float(math.exp(c[0])), float(chi2), min_n,
+        per[0], per[1] if k >= 2 else float("nan"), k,
+    )  # fmt: skip
+
+
+def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:
+    out = {}
+    for mu in data.mus():
+        try:
+            out[mu] = roughness_fit(data.largest(mu))
+        except Unavailable:
+            continue
+    if not out:
+        raise Unavailable("no mu has enough growth states for a roughness exponent")
+    return out
+
+
 def rows(data: Data) -> list[Row]:
     try:
-        fits = ex.roughness_by_mu(data)
+        fits = roughness_by_mu(data)
     except FAILURES as e:
         return [unavailable("roughness exponent alpha", f"{SMALL.text} ... {MU1.text}", str(e))]
     return [
@@ -35,7 +104,7 @@ def rows(data: Data) -> list[Row]:
     ]
 
 
-def row_value(rf: ex.RoughnessFit) -> tuple[float, float]:
+def row_value(rf: RoughnessFit) -> tuple[float, float]:
     """The alpha a point reports: each pile's own alpha, mean and standard error over
     piles (independent samples) where two piles have one, else the pooled W(L) fit."""
     if np.isfinite(rf.alpha_piles_err):
@@ -43,7 +112,7 @@ def row_value(rf: ex.RoughnessFit) -> tuple[float, float]:
     return rf.alpha, rf.err
 
 
-def fit_row(rf: ex.RoughnessFit, label: str) -> Row:
+def fit_row(rf: RoughnessFit, label: str) -> Row:
     """The row of one point's W(L) over growth (:func:`row_value`), judged against
     :func:`taichipile.paper.roughness_alpha` at its mu; the pooled fit's chi^2 test decides
     whether W(L) is a power law at all (no verdict where it is rejected)."""
@@ -80,7 +149,7 @@ def fit_row(rf: ex.RoughnessFit, label: str) -> Row:
 
 def _d_roughness(data: Data) -> list[str]:
     try:
-        rf = ex.roughness_by_mu(data)
+        rf = roughness_by_mu(data)
     except FAILURES:
         return []
     if not rf:
@@ -101,7 +170,7 @@ def discussion(data: Data) -> list[str]:
 
 
 def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
-    fits = ex.roughness_by_mu(data)
+    fits = roughness_by_mu(data)
     fig = style.figure(6.4, 8.0)
     ax1, ax2 = fig.subplots(2, 1)
     mus = sorted(fits)

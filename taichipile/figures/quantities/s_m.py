@@ -17,6 +17,7 @@ from ... import theory as th
 from .. import extract as ex
 from ..extract import Data
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
+from . import roughness
 
 NAME = "s_m"
 ROW_LABELS = ("S_m",)
@@ -78,7 +79,7 @@ def rows(data: Data) -> list[Row]:
         ),
     ]
     try:
-        rf = ex.roughness_fit(pt1)
+        rf = roughness.roughness_fit(pt1)
         k = int(np.argmax(rf.n))
         sm_wl = 1 - rf.W[k] / rf.L[k]
         out.append(
