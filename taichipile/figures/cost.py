@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from .scales import PaperPoint
+from .. import paper
+from .scales import STRESS_N, PaperPoint
 
 #: the per-pile scatter of the size-matched dip the issue quotes [M g/(2 x_max)]; the
 #: pile count of a point that has no scatter of its own yet is estimated from it
@@ -325,10 +326,13 @@ def short_lines(short: list[Shortfall]) -> list[str]:
             )
             + "."
         )
+    counts = [str(k) for k in paper.STRESS_ENSEMBLES.values()]
+    mus = ", ".join(f"{m:g}" for m in paper.STRESS_ENSEMBLES)
     text += (
-        " The paper's own ensembles (718, 1123 and 555 realizations at mu = 0.01, 0.1, 1) are"
-        " its stress-field piles, which its caption depths put near N = 430-760 with this"
-        " model, not at N = 4000: `taichipile figures --scale stress` grows them"
+        f" The paper's own ensembles ({', '.join(counts[:-1])} and {counts[-1]} realizations"
+        f" at mu = {mus}) are its stress-field piles, which its caption depths put near"
+        f" N = {min(STRESS_N.values())}-{max(STRESS_N.values())} with this model, not at"
+        f" N = {paper.BASE_PRESSURE_N}: `taichipile figures --scale stress` grows them"
         " (docs/figures/stress)."
     )
     return [*lines, "", text, ""]
