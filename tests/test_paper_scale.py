@@ -354,3 +354,22 @@ def test_the_pade_fit_leaves_out_a_point_without_an_error_bar_when_three_have_on
     assert math.isclose(fit.fit.phi_max, direct.phi_max, rel_tol=1e-6)
     assert "chi2/dof" in text.split("Eq. (pade) fitted at N = 60")[1].split("\n")[0]
     assert "left out, one pile and no error bar: mu = 0.3" in text
+
+
+def test_make_figures_runs_the_paper_scale_through_the_same_entry(tmp_path):
+    """``make_figures(scale="paper")`` writes the paper scale's report from its quantities
+    (scales.QUANTITIES["paper"]): the same text as the paper-scale driver's report."""
+    from taichipile.figures import make_figures, scales
+
+    root = tmp_path / "camp"
+    grow_small(root, {p.name: 2 for p in SMALL})
+    a = make_figures(root, tmp_path / "a", scale="paper", points=SMALL, dpi=30)
+    b = ps.write_report(root, tmp_path / "b", SMALL, dpi=30, aggregate=False)
+    body = [ln for ln in a.report.read_text().splitlines() if not ln.startswith("Generated")]
+    assert body == [ln for ln in b.read_text().splitlines() if not ln.startswith("Generated")]
+    assert scales.QUANTITIES["paper"] == ("paper_points", "paper_tanphi", "paper_roughness")
+    for name in ("paper_basep", "paper_tanphi", "paper_roughness"):
+        assert (tmp_path / "a" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    # an absolute campaign path outside the working directory is named by its folder
+    header = a.report.read_text().splitlines()[2]
+    assert "from `camp`:" in header and str(tmp_path) not in header
