@@ -110,3 +110,51 @@ def test_every_committed_report_names_its_campaign_without_a_machine_path():
     for report in sorted((ROOT / "docs" / "figures").rglob("report.md")):
         first = report.read_text().splitlines()[2]
         assert "from `campaigns/" in first, (report, first)
+
+
+#: the roughness rows whose verdict issue 21's rule changes in the reports it cannot
+#: rebuild (their campaigns are lost): a pooled W(L) fit that rejects the power law
+#: beside a per-pile mean that was judged anyway (quick's mu = 1 is regrown above)
+LISTED_FIXES = {
+    "laptop/report.md": {
+        "roughness exponent alpha at mu = 0.01",
+        "roughness exponent alpha at mu = 0.03",
+    },
+    "stress/report/report.md": {"roughness exponent alpha at mu = 0.01"},
+    "paper/report.md": set(),
+}
+POOLED = re.compile(r"pooled W\(L\) fit .*\(chi2/dof = ([0-9.e+-]+) over (\d+) dof")
+MEASURED = re.compile(r"^(-?[0-9.]+) \u00b1 ([0-9.]+)$")
+
+
+@pytest.mark.parametrize("report", sorted(LISTED_FIXES))
+def test_the_verdict_rule_on_the_printed_numbers_of_the_reports_it_cannot_rebuild(report):
+    """For every growth-roughness row of a committed report, the one verdict rule applied
+    to the numbers the row prints (alpha, its error, the paper's alpha and its printed
+    precision, the pooled fit's chi^2) gives the committed verdict, except the listed bug
+    fixes, where it gives 'fit rejected'."""
+    from taichipile import analysis as an
+    from taichipile import paper
+
+    text = (ROOT / "docs" / "figures" / report).read_text()
+    seen, changed = 0, set()
+    for line in text.splitlines():
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+        if len(cells) < 5 or not (m := POOLED.search(cells[-2])):
+            continue
+        label, quoted, measured, verdict = cells[0], cells[1], cells[2], cells[-1]
+        v, e = (float(x) for x in MEASURED.match(measured).groups())
+        fit = an.fit_quality(float(m.group(1)), int(m.group(2)))
+        ref = quoted.removeprefix("\u2248 ")
+        numeric = re.fullmatch(r"[0-9.]+", ref)
+        new = an.verdict(
+            v, e, float(ref) if numeric else None, paper.printed_precision(ref), fit=fit
+        )
+        old = "fit rejected" if "fit rejected" in verdict else verdict.strip("*").split(" ")[0]
+        old = old.strip("*") if old != "-" else "no reference"
+        seen += 1
+        if new.kind != old:
+            assert new.kind == "fit rejected", (label, old, new.kind)
+            changed.add(label)
+    assert seen >= 1
+    assert changed == LISTED_FIXES[report]
