@@ -39,7 +39,8 @@ GPU_ARCHS = ("cuda", "vulkan", "metal", "opengl", "dx11", "gpu")  # Taichi's GPU
 PILE_SECONDS = {500: 4.2, 1000: 19.0}
 
 
-def _piles(k: int) -> str:
+def pile_count(k: int) -> str:
+    """ "1 pile", "2 piles"."""
     return f"{k} pile" if k == 1 else f"{k} piles"
 
 
@@ -204,14 +205,14 @@ def _cost_per_pile(n: int, own: PointCost, costs: dict[str, PointCost], sizes: d
     """Core-seconds per pile of N = ``n``: the point's own, else the campaign's timed piles
     carried to ``n`` by N^1.5 (an estimate, said so)."""
     if own.piles:
-        return own.core_seconds_per_pile, f"measured over its {_piles(own.piles)}"
+        return own.core_seconds_per_pile, f"measured over its {pile_count(own.piles)}"
     timed = [(sizes[k], c) for k, c in costs.items() if c.piles]
     if not timed:
         return float("nan"), "nothing timed yet"
     per = sum(c.core_seconds * (n / m) ** COST_EXPONENT for m, c in timed)
     k = sum(c.piles for _, c in timed)
     ns = ", ".join(str(m) for m in sorted({m for m, _ in timed}))
-    return per / k, f"estimated from {_piles(k)} at N = {ns}, carried by N^{COST_EXPONENT:g}"
+    return per / k, f"estimated from {pile_count(k)} at N = {ns}, carried by N^{COST_EXPONENT:g}"
 
 
 def shortfalls(

@@ -213,7 +213,8 @@ class Value:
     piles: int = 0
 
 
-def _finite_pos(a) -> bool:
+def finite_positive(a) -> bool:
+    """True for a non-empty array of finite positive numbers (usable error bars)."""
     a = np.asarray(a, dtype=float)
     return bool(len(a) and np.all(np.isfinite(a)) and np.all(a > 0))
 
@@ -384,7 +385,7 @@ def _psi_analysis(point: Point, s_max_series: float) -> PsiAnalysis:
     near = (S > 0.8) & (S <= 1.0)
     if near.sum() >= 2:
         vn, en = v[near], e[near]
-        if _finite_pos(en):
+        if finite_positive(en):
             w = 1 / en**2
             mean = float(np.sum(w * vn) / w.sum())
             # a mean over plaquettes, not a law: its error allows for their scatter

@@ -20,7 +20,7 @@ from ... import paper
 from ... import theory as th
 from ...analysis._util import weighted_linear_fit
 from ...render import style
-from ..extract import Data, Point, Unavailable, Value, _finite_pos
+from ..extract import Data, Point, Unavailable, Value, finite_positive
 from ..plots import _save, piles_text, plain_log
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 
@@ -110,7 +110,7 @@ def pade(data: Data, n: int | None = None) -> PadeResult:
     if has_err.sum() >= 3 and not has_err.all():
         left_out = tuple(float(m) for m in t.mu[~has_err])
         t = TanTable(*(getattr(t, f.name)[has_err] for f in fields(TanTable)))
-    w = _finite_pos(t.tan_err)
+    w = finite_positive(t.tan_err)
     try:
         fit = th.fit_pade(t.mu, t.tan, t.tan_err if w else None)
     except (RuntimeError, ValueError) as e:
@@ -148,7 +148,7 @@ def size_exponents(data: Data) -> SizeExponents:
         raise Unavailable("no mu has tan(phi) at two sizes N or more")
     for mu, t in tables.items():
         if len(t.n) >= 3:
-            w = _finite_pos(t.tan_err)
+            w = finite_positive(t.tan_err)
             x, e, _ = an.fit_size_exponent(t.n, t.tan, t.tan_err if w else None)
             per_mu[mu] = (x, e, len(t.n))
     mus = tuple(sorted(tables))
@@ -168,7 +168,7 @@ def size_exponents(data: Data) -> SizeExponents:
             f"a joint size exponent needs more sizes than mu values + 1 ({len(y)} points, "
             f"{len(mus)} mu)"
         )
-    w = _finite_pos(err)
+    w = finite_positive(err)
     c, cov, chi2 = weighted_linear_fit(basis, np.array(y), np.array(err) if w else None)
     return SizeExponents(
         per_mu=per_mu,

@@ -10,7 +10,7 @@ law at the same N (:func:`.angle.matched_tan_row`). A point without piles, one p
 without an error bar: each is said as it is.
 
 Interface of the paper scale's quantities (:mod:`taichipile.figures.report`,
-``write_points_report``): ``NAME``, ``figures(ctx)`` ({file stem: draw(path)}) and
+``write_points_report``): ``NAME``, ``figures(ctx)`` ({file stem: draw(path, dpi)}) and
 ``section(ctx)`` (its markdown lines, its figures' included), ``ctx`` a
 :class:`PointsContext`.
 """
@@ -27,7 +27,7 @@ from ... import analysis as an
 from ... import paper
 from ...render import style
 from .. import extract as ex
-from ..cost import _piles
+from ..cost import pile_count
 from ..extract import Unavailable
 from ..plots import _save
 from ..rows import fmt
@@ -134,7 +134,7 @@ def _seen_text(k: float) -> str:
 def _dip_verdict(st: PointStatus, reference: PointStatus | None) -> str:
     d, pt = st.dip, st.point
     if st.piles < 2 or not np.isfinite(st.err):
-        return f"{_piles(st.piles)}: no error bar, no verdict"
+        return f"{pile_count(st.piles)}: no error bar, no verdict"
     k = d.significance
     seen = _seen_text(k)
     below = st.err < pt.target_err
@@ -172,7 +172,7 @@ def _tan_status(st: PointStatus) -> None:
     mu = float(st.point.grid["mu"][0])
     if st.piles < 2:
         st.err = float("nan")
-        st.verdict = f"{_piles(st.piles)}: no error bar, no verdict"
+        st.verdict = f"{pile_count(st.piles)}: no error bar, no verdict"
         return
     phi, phi_err = float(s.mean("phi")), float(s.sem("phi"))
     row = matched_tan_row("tan", mu, st.point.n, phi, phi_err, "")

@@ -20,7 +20,7 @@ from ... import paper
 from ...analysis._util import weighted_linear_fit
 from ...render import style
 from .. import extract as ex
-from ..extract import ROUGHNESS_MIN_N, Data, Point, Unavailable, _finite_pos
+from ..extract import ROUGHNESS_MIN_N, Data, Point, Unavailable, finite_positive
 from ..plots import _save, plain_log
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 
@@ -66,7 +66,7 @@ def roughness_fit(point: Point, min_n: int = ROUGHNESS_MIN_N) -> RoughnessFit:
             f"{point.label()}: {int(ok.sum())} growth states with N >= {min_n}, need 3 for alpha"
         )
     n, L, W, We = r["n"][ok], r["L"][ok], r["W"][ok], r["W_err"][ok]
-    lerr = We / W if _finite_pos(We) and np.all(r["count"][ok] >= 2) else None
+    lerr = We / W if finite_positive(We) and np.all(r["count"][ok] >= 2) else None
     basis = np.column_stack([np.ones(len(L)), np.log(L)])
     c, cov, chi2 = weighted_linear_fit(basis, np.log(W), lerr)
     err = float(math.sqrt(cov[1, 1]))
