@@ -81,6 +81,8 @@ from .stress import (
     stress_field,
     weight_above,
 )
+from .verdict import THRESHOLD as VERDICT_THRESHOLD
+from .verdict import Verdict, verdict
 from .windowroughness import WindowRoughness, window_roughness
 
 __all__ = [
@@ -102,6 +104,8 @@ __all__ = [
     "chain_contacts",
     "FitQuality",
     "REJECT_P",
+    "VERDICT_THRESHOLD",
+    "Verdict",
     "fit_quality",
     "angle_of_repose",
     "fit_flanks",
@@ -154,4 +158,5 @@ __all__ = [
     "Roughness",
     "SurfaceWidth",
     "LengthScales",
+    "verdict",
 ]

@@ -13,10 +13,12 @@ import math
 from pathlib import Path
 
 from ... import paper
+from ...render import style
 from .. import extract as ex
 from ..extract import Data
-from ..plots import _colors, _fig, _save, _title
-from ..report import FAILURES, Row, fmt, paragraphs, unavailable
+from ..plots import _save
+from ..rows import FAILURES, Row, fmt, paragraphs, unavailable
+from . import dip
 from .dip import dip_text, floor_rows, profile, profile_axes, seen_text
 
 NAME = "floor_friction"
@@ -29,7 +31,7 @@ def rows(data: Data) -> list[Row]:
         mu, n, group = ex.muf_group(data)
         out = []
         for mf, p in group.items():
-            d = ex.dip(p)
+            d = dip.dip(p)
             out.append(
                 Row(
                     f"floor friction mu_f = {mf:g}: dip at mu = {mu:g}, N = {n}",
@@ -51,7 +53,7 @@ def rows(data: Data) -> list[Row]:
 def _d_muf(data: Data) -> list[str]:
     try:
         mu, n, group = ex.muf_group(data)
-        depths = {mf: ex.dip(p) for mf, p in group.items()}
+        depths = {mf: dip.dip(p) for mf, p in group.items()}
     except FAILURES:
         return []
     ks = sorted(depths)
@@ -77,13 +79,13 @@ def discussion(data: Data) -> list[str]:
 
 def fig_muf(data: Data, path: Path, dpi: float) -> Path:
     mu, n, group = ex.muf_group(data)
-    fig = _fig(6.4, 4.6)
+    fig = style.figure(6.4, 4.6)
     ax = fig.add_subplot()
     keys = sorted(group)
-    for mf, col in zip(keys, _colors(len(keys))):
+    for mf, col in zip(keys, style.sequence_colours(len(keys))):
         profile(ax, group[mf], col, f"\u03bc_f = {mf:g}")
     profile_axes(ax)
-    _title(
+    style.title(
         ax,
         f"base pressure for floor friction \u03bc_f = {', '.join(f'{k:g}' for k in keys)} at "
         f"\u03bc = {mu:g}, N = {n} (fig. muf; paper N = {paper.BASE_PRESSURE_N}): mean "

@@ -6,7 +6,7 @@ Variants are found in the summary: the points that differ from the standard ones
 ``floor`` (the floor study: the N with the most readings) or only in ``solver`` (the
 solver study: the N with both solvers). Each conclusion of :data:`CONCLUSIONS` is judged
 per variant from per-pile moments (Welch's test, :mod:`taichipile.analysis.robustness`;
-the dip of :func:`taichipile.figures.extract.dip`). Figure ``robustness``; rows
+the dip of :func:`taichipile.figures.quantities.dip.dip`). Figure ``robustness``; rows
 ``robustness: ...`` (every variant's tan(phi) and dip against the default's); the table
 of which conclusions hold under all variants, and the caveat the report puts at its top
 (:func:`caveat`).
@@ -27,8 +27,9 @@ from ...params import Params
 from ...render import style
 from .. import extract as ex
 from ..extract import Data, Point, Unavailable
-from ..plots import _colors, _fig, _plain_log, _save, _suptitle, _title
-from ..report import Row, fmt
+from ..plots import _save, plain_log
+from ..rows import Row, fmt
+from . import dip
 from .angle import law_pull
 
 NAME = "robustness"
@@ -226,7 +227,7 @@ def _dip_at_large_mu(pts: dict[float, Point]) -> Verdict:
     mu = max(pts)
     if mu <= SMALL_MU or floor_share(pts[mu]) >= FLOOR_SHARE_MAX:
         return "n/a", "no pile at large mu"
-    d = ex.dip(pts[mu])
+    d = dip.dip(pts[mu])
     text = f"mu = {mu:g}: {fmt(d.depth, d.err)} ({d.significance:.1f}\u03c3)"
     return ("holds" if d.seen(ex.DIP_THRESHOLD) else "fails"), text
 
@@ -235,7 +236,7 @@ def _no_dip_at_small_mu(pts: dict[float, Point]) -> Verdict:
     small = {mu: p for mu, p in _formed(pts).items() if mu <= SMALL_MU}
     if not small:
         return "n/a", f"no pile at mu <= {SMALL_MU:g}"
-    dips = {mu: ex.dip(p) for mu, p in small.items()}
+    dips = {mu: dip.dip(p) for mu, p in small.items()}
     text = ", ".join(f"mu = {mu:g}: {d.significance:.1f}\u03c3" for mu, d in dips.items())
     seen = any(d.seen(ex.DIP_THRESHOLD) for d in dips.values())
     return ("fails" if seen else "holds"), text
@@ -386,18 +387,18 @@ def discussion(data: Data) -> list[str]:
 
 def draw(data: Data, path: Path, dpi: float) -> Path:
     ss = studies(data)
-    fig = _fig(6.2 * len(ss), 4.6)
+    fig = style.figure(6.2 * len(ss), 4.6)
     axes = fig.subplots(2, len(ss), squeeze=False, sharex="col")
     for col, s in enumerate(ss):
         top, bottom = axes[0][col], axes[1][col]
-        colours = _colors(len(s.variants))
+        colours = style.sequence_colours(len(s.variants))
         for k, (value, pts) in enumerate(s.variants.items()):
             if not pts:  # nothing measurable (no pile formed): in the table only
                 continue
             mus = np.array(sorted(pts))
             shift = 1.0 + 0.04 * (k - (len(s.variants) - 1) / 2)  # side by side
             tan = np.array([moment(pts[m], "tan_phi")[:2] for m in mus])
-            dips = [ex.dip(pts[m]) for m in mus]
+            dips = [dip.dip(pts[m]) for m in mus]
             kw = dict(color=colours[k], marker="os^"[k % 3], capsize=3, ls="-", lw=1)
             top.errorbar(mus * shift, tan[:, 0], tan[:, 1], label=_label(s, value), **kw)
             bottom.errorbar(mus * shift, [d.depth for d in dips], [d.err for d in dips], **kw)
@@ -423,15 +424,15 @@ def draw(data: Data, path: Path, dpi: float) -> Path:
         )
         top.set_xscale("log")
         top.set_yscale("log")
-        _plain_log(top)
+        plain_log(top)
         top.set_ylabel("tan \u03c6")
         top.legend(fontsize=style.LEGEND_SIZE, loc="lower right")
-        _title(top, f"{s.what}: angle of repose, N = {s.n}")
+        style.title(top, f"{s.what}: angle of repose, N = {s.n}")
         bottom.axhline(0, color="0.5", lw=0.8)
         bottom.set_xlabel("\u03bc")
         bottom.set_ylabel("dip [M g / (2 x_max)]")
-        _title(bottom, f"{s.what}: base-pressure dip (window)")
-    _suptitle(
+        style.title(bottom, f"{s.what}: base-pressure dip (window)")
+    style.suptitle(
         fig,
         "Robustness: the conclusions under each floor reading and solver "
         "(mean and standard error over piles)",

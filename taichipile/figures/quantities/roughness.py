@@ -1,23 +1,28 @@
 """Surface roughness: W(L) over the growth states of each mu's largest piles, and the
 exponent alpha of W ~ L^alpha (eq. kpz) against mu.
 
-Reads the snapshots' surface widths (N >= ``extract.ROUGHNESS_MIN_N``). Figure ``WandL``;
+Reads the snapshots' surface widths (N >= ``extract.ROUGHNESS_MIN_N``; :func:`roughness_fit`,
+:func:`roughness_by_mu`). Figure ``WandL``;
 one row per mu (each pile's alpha with the standard error over piles, else the pooled
 fit); one discussion paragraph (the range of L the fit spans).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ... import analysis as an
 from ... import paper
+from ...analysis._util import weighted_linear_fit
 from ...render import style
 from .. import extract as ex
-from ..extract import Data
-from ..plots import _colors, _fig, _plain_log, _save, _suptitle, _title
-from ..report import FAILURES, Row, fit_note, fmt, paragraphs, unavailable, verdict
+from ..extract import ROUGHNESS_MIN_N, Data, Point, Unavailable, finite_positive
+from ..plots import _save, plain_log
+from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 
 NAME = "roughness"
 ROW_LABELS = ("roughness exponent alpha",)
@@ -25,9 +30,73 @@ SMALL, MU1 = paper.ROUGHNESS_ALPHA_SMALL_MU, paper.ROUGHNESS_ALPHA_MU1
 PAPER_ALPHA = ((0.01, SMALL.value), (1.0, MU1.value))  # where the paper's two values stand
 
 
+# --------------------------------------------------------------------------- roughness
+@dataclass(frozen=True, eq=False)
+class RoughnessFit:
+    """W(L) of one point over its growth states and W = A L^alpha fitted on log-log axes.
+
+    ``err`` is the fit's error as fitted; ``quality`` its chi^2 test. The states of one
+    pile are correlated (each grows from the last), so the error understates the scatter
+    of alpha over piles; compare alphas of different mu with that in mind."""
+
+    point: Point
+    n: np.ndarray
+    L: np.ndarray
+    W: np.ndarray
+    W_err: np.ndarray
+    alpha: float
+    err: float
+    amplitude: float
+    chi2_dof: float
+    min_n: int
+    alpha_piles: float = float("nan")  # mean over piles of each pile's own alpha
+    alpha_piles_err: float = float("nan")  # its standard error over piles
+    n_alpha_piles: int = 0
+
+    @property
+    def quality(self) -> an.FitQuality:
+        return an.fit_quality(self.chi2_dof, len(self.L) - 2)
+
+
+def roughness_fit(point: Point, min_n: int = ROUGHNESS_MIN_N) -> RoughnessFit:
+    r = point.summary.roughness()
+    ok = np.isfinite(r["W"]) & np.isfinite(r["L"]) & (r["W"] > 0) & (r["n"] >= min_n)
+    if ok.sum() < 3:
+        raise Unavailable(
+            f"{point.label()}: {int(ok.sum())} growth states with N >= {min_n}, need 3 for alpha"
+        )
+    n, L, W, We = r["n"][ok], r["L"][ok], r["W"][ok], r["W_err"][ok]
+    lerr = We / W if finite_positive(We) and np.all(r["count"][ok] >= 2) else None
+    basis = np.column_stack([np.ones(len(L)), np.log(L)])
+    c, cov, chi2 = weighted_linear_fit(basis, np.log(W), lerr)
+    err = float(math.sqrt(cov[1, 1]))
+    s = point.summary
+    try:
+        per = (float(s.mean("roughness_alpha")), float(s.sem("roughness_alpha")))
+        k = int(s.count("roughness_alpha"))
+    except KeyError:  # a summary made before the per-pile exponent was measured
+        per, k = (float("nan"), float("nan")), 0
+    return RoughnessFit(
+        point, n, L, W, We, float(c[1]), err, float(math.exp(c[0])), float(chi2), min_n,
+        per[0], per[1] if k >= 2 else float("nan"), k,
+    )  # fmt: skip
+
+
+def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:
+    out = {}
+    for mu in data.mus():
+        try:
+            out[mu] = roughness_fit(data.largest(mu))
+        except Unavailable:
+            continue
+    if not out:
+        raise Unavailable("no mu has enough growth states for a roughness exponent")
+    return out
+
+
 def rows(data: Data) -> list[Row]:
     try:
-        fits = ex.roughness_by_mu(data)
+        fits = roughness_by_mu(data)
     except FAILURES as e:
         return [unavailable("roughness exponent alpha", f"{SMALL.text} ... {MU1.text}", str(e))]
     return [
@@ -35,7 +104,7 @@ def rows(data: Data) -> list[Row]:
     ]
 
 
-def row_value(rf: ex.RoughnessFit) -> tuple[float, float]:
+def row_value(rf: RoughnessFit) -> tuple[float, float]:
     """The alpha a point reports: each pile's own alpha, mean and standard error over
     piles (independent samples) where two piles have one, else the pooled W(L) fit."""
     if np.isfinite(rf.alpha_piles_err):
@@ -43,9 +112,10 @@ def row_value(rf: ex.RoughnessFit) -> tuple[float, float]:
     return rf.alpha, rf.err
 
 
-def fit_row(rf: ex.RoughnessFit, label: str) -> Row:
-    """The row of one point's W(L) over growth (:func:`row_value`; the pooled fit carries
-    its chi^2 test), judged against :func:`taichipile.paper.roughness_alpha` at its mu."""
+def fit_row(rf: RoughnessFit, label: str) -> Row:
+    """The row of one point's W(L) over growth (:func:`row_value`), judged against
+    :func:`taichipile.paper.roughness_alpha` at its mu; the pooled fit's chi^2 test decides
+    whether W(L) is a power law at all (no verdict where it is rejected)."""
     q = paper.roughness_alpha(rf.point.mu)
     pv, ptxt = (q.value, q.text) if q is not None else (None, None)
     states = (
@@ -59,10 +129,11 @@ def fit_row(rf: ex.RoughnessFit, label: str) -> Row:
             f"{rf.n_alpha_piles} piles; pooled W(L) fit {fmt(rf.alpha, rf.err)} "
             f"({rf.quality.text()})"
         )
-        verdict_text = verdict(a, e, pv, ptxt)
     else:
         src = f"pooled W(L) over {states}, {rf.point.n_piles} piles; {rf.quality.text()}"
-        verdict_text = fit_note(verdict(a, e, pv, ptxt), rf.quality)
+    # a power law that its W(L) rejects has no exponent to compare, whichever estimate of
+    # it the row quotes (the per-pile mean included)
+    verdict_text = verdict(a, e, pv, ptxt, rf.quality)
     between = f"\u2248 {SMALL.text} (small mu) ... {MU1.text} (mu = 1)"
     return Row(
         label,
@@ -78,7 +149,7 @@ def fit_row(rf: ex.RoughnessFit, label: str) -> Row:
 
 def _d_roughness(data: Data) -> list[str]:
     try:
-        rf = ex.roughness_by_mu(data)
+        rf = roughness_by_mu(data)
     except FAILURES:
         return []
     if not rf:
@@ -99,11 +170,11 @@ def discussion(data: Data) -> list[str]:
 
 
 def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
-    fits = ex.roughness_by_mu(data)
-    fig = _fig(6.4, 8.0)
+    fits = roughness_by_mu(data)
+    fig = style.figure(6.4, 8.0)
     ax1, ax2 = fig.subplots(2, 1)
     mus = sorted(fits)
-    for mu, col in zip(mus, _colors(len(mus))):
+    for mu, col in zip(mus, style.sequence_colours(len(mus))):
         f = fits[mu]
         yerr = f.W_err if np.isfinite(f.W_err).all() else None
         ax1.errorbar(f.L, f.W, yerr=yerr, fmt="o", ms=2.5, color=col, capsize=1)
@@ -119,12 +190,12 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
         )
     ax1.set_xscale("log")
     ax1.set_yscale("log")
-    _plain_log(ax1)
+    plain_log(ax1)
     ax1.set_xlabel("flank length L / \u03bb")
     ax1.set_ylabel("surface width W / \u03bb")
     ax1.legend(fontsize=style.LEGEND_SIZE)
     ax1.grid(alpha=0.3, which="both")
-    _title(
+    style.title(
         ax1,
         f"W(L) over the growth states (N \u2265 {ex.ROUGHNESS_MIN_N}) of each \u03bc's largest "
         "piles: mean \u00b1 standard error over piles, fit W = A L^\u03b1",
@@ -140,17 +211,17 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
     )
     ax2.axhline(0.5, color="0.6", ls=":", lw=0.8)  # alpha = 1/2, a random walk
     ax2.set_xscale("log")
-    _plain_log(ax2, "x")
+    plain_log(ax2, "x")
     ax2.set_xlabel("\u03bc")
     ax2.set_ylabel("\u03b1")
     ax2.legend(fontsize=style.LEGEND_SIZE)
     ax2.grid(alpha=0.3)
-    _title(
+    style.title(
         ax2,
         "roughness exponent \u03b1(\u03bc) (eq. kpz): each pile's \u03b1, mean \u00b1 "
         "standard error over piles (the pooled fit where one pile)",
     )
-    _suptitle(fig, f"surface roughness (fig. WandL) - campaign {data.label}")
+    style.suptitle(fig, f"surface roughness (fig. WandL) - campaign {data.label}")
     return _save(fig, path, dpi)
 
 
