@@ -142,7 +142,11 @@ def _fmt(v: float, e: float) -> str:
 
 def _matrix_table(pts, readings: list[tuple[str, str]]) -> list[str]:
     head = ["mu", "N", "paper's law at N"] + [lfl.reading_name(*k) for k in readings]
-    head += ["systematic (largest shift from FIRE, gripping)", "verdict over the readings"]
+    head += [
+        "systematic (largest shift from FIRE, gripping)",
+        "verdict over the readings",
+        "FIRE, gripping ± its systematic",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for row in lfl.matrix(pts):
         by = pts[(row.mu, row.n)]
@@ -166,6 +170,8 @@ def _matrix_table(pts, readings: list[tuple[str, str]]) -> list[str]:
                 f"{s.error:.4f} ({s.largest.name}: {shift:+.4f}, {s.default.pull(s.largest):.1f}σ)"
             )
         cells.append(row.comparison.verdict)
+        v = row.verdict
+        cells.append(v.text if v is not None and s is not None and s.others else "-")
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 

@@ -64,6 +64,7 @@ def test_the_matrix_compares_with_the_law_at_the_same_n():
     assert row.comparison.verdict.startswith("depends on the reading: consistent under FIRE, grip")
     assert row.systematic.error == pytest.approx(0.1)
     assert row.systematic.largest.name == "FIRE, fixed floor"
+    assert row.verdict.consistent  # the default reading agrees, whatever the fixed floor does
 
 
 def test_the_exponent_per_reading_recovers_the_papers_law():

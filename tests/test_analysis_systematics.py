@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from taichipile.analysis import fit_flanks, fit_triangle, size_law
-from taichipile.analysis.systematics import Reading, compare_readings, systematic
+from taichipile.analysis.systematics import Reading, compare_readings, judged, systematic
 
 
 def test_the_systematic_is_the_largest_shift_from_the_default():
@@ -162,3 +162,13 @@ def test_local_slopes_approach_alpha_above_the_floor():
     Lm, s = local_slopes(L, _floored(L))
     assert s[0] < 0.05 and s[-1] == pytest.approx(0.39, abs=0.005)
     assert np.all(np.diff(s) > 0)  # the floor's share falls as L grows
+
+
+def test_the_default_differs_only_beyond_its_systematic():
+    grip = Reading("gripping", 1.15, 0.02, 16)  # 3 combined errors above the law
+    small = systematic(grip, [Reading("fixed", 1.17, 0.02, 16)])
+    large = systematic(grip, [Reading("fixed", 1.40, 0.02, 16)])
+    assert judged(small, 1.0, 0.044).differs
+    v = judged(large, 1.0, 0.044)
+    assert v.consistent and v.readings == ("gripping", "fixed")
+    assert "within 2 systematic errors over gripping, fixed" in v.text

@@ -25,7 +25,15 @@ from ..pile import Pile
 from .repose import fit_flanks, fit_triangle
 from .roughness import SizeLaw, size_law
 from .smoothdip import PileDip, pile_dip
-from .systematics import LawComparison, Reading, Systematic, compare_readings, systematic
+from .systematics import (
+    LawComparison,
+    Reading,
+    Systematic,
+    compare_readings,
+    judged,
+    systematic,
+)
+from .verdict import Verdict
 
 #: the angle definitions, by the column that holds them
 DEFINITIONS = {"tan_triangle": "triangle fit", "tan_flank": "flank fit (0.2-0.8 H)"}
@@ -137,6 +145,13 @@ class MatrixRow:
     law_err: float
     comparison: LawComparison
     systematic: Systematic | None
+
+    @property
+    def verdict(self) -> Verdict | None:
+        """The default reading against the law, its systematic over the other readings."""
+        if self.systematic is None:
+            return None
+        return judged(self.systematic, self.law, self.law_err)
 
 
 def matrix(

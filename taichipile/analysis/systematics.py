@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: pulls up to this many combined standard errors count as agreement (the reports' rule)
-K_SIGMA = 2.0
+from .verdict import THRESHOLD as K_SIGMA
+from .verdict import Verdict, verdict
 
 
 @dataclass(frozen=True)
@@ -96,12 +96,16 @@ class LawComparison:
     law: float
     law_err: float
     readings: tuple[Reading, ...]
-    pulls: tuple[float, ...]
+    verdicts: tuple[Verdict, ...]  # each reading's, from the one verdict rule
     k: float
 
     @property
+    def pulls(self) -> tuple[float, ...]:
+        return tuple(abs(v.sigma) for v in self.verdicts)
+
+    @property
     def agrees(self) -> tuple[bool, ...]:
-        return tuple(bool(p <= self.k) for p in self.pulls)
+        return tuple(v.consistent for v in self.verdicts)
 
     @property
     def verdict(self) -> str:
@@ -126,9 +130,21 @@ class LawComparison:
 def compare_readings(
     readings: Sequence[Reading], law: float, law_err: float, k: float = K_SIGMA
 ) -> LawComparison:
-    """Compare every reading with ``law`` +- ``law_err`` (the paper's printed precision)."""
-    pulls = []
-    for r in readings:
-        e = math.hypot(r.err, law_err)
-        pulls.append(abs(r.value - law) / e if e > 0 else math.nan)
-    return LawComparison(law, law_err, tuple(readings), tuple(pulls), k)
+    """Compare every reading with ``law`` +- ``law_err`` (the paper's printed precision),
+    each through :func:`taichipile.analysis.verdict.verdict`."""
+    vs = tuple(verdict(r.value, r.err, law, law_err, threshold=k) for r in readings)
+    return LawComparison(law, law_err, tuple(readings), vs, k)
+
+
+def judged(s: Systematic, law: float, law_err: float, k: float = K_SIGMA) -> Verdict:
+    """The default reading against the law with the systematic over every reading: the
+    one verdict rule's 'differs' only beyond both errors."""
+    return verdict(
+        s.default.value,
+        s.default.err,
+        law,
+        law_err,
+        systematic=s.error if s.others else None,
+        readings=s.readings if s.others else (),
+        threshold=k,
+    )
