@@ -25,6 +25,10 @@ profiles and the tan(phi) spread).
 
     python benchmarks/protocol_check.py --campaign ../campaigns/protocol   # grow + compare
     python benchmarks/protocol_check.py --campaign DIR --no-grow           # compare only
+    python benchmarks/protocol_check.py --check cg --campaign ../campaigns/cgcheck  # CG
+
+``--check cg`` (issue 23) compares this round's CG (:data:`CG_PROTOCOLS`) with the CG
+before it on the same measures, at :data:`CG_POINTS` (``--n`` / ``--seeds`` shrink it).
 """
 
 from __future__ import annotations
@@ -45,22 +49,54 @@ POINTS = [(0.1, 500, 32), (1.0, 500, 32), (1.0, 1000, 16)]
 SEED0 = 7_000_000  # disjoint from the figures' scales (n * 1000 + k)
 P_PASS = 0.01
 
+#: issue 23: the CG of this round against the CG before it (the first is the reference);
+#: every CG setting explicit, so the check does not depend on today's defaults
+CG_PROTOCOLS = {
+    "cg-legacy": {
+        "solver": "cg",
+        "cg_line_search": "regula",
+        "cg_slip_restart": 0.0,
+        "cg_ls_tol": 0.1,
+        "cg_restart": 50,
+    },
+    "cg-wolfe-keep": {
+        "solver": "cg",
+        "cg_line_search": "wolfe",
+        "cg_slip_restart": 1.0,
+        "cg_ls_tol": 0.1,
+        "cg_restart": 50,
+    },
+}
+CG_POINTS = [(0.1, 500, 32), (1.0, 500, 32)]
+CG_SEED0 = 7_500_000
+#: what ``--check`` selects: (protocols, points, first seed, file stem, description)
+CHECKS = {
+    "growth": (PROTOCOLS, POINTS, SEED0, "protocol_check", "issue 9: growth protocols"),
+    "cg": (CG_PROTOCOLS, CG_POINTS, CG_SEED0, "protocol_check_cg", "issue 23: CG against CG"),
+}
 
-def campaign_dict(protocols: tuple[str, ...] = tuple(PROTOCOLS)) -> dict:
-    """The check's campaign for some of the protocols (each protocol's seeds are its own,
-    whichever others are grown beside it)."""
+
+def campaign_dict(
+    protocols: tuple[str, ...] = tuple(PROTOCOLS),
+    table: dict = PROTOCOLS,
+    points: list = POINTS,
+    seed0: int = SEED0,
+    description: str = "issue 9: the seated protocol against the classic one",
+) -> dict:
+    """The check's campaign for some of the protocols of ``table`` (each protocol's seeds
+    are its own, whichever others are grown beside it)."""
     grid = []
-    for j, (mu, n, seeds) in enumerate(POINTS):  # point by point, each protocol
-        for k, (name, proto) in enumerate(PROTOCOLS.items()):
+    for j, (mu, n, seeds) in enumerate(points):  # point by point, each protocol
+        for k, (name, proto) in enumerate(table.items()):
             if name not in protocols:
                 continue
-            start = SEED0 + 100_000 * k + 10_000 * j
+            start = seed0 + 100_000 * k + 10_000 * j
             # every setting explicit: the check does not depend on today's defaults
             over = {p: [v] for p, v in proto.items()}
             grid.append({"mu": [mu], "n": [n], "seeds": seeds, "seed_start": start, **over})
     return {
         "name": "protocol-check",
-        "description": "issue 9: the seated protocol against the classic one",
+        "description": description,
         "base": {"snapshot_every": 25},
         "grid": grid,
     }
@@ -205,20 +241,27 @@ def _compare_two(a: dict[str, list], b: dict[str, list], rounds: int) -> dict:
     return row
 
 
-def measure_all(campaigns: list[Path]) -> dict[tuple, list[dict]]:
+def measure_all(
+    campaigns: list[Path], table: dict = PROTOCOLS, points: list = POINTS
+) -> dict[tuple, list[dict]]:
     """(mu, n, protocol) -> the per-pile measures of every finished pile."""
     return {
         (mu, n, name): _per_pile(campaigns, mu, n, proto)
-        for mu, n, _ in POINTS
-        for name, proto in PROTOCOLS.items()
+        for mu, n, _ in points
+        for name, proto in table.items()
     }
 
 
-def compare(measured: dict[tuple, list[dict]], rounds: int = 400) -> list[dict]:
-    """Each protocol against the classic one at every point (rows: mu, n, protocol)."""
+def compare(
+    measured: dict[tuple, list[dict]],
+    rounds: int = 400,
+    table: dict = PROTOCOLS,
+    points: list = POINTS,
+) -> list[dict]:
+    """Each protocol against the first (classic) at every point (rows: mu, n, protocol)."""
     rows = []
-    base, *others = PROTOCOLS
-    for mu, n, _ in POINTS:
+    base, *others = table
+    for mu, n, _ in points:
         for name in others:
             a, b = measured[mu, n, base], measured[mu, n, name]
             if a and b:
@@ -244,10 +287,10 @@ def _fmt_p(p: float) -> str:
     return f"{p:.2g}{mark}"
 
 
-def markdown(rows: list[dict]) -> str:
+def markdown(rows: list[dict], base: str = "classic") -> str:
     out = [
-        "| mu | N | protocol | piles classic / it | tan(phi) classic | tan(phi) it | p (mean) | "
-        "sd classic / it | p (spread) | floor grains classic / it | p | window dip classic | "
+        f"| mu | N | protocol | piles {base} / it | tan(phi) {base} | tan(phi) it | p (mean) | "
+        f"sd {base} / it | p (spread) | floor grains {base} / it | p | window dip {base} | "
         "window dip it | p | base pressure chi2 (shuffled median; p) | stress chi2 (shuffled "
         "median; p) | Psi chi2 (shuffled median; p) |",
         "|" + "---|" * 17,
@@ -274,7 +317,12 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
-def figure(measured: dict[tuple, list[dict]], path: Path) -> None:
+def figure(
+    measured: dict[tuple, list[dict]],
+    path: Path,
+    table: dict = PROTOCOLS,
+    points: list = POINTS,
+) -> None:
     """Per point: the folded base pressure (mean +- s.e.), tan(phi) and the window dip per
     pile, each protocol."""
     import matplotlib
@@ -282,9 +330,9 @@ def figure(measured: dict[tuple, list[dict]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, len(POINTS), figsize=(4.4 * len(POINTS), 9.6), squeeze=False)
-    for k, (mu, n, _) in enumerate(POINTS):
-        for name in PROTOCOLS:
+    fig, axes = plt.subplots(3, len(points), figsize=(4.4 * len(points), 9.6), squeeze=False)
+    for k, (mu, n, _) in enumerate(points):
+        for name in table:
             piles = measured[mu, n, name]
             if not piles:
                 continue
@@ -305,7 +353,9 @@ def figure(measured: dict[tuple, list[dict]], path: Path) -> None:
         for row in range(3):
             axes[row, k].legend(fontsize=8)
             axes[row, k].grid(alpha=0.3)
-    fig.suptitle("growth protocols compared: each against classic (benchmarks/protocol_check.py)")
+    fig.suptitle(
+        f"protocols compared: each against {next(iter(table))} (benchmarks/protocol_check.py)"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -316,24 +366,38 @@ def main() -> None:
     ap.add_argument(
         "--also", type=Path, nargs="*", default=[], help="more campaign directories to read"
     )
-    ap.add_argument("--protocols", nargs="+", choices=tuple(PROTOCOLS), default=list(PROTOCOLS))
+    ap.add_argument(
+        "--check",
+        choices=tuple(CHECKS),
+        default="growth",
+        help="growth: the growth protocols (issue 9); cg: this round's CG against the "
+        "previous one (issue 23)",
+    )
+    ap.add_argument("--protocols", nargs="+", default=None, help="of the check's (default all)")
+    ap.add_argument("--n", type=int, default=None, help="grains per pile at every point")
+    ap.add_argument("--seeds", type=int, default=None, help="piles per protocol and point")
     ap.add_argument("--results", type=Path, default=Path("benchmarks/results"))
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--no-grow", action="store_true", help="compare what is grown")
     args = ap.parse_args()
     from taichipile import ensemble as ens
 
+    table, points, seed0, stem, description = CHECKS[args.check]
+    points = [
+        (mu, args.n or n, args.seeds or seeds) for mu, n, seeds in points
+    ]  # --n / --seeds: a smaller check where the machine allows no more
+    chosen = tuple(args.protocols or table)
     if not args.no_grow:
-        camp = ens.Campaign.from_dict(campaign_dict(tuple(args.protocols)))
+        camp = ens.Campaign.from_dict(campaign_dict(chosen, table, points, seed0, description))
         ens.run_campaign(camp, args.campaign, workers=args.workers)
-    measured = measure_all([args.campaign, *args.also])
-    rows = compare(measured)
+    measured = measure_all([args.campaign, *args.also], table, points)
+    rows = compare(measured, table=table, points=points)
     args.results.mkdir(parents=True, exist_ok=True)
-    table = markdown(rows)
-    (args.results / "protocol_check.md").write_text(table)
-    (args.results / "protocol_check.json").write_text(json.dumps(rows, indent=1))
-    figure(measured, args.results / "protocol_check.png")
-    print(table)
+    text = markdown(rows, base=next(iter(table)))
+    (args.results / f"{stem}.md").write_text(text)
+    (args.results / f"{stem}.json").write_text(json.dumps(rows, indent=1))
+    figure(measured, args.results / f"{stem}.png", table, points)
+    print(text)
 
 
 if __name__ == "__main__":

@@ -406,6 +406,26 @@ class Relaxation:
     cg_ls_max: int = field(
         default=8, metadata=_num(1, 100, doc="CG line search: most trial force evaluations")
     )
+    cg_line_search: str = field(
+        default="regula",
+        metadata={
+            "choices": ("regula", "wolfe"),
+            "doc": "CG line search: 'regula': secant / regula falsi to cg_ls_tol, then the "
+            "accepted point evaluated again to commit it; 'wolfe': the same search, the "
+            "accepted trial (strong Wolfe curvature |F(alpha).d| <= cg_ls_tol F(0).d) "
+            "committed from the springs it kept, with no second evaluation",
+        },
+    )
+    cg_slip_restart: float = field(
+        default=0.0,
+        metadata=_num(
+            0,
+            1e300,
+            doc="CG: after a slip, restart with steepest descent only when the energy the "
+            "slips released exceeds this times the step's descent (0: after every slip; "
+            "needs cg_line_search='wolfe')",
+        ),
+    )
     seat_iter: int = field(
         default=0,
         metadata=_num(

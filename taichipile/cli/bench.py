@@ -5,6 +5,7 @@ against N, memory, and taichipile against LAMMPS GRANULAR on the same machine.
     taichipile bench scaling              # N = 250, 500, 1000, 2000: cost per grain, exponent
     taichipile bench memory --n 4000      # peak resident memory of a growth (subprocess)
     taichipile bench lammps --n 200 800   # against ../shared/peers/lammps, equal residual
+    taichipile bench cg                   # CG's cost against FIRE on the same piles
 
 The runners live here, in the package, so that the installed command finds them from any
 directory; each writes JSON and a markdown table (tolerance also a PNG) into
@@ -33,15 +34,17 @@ import numpy as np
 
 from .. import cli
 from ..params import PROTOCOLS, Relaxation, protocol_name
+from . import bench_cg
 from .progress import counting_bar
 
 PROG = "taichipile bench"
-BENCHMARKS = ("tolerance", "scaling", "memory", "lammps")
+BENCHMARKS = ("tolerance", "scaling", "memory", "lammps", "cg")
 DEFAULT_N = {
     "tolerance": [500],
     "scaling": [250, 500, 1000, 2000],
     "memory": [500, 4000, 16000],
     "lammps": [200, 800],
+    "cg": [500, 1000],
 }
 DEFAULT_RESULTS = Path("benchmarks") / "results"
 DEFAULT_PROTOCOL = protocol_name(Relaxation())
@@ -382,8 +385,12 @@ RUNNERS: dict[str, Callable[[argparse.Namespace, Callable[..., None]], None]] = 
     "scaling": scaling,
     "memory": memory,
     "lammps": lammps,
+    "cg": bench_cg.run,
 }
 SUMMARIES = {
+    "cg": "CG's cost against FIRE: from FIRE-grown piles of N - W grains (default N = 500 "
+    "1000, mu = 0.1 1) each variant grows the last W; force evaluations, restarts by cause, "
+    "wall-time ratio",
     "tolerance": "N grains (the first --n), mu = 1, seed 0, at each tolerance and solver: "
     "wall time, iterations, residuals, tan(phi) and base pressure against the tightest",
     "scaling": "N = --n (default 250 500 1000 2000), mu = 1, seed 0: wall time, iterations "
@@ -478,6 +485,7 @@ def build_parser(prog: str = PROG) -> cli.Parser:
             default=3600,
             help="seconds per child run, (0, 86400] (default 3600)",
         )
+    bench_cg.add_arguments(parsers["cg"], cli.number)
     lam = parsers["lammps"]
     lam.add_argument(
         "--floor",
@@ -508,6 +516,8 @@ def _total_steps(args: argparse.Namespace) -> int:
         return sum(args.n)
     if args.what == "memory":
         return len(args.n)
+    if args.what == "cg":
+        return len(args.n) * len(args.mu) * args.seeds * len(args.variants) * args.window
     return max(args.n) + 1  # our growth, then the LAMMPS run
 
 

@@ -14,10 +14,11 @@ True
 from __future__ import annotations
 
 from .backend import BackendError, active_arch, init
-from .types import STOP_REASONS, EngineState, RelaxReport
+from .types import STOP_REASONS, CGStats, EngineState, RelaxReport
 
 __all__ = [
     "BackendError",
+    "CGStats",
     "Engine",
     "EngineError",
     "EngineState",

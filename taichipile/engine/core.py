@@ -16,7 +16,7 @@ import numpy as np
 from ..params import GrainModel, Relaxation
 from ..pile import Contacts, FloorContacts
 from . import backend
-from .types import EngineState, RelaxReport, Status
+from .types import CGStats, EngineState, RelaxReport, Status
 
 MAX_CELLS = 50_000_000  # cell-list hard limit (a grain flung ~1e7 lambda away)
 MAX_PAIRS = 2**31 - 1
@@ -65,7 +65,7 @@ class Engine:
         self._ccap = 1024
         L = laws
         # per-grain arrays (layout in laws): name -> (dtype, shape past the grain axis);
-        # CB is CG's, (2, n)
+        # CB is CG's, (N_CB, n)
         self._grain_specs = {
             "_X": (L.vec3, ()),
             "_V": (L.vec3, ()),
@@ -77,7 +77,7 @@ class Engine:
         }
         for name, (dt, tail) in self._grain_specs.items():
             setattr(self, name, self._zeros(dt, (self._gcap, *tail)))
-        self._CB = self._zeros(L.vec3, (2, self._gcap))
+        self._CB = self._zeros(L.vec3, (L.N_CB, self._gcap))
         self._PI = self._zeros(ti.i32, (2, self._pcap, 3))
         self._PT = self._zeros(ti.f64, (2, self._pcap))
         self._PS = self._zeros(ti.i32, (2, self._gcap + 1))
@@ -127,6 +127,8 @@ class Engine:
         p[L.P_CG_RESTART] = r.cg_restart
         p[L.P_CG_LSTOL] = r.cg_ls_tol
         p[L.P_CG_LSMAX] = r.cg_ls_max
+        p[L.P_CG_WOLFE] = 1.0 if r.cg_line_search == "wolfe" else 0.0
+        p[L.P_CG_SLIP] = r.cg_slip_restart
         return p
 
     @property
@@ -169,7 +171,7 @@ class Engine:
     def _grow_grains(self, cap: int) -> None:
         for name, (dt, tail) in self._grain_specs.items():
             self._regrow(name, dt, (cap, *tail))
-        self._regrow("_CB", self._L.vec3, (2, cap))
+        self._regrow("_CB", self._L.vec3, (self._L.N_CB, cap))
         self._regrow("_PS", self._ti.i32, (2, cap + 1))
         self._gcap = cap
 
@@ -278,7 +280,30 @@ class Engine:
                 continue
             break
         self._stale = False
-        return self._report(out, time.perf_counter() - t0, seated)
+        stats = self._cg_stats() if cg else None
+        return self._report(out, time.perf_counter() - t0, seated, stats)
+
+    def _cg_stats(self) -> CGStats:
+        """CG's counters of the relaxation that just stopped (``ist``/``ctl`` slots)."""
+        L = self._L
+        ist = self._ist_np()
+        runs = int(ist[L.I_SEGS])
+        fall = float(self._ctl.to_numpy()[L.S_SEG_FALL])
+        cgit = int(ist[L.I_CGIT])
+        ls = int(ist[L.I_LS_EVAL])
+        return CGStats(
+            iterations=cgit,
+            line_search_evals=ls,
+            commit_evals=int(ist[L.I_ITER]) - ls,
+            restarts_slip=int(ist[L.I_RST_SLIP]),
+            restarts_period=int(ist[L.I_RST_PERIOD]),
+            restarts_descent=int(ist[L.I_RST_DESCENT]),
+            steepest=int(ist[L.I_SD]),
+            line_search_capped=int(ist[L.I_LS_CAP]),
+            kept_commits=int(ist[L.I_KEPT]),
+            runs=runs,
+            decades_per_run=fall / (runs - 1) if runs > 1 else float("nan"),
+        )
 
     def seat(self) -> int:
         """Relax the grain added last alone on the frozen pile, then rebuild the neighbour
@@ -318,7 +343,9 @@ class Engine:
                 break
         return int(out[1])
 
-    def _report(self, out, seconds: float, seated: int = 0) -> RelaxReport:
+    def _report(
+        self, out, seconds: float, seated: int = 0, cg: CGStats | None = None
+    ) -> RelaxReport:
         """Decode a stopped relaxation kernel's return vector (slots ``laws.O_*``)."""
         L = self._L
         status = Status(int(out[L.O_STATUS]))
@@ -336,6 +363,7 @@ class Engine:
             rebuilds=int(out[L.O_REBUILDS]),
             touching=int(out[L.O_TOUCHING]),
             seat_iterations=seated,
+            cg=cg,
         )
 
     # ------------------------------------------------------------------ read-out

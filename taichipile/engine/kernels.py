@@ -201,10 +201,13 @@ def cg_eval(
     n: T,
     alpha: T,
     commit: ti.template(),
+    keep: ti.template(),
 ):
     """Forces at x0 + alpha d (springs: anchors + increment); returns F(alpha) . d.
 
     With ``commit`` the point becomes the new base: springs, flags, slips are written.
+    With ``keep`` (a trial) the springs the point would commit are kept aside
+    (``laws.pair_pass_k``) for :func:`kept_commit`.
     Generalised coordinates (x, y, u = r theta): d = (d_x, d_y, d_u) (kept in DIR),
     force (F, tau/r).
     """
@@ -218,8 +221,8 @@ def cg_eval(
             ddt = alpha * d[2] * GC[i][L.K_IR]
             X[i] = L.vec3(x0[0] + ddx, x0[1] + ddy, x0[2] + ddt)
             D[i] = L.vec3(ddx, ddy, ddt)
-        cnt += L.floor_one(X, F, D, GC, GA, GI, ctl, i, commit)
-    L.pair_pass(X, F, D, GC, PI, PT, ctl, ist, commit)
+        cnt += L.floor_one_k(X, F, D, GC, GA, GI, ctl, i, commit, keep, CB)
+    L.pair_pass_k(X, F, D, GC, PI, PT, ctl, ist, commit, keep)
     if ti.static(commit):
         ist[L.I_SLIPS] += cnt[0]
         ist[L.I_MADE] += cnt[1]
@@ -233,6 +236,94 @@ def cg_eval(
             d = DIR[i]
             gd += f[0] * d[0] + f[1] * d[1] + f[2] * GC[i][L.K_IR] * d[2]
     return gd
+
+
+@ti.func
+def kept_commit(X: T, F: T, D: T, GC: T, GA: T, GI: T, PI: T, PT: T, ctl: T, ist: T, CB: T, n: T):
+    """Commit the last trial point from the springs it kept, without evaluating it again.
+
+    The committed forces equal the trial's except at a slip, where the trial capped the
+    tangential force at the Coulomb limit and the commit sets it to ``retention`` times
+    that: the difference is added to the two grains (the floor's, to the grain). Returns
+    the energy the slips released, sum of (f_lim^2 - f_commit^2) / (2 K_T).
+    """
+    kn = ctl[L.P_KN]
+    kt = ctl[L.P_KT]
+    mu = ctl[L.P_MU]
+    ret = ctl[L.P_RET]
+    ktf = ctl[L.P_KTF]
+    roll = ctl[L.P_ROLL]
+    b = ti.cast(ist[L.I_BUF], ti.i32)
+    slips = 0
+    made = 0
+    broken = 0
+    erel = 0.0
+    for i in range(n):
+        if GI[i, L.J_FIXED] == 0:
+            c = CB[L.CB_TRIAL, i]
+            if c[1] > 0.5:
+                if GI[i, L.J_TFT] == 0:
+                    made += 1
+                    GI[i, L.J_TFT] = 1
+                GA[i][L.A_TF] = c[0]
+                if c[1] > 1.5:
+                    slips += 1
+                    dft = c[2]
+                    F[i] += L.vec3(dft, 0.0, roll * GC[i][L.K_RAD] * dft)
+                    ftc = -ktf * c[0]
+                    fcap = ftc - dft
+                    erel += 0.5 * (fcap * fcap - ftc * ftc) / ktf
+            elif GI[i, L.J_TFT] != 0:
+                broken += 1
+                GI[i, L.J_TFT] = 0
+                GA[i][L.A_TF] = 0.0
+    for k in range(ti.cast(ist[L.I_NPAIR], ti.i32)):
+        code = PI[1 - b, k, 2]
+        if code > 0:
+            if PI[b, k, 2] == 0:
+                made += 1
+                PI[b, k, 2] = 1
+            PT[b, k] = PT[1 - b, k]
+            if code >= 2:
+                slips += 1
+                i = PI[b, k, 0]
+                j = PI[b, k, 1]
+                ex = X[j][0] - X[i][0]
+                ey = X[j][1] - X[i][1]
+                dist = ti.sqrt(ex * ex + ey * ey)
+                inv = 1.0 / dist
+                nx = ex * inv
+                ny = ey * inv
+                ri = GC[i][L.K_RAD]
+                rj = GC[j][L.K_RAD]
+                lim = mu * (kn * (ri + rj - dist))
+                ft = lim if code == 2 else -lim
+                dft = ret * ft - ft
+                F[i] += L.vec3(-dft * ny, dft * nx, ri * dft)
+                F[j] += L.vec3(dft * ny, -dft * nx, rj * dft)
+                erel += 0.5 * (ft * ft - (ret * ft) ** 2) / kt
+        elif PI[b, k, 2] != 0:
+            broken += 1
+            PI[b, k, 2] = 0
+            PT[b, k] = 0.0
+    ist[L.I_SLIPS] += slips
+    ist[L.I_MADE] += made
+    ist[L.I_BROKEN] += broken
+    for i in range(n):
+        set_base(X, D, CB, i)
+    return erel
+
+
+@ti.func
+def cg_count_direction(ctl: T, ist: T, beta: T, ff: T):
+    """CG's diagnostics of a new direction: one along the plain force (beta = 0) starts a
+    run of conjugate directions and closes the last one (the decades |F|^2 fell in it)."""
+    if beta == 0.0:
+        ist[L.I_SD] += 1
+        if ist[L.I_SEGS] > 0 and ff > 0.0 and ctl[L.S_SEG_FF0] > 0.0:
+            ctl[L.S_SEG_FALL] += ti.log(ctl[L.S_SEG_FF0] / ff) / ti.log(10.0)
+        ist[L.I_SEGS] += 1
+        ctl[L.S_SEG_FF0] = ff
 
 
 @ti.kernel
@@ -277,6 +368,8 @@ def cg_run(
     nrestart = ti.cast(ctl[L.P_CG_RESTART], ti.i64)
     lstol = ctl[L.P_CG_LSTOL]
     lsmax = ti.cast(ctl[L.P_CG_LSMAX], ti.i32)
+    wolfe = ctl[L.P_CG_WOLFE] > 0.5
+    slip_thr = ctl[L.P_CG_SLIP]
     margin = ctl[L.P_SKIN] - 2.0 * dmax
     lim2 = tol2 * g * g  # (tol g)^2, in this solver's own order of rounding
     ti.loop_config(serialize=True)
@@ -286,6 +379,8 @@ def cg_run(
                 set_base(X, D, CB, i)
                 zero_motion(DIR, D, i)  # the search direction too
             ctl[L.S_ALPHA] = 1.0
+            ctl[L.S_SEG_FF0] = 0.0
+            ctl[L.S_SEG_FALL] = 0.0
             reset_counters(ctl, ist)
             ist[L.I_NEEDEVAL] = 1
             ist[L.I_RESTART] = 1
@@ -294,7 +389,7 @@ def cg_run(
             if status != L.ST_RUNNING:
                 break
         if ist[L.I_NEEDEVAL] == 1:
-            cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, 0.0, True)
+            cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, 0.0, True, False)
             ist[L.I_ITER] += 1
             ist[L.I_NEEDEVAL] = 0
         res = residuals(F, GC, GI, n)
@@ -320,6 +415,8 @@ def cg_run(
                     fu = f[2] * GC[i][L.K_IR]
                     num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
             beta = ti.max(0.0, num / ctl[L.S_GG])
+        elif ist[L.I_RESTART] == 0:
+            ist[L.I_RST_PERIOD] += 1
         gd0 = 0.0
         dm = 0.0
         for i in range(n):
@@ -337,6 +434,9 @@ def cg_run(
                     f = F[i]
                     DIR[i] = L.vec3(f[0], f[1], f[2] * GC[i][L.K_IR])
             gd0 = ff
+            beta = 0.0
+            ist[L.I_RST_DESCENT] += 1
+        cg_count_direction(ctl, ist, beta, ff)
         for i in range(n):
             if GI[i, L.J_FIXED] == 0:
                 f = F[i]
@@ -353,11 +453,22 @@ def cg_run(
         bnd = -1.0
         gb = 0.0
         alpha = ti.min(ctl[L.S_ALPHA], amax)
+        kept = -1.0  # the step of the trial whose springs are kept (Wolfe search)
+        gkept = 0.0
         for _ls in range(lsmax):
-            gv = cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, False)
+            gv = 0.0
+            if wolfe:
+                gv = cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, False, True)
+                kept = alpha
+                gkept = gv
+            else:
+                gv = cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, False, False)
             ist[L.I_ITER] += 1
+            ist[L.I_LS_EVAL] += 1
             if ti.abs(gv) <= lstol * gd0:
                 break
+            if _ls == lsmax - 1:
+                ist[L.I_LS_CAP] += 1
             nxt = alpha
             if gv > 0.0:
                 a = alpha
@@ -376,12 +487,26 @@ def cg_run(
                 gb = gv
                 nxt = a + (bnd - a) * ga / (ga - gb)
             alpha = nxt
+        if wolfe:
+            alpha = kept  # the last trial, also when the search ran out of trials
         s0 = ist[L.I_SLIPS]
-        cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, True)
-        ist[L.I_ITER] += 1
+        released = 0.0
+        if kept == alpha:  # the accepted point is the last trial: commit what it kept
+            released = kept_commit(X, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n)
+            ist[L.I_KEPT] += 1
+        else:
+            cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, True, False)
+            ist[L.I_ITER] += 1
         ist[L.I_CGIT] += 1
         if ist[L.I_SLIPS] > s0:
-            ist[L.I_RESTART] = 1
+            restart = 1
+            if slip_thr > 0.0 and kept == alpha:
+                # keep the direction while the slips released little against the descent
+                # of this step (trapezoid of F . d along the step)
+                restart = 1 if released > slip_thr * 0.5 * alpha * (gd0 + gkept) else 0
+            if restart == 1:
+                ist[L.I_RESTART] = 1
+                ist[L.I_RST_SLIP] += 1
         ctl[L.S_ALPHA] = ti.max(alpha, 1e-3 * amax)
         m = ti.types.vector(2, ti.f64)(0.0, 0.0)
         for i in range(n):

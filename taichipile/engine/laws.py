@@ -77,8 +77,10 @@ NK = 5
 gconst = ti.types.vector(NK, ti.f64)
 # ... and of the bookkeeping GA: position at the last rebuild, floor spring
 A_RX, A_RY, A_TF = range(3)
-# CG's two rows of CB
-CB_BASE, CB_PREV = 0, 1
+# CG's rows of CB: the line search's base, the previous generalised force, the floor
+# spring a trial point would commit (laws.floor_one_k)
+CB_BASE, CB_PREV, CB_TRIAL = 0, 1, 2
+N_CB = 3
 # per-grain i32 columns of GI
 J_FIXED, J_TFT, J_CELL, J_CGR = range(4)
 NGI = 4
@@ -90,7 +92,13 @@ P_USE_T, P_USE_TF, P_ROLL, P_NDELAY, P_NNEG, P_MAXIT, P_CELL, P_FIXFLOOR = range
 P_CG_RESTART, P_CG_LSTOL, P_CG_LSMAX = range(27, 30)
 # ... and solver state (written by the kernels)
 S_DT, S_ALPHA, S_FMAX, S_TMAX, S_P, S_ENERGY, S_GG = range(30, 37)
-N_CTL = 37
+# CG's diagnostics: |F|^2 at the start of the current run of conjugate directions, and
+# the decades |F|^2 fell over the runs that ended (engine.types.CGStats)
+S_SEG_FF0, S_SEG_FALL = range(37, 39)
+# ... CG's line search (0 regula falsi then a commit evaluation, 1 Wolfe with the
+# accepted trial's springs kept) and the slip-restart threshold (Relaxation)
+P_CG_WOLFE, P_CG_SLIP = range(39, 41)
+N_CTL = 41
 
 # ist: i64 counters and bookkeeping
 I_ITER, I_POS, I_NEG, I_SLIPS, I_MADE, I_BROKEN, I_DTMIN = range(7)
@@ -98,7 +106,14 @@ I_BUF, I_NPAIR, I_NBUILT, I_PENDING, I_REBUILDS, I_NEED, I_FIXED_NEW = range(7, 
 I_RESTART, I_CGIT, I_NEEDEVAL, I_TOUCHING = range(14, 18)
 # the seating's candidate list: its buffer and length (engine.seating)
 I_SEAT_BUF, I_SEAT_N = range(18, 20)
-N_IST = 20
+# CG's counters (engine.types.CGStats): trial evaluations of the line searches, restarts
+# by cause (a slip at the accepted point, the cg_restart period, a direction that is no
+# descent), iterations along the plain force (any restart, or PR+ clipping beta to 0),
+# line searches stopped by the trial cap, runs of conjugate directions
+I_LS_EVAL, I_RST_SLIP, I_RST_PERIOD, I_RST_DESCENT, I_SD, I_LS_CAP, I_SEGS = range(20, 27)
+# ... and the accepted points committed from their trial's kept springs (no evaluation)
+I_KEPT = 27
+N_IST = 28
 
 # status codes, as plain ints for the kernels (Taichi folds them as constants)
 ST_RUNNING, ST_CONVERGED = int(Status.RUNNING), int(Status.CONVERGED)
@@ -124,6 +139,27 @@ def floor_one(
     a CG line search) nothing but F and torque is written: the spring is evaluated as
     anchor + increment, and a spring beyond the Coulomb limit gives the capped force.
     """
+    return floor_one_k(X, F, D, GC, GA, GI, ctl, i, commit, False, X)
+
+
+@ti.func
+def floor_one_k(
+    X: T,
+    F: T,
+    D: T,
+    GC: T,
+    GA: T,
+    GI: T,
+    ctl: T,
+    i: T,
+    commit: ti.template(),
+    keep: ti.template(),
+    CB: T,
+) -> ti.types.vector(3, ti.i32):
+    """:func:`floor_one`; with ``keep`` (a CG trial point, ``commit`` False) the spring
+    the point would commit is kept in ``CB[CB_TRIAL, i]`` = (spring, code, force change
+    at commit): code 0 no contact, 1 touching, 2 touching and slipping (``kept_commit``
+    in the kernels writes it without a second evaluation)."""
     slip = 0
     made = 0
     broken = 0
@@ -147,6 +183,8 @@ def floor_one(
                     GI[i, J_TFT] = 1
             ft = -ktf * t
             lim = ctl[P_MUF] * fn
+            code = 1.0
+            dft = 0.0
             if ti.abs(ft) > lim + ctl[P_EPS]:
                 slip = 1
                 if ti.static(commit):
@@ -155,16 +193,26 @@ def floor_one(
                     t = -ft / ktf
                 else:
                     ft = lim if ft > 0.0 else -lim
+                    if ti.static(keep):
+                        code = 2.0
+                        ftc = ctl[P_RET] * ft
+                        t = -ftc / ktf
+                        dft = ftc - ft
             if ti.static(commit):
                 GA[i][A_TF] = t
+            if ti.static(keep):
+                CB[CB_TRIAL, i] = vec3(t, code, dft)
             fx += ft
             fy += fn
             tq += roll * r * ft
-        elif GI[i, J_TFT] != 0:
-            broken = 1
-            if ti.static(commit):
-                GI[i, J_TFT] = 0
-                GA[i][A_TF] = 0.0
+        else:
+            if ti.static(keep):
+                CB[CB_TRIAL, i] = vec3(0.0, 0.0, 0.0)
+            if GI[i, J_TFT] != 0:
+                broken = 1
+                if ti.static(commit):
+                    GI[i, J_TFT] = 0
+                    GA[i][A_TF] = 0.0
     F[i] = vec3(fx, fy, tq)
     return ti.types.vector(3, ti.i32)(slip, made, broken)
 
@@ -262,6 +310,27 @@ def pair_pass(X: T, F: T, D: T, GC: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.
     Pairs are sorted by i, so grain i's share is summed in registers and written once
     per grain; grain j's share is scattered. Serial: the order is canonical.
     """
+    pair_pass_k(X, F, D, GC, PI, PT, ctl, ist, commit, False)
+
+
+@ti.func
+def pair_pass_k(
+    X: T,
+    F: T,
+    D: T,
+    GC: T,
+    PI: T,
+    PT: T,
+    ctl: T,
+    ist: T,
+    commit: ti.template(),
+    keep: ti.template(),
+):
+    """:func:`pair_pass`; with ``keep`` (a CG trial point, ``commit`` False) the spring
+    each pair would commit goes to the spare buffer, ``PT[1 - b, k]``, and a code to
+    ``PI[1 - b, k, 2]``: 0 not touching, 1 touching, 2 / 3 slipping with a positive /
+    negative tangential force. The spare buffer is free between rebuilds (a rebuild
+    writes it whole before reading it)."""
     kn = ctl[P_KN]
     kt = ctl[P_KT]
     mu = ctl[P_MU]
@@ -322,6 +391,7 @@ def pair_pass(X: T, F: T, D: T, GC: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.
             fn = kn * (rs - dist)
             ft = kt * t
             lim = mu * fn
+            code = 1
             if ti.abs(ft) > lim + eps:
                 slips += 1
                 if ti.static(commit):
@@ -329,8 +399,14 @@ def pair_pass(X: T, F: T, D: T, GC: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.
                     t = ft / kt
                 else:
                     ft = lim if ft > 0.0 else -lim
+                    if ti.static(keep):
+                        code = 2 if ft > 0.0 else 3
+                        t = ret * ft / kt
             if ti.static(commit):
                 PT[b, k] = t
+            if ti.static(keep):
+                PT[1 - b, k] = t
+                PI[1 - b, k, 2] = code
             fx = -fn * nx - ft * ny
             fy = -fn * ny + ft * nx
             ax += fx
@@ -338,11 +414,14 @@ def pair_pass(X: T, F: T, D: T, GC: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.
             at += ri * ft
             # j's share: F_j - (fx, fy) and tau_j + r_j ft, each component as before
             F[j] += vec3(-fx, -fy, rj * ft)
-        elif PI[b, k, 2] != 0:
-            broken += 1
-            if ti.static(commit):
-                PI[b, k, 2] = 0
-                PT[b, k] = 0.0
+        else:
+            if ti.static(keep):
+                PI[1 - b, k, 2] = 0
+            if PI[b, k, 2] != 0:
+                broken += 1
+                if ti.static(commit):
+                    PI[b, k, 2] = 0
+                    PT[b, k] = 0.0
     if cur >= 0:
         F[cur] += vec3(ax, ay, at)
     if ti.static(commit):

@@ -41,6 +41,46 @@ STOP_REASONS = tuple(s.stop_reason for s in STOPPED)
 
 
 @dataclass(frozen=True)
+class CGStats:
+    """Where one CG relaxation's force evaluations went (``RelaxReport.cg``).
+
+    Attributes:
+        iterations: CG iterations (accepted points, each committed).
+        line_search_evals: trial evaluations of the line searches.
+        commit_evals: evaluations that committed a point (springs and slips written):
+            one per iteration and the first one.
+        restarts_slip: directions reset to the force because the accepted point slipped.
+        restarts_period: ... because ``cg_restart`` iterations had passed.
+        restarts_descent: ... because the conjugate direction was no descent direction.
+        steepest: iterations along the plain force (every restart, the first iteration,
+            and PR+ clipping beta to 0).
+        line_search_capped: line searches stopped by ``cg_ls_max`` trials.
+        kept_commits: accepted points committed from the springs their trial kept, with
+            no evaluation of their own (``cg_line_search='wolfe'``).
+        runs: runs of conjugate directions (each starts at a steepest-descent iteration).
+        decades_per_run: mean of log10 |F|^2 (start) / |F|^2 (end) over the runs that
+            ended (nan when none did).
+    """
+
+    iterations: int
+    line_search_evals: int
+    commit_evals: int
+    restarts_slip: int
+    restarts_period: int
+    restarts_descent: int
+    steepest: int
+    line_search_capped: int
+    kept_commits: int
+    runs: int
+    decades_per_run: float
+
+    @property
+    def evals(self) -> int:
+        """All force evaluations of the relaxation (``RelaxReport.iterations`` for CG)."""
+        return self.line_search_evals + self.commit_evals
+
+
+@dataclass(frozen=True)
 class RelaxReport:
     """The outcome of one :meth:`Engine.relax`.
 
@@ -61,6 +101,8 @@ class RelaxReport:
         seat_iterations: iterations of the new grain alone on the frozen pile before the
             whole-pile relaxation (``Relaxation.seat_iter``; 0: not seated). Each costs
             the new grain's few pairs, not the pile's.
+        cg: the CG solver's counters (:class:`CGStats`); None for FIRE. For CG,
+            ``iterations`` counts force evaluations (the cost).
     """
 
     iterations: int
@@ -76,6 +118,7 @@ class RelaxReport:
     rebuilds: int
     touching: int = 0
     seat_iterations: int = 0
+    cg: CGStats | None = None
 
 
 @dataclass

@@ -1,0 +1,91 @@
+"""CG's line searches, its kept commits and its counters (issue 23)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from engine_helpers import balance, grow
+
+from taichipile.params import GrainModel, Relaxation
+
+LEGACY = {"cg_line_search": "regula", "cg_slip_restart": 0.0}
+NEW = {"cg_line_search": "wolfe", "cg_slip_restart": 1.0}
+
+
+def engine(model, **relax):
+    from taichipile.engine import Engine
+
+    return Engine(model, Relaxation(solver="cg", **relax), capacity=64)
+
+
+def in_balance(eng, model, tol):
+    """Every free grain's net force and torque from the stored springs (numpy), and
+    from the engine's own independent read-out, below tol."""
+    s = eng.state()
+    f, tq = balance(s, model.g, floor_torque=model.floor != "gripping")
+    free = ~s.fixed
+    w = s.mass * model.g
+    fe, te = eng.forces()
+    return (
+        np.all(np.linalg.norm(f[free], axis=1) / w[free] < 1.0001 * tol)
+        and np.all(np.abs(tq[free]) / (w[free] * s.radius[free]) < 1.0001 * tol)
+        and np.all(np.linalg.norm(fe[free], axis=1) / w[free] < 1.0001 * tol)
+        and np.all(np.abs(te[free]) / (w[free] * s.radius[free]) < 1.0001 * tol)
+    )
+
+
+@pytest.mark.parametrize("mu", [0.1, 1.0])
+def test_kept_commits_leave_the_forces_the_springs_give(ti_backend, mu):
+    # a kept commit writes the trial's springs and corrects the slipped contacts' forces
+    # without evaluating them again: if either were wrong, the solver would stop on
+    # forces the stored springs do not give, and the recomputed balance would fail
+    m = GrainModel(mu=mu)
+    eng = engine(m, **NEW)
+    reps = grow(eng, m, 24, seed=5)
+    assert all(r.converged for r in reps)
+    assert sum(r.cg.kept_commits for r in reps) > 0
+    assert sum(r.slips for r in reps) > 0  # slips committed from kept springs too
+    assert in_balance(eng, m, 1e-4)
+    s = eng.state()
+    c = s.contacts
+    nrm = (s.x[c.j] - s.x[c.i]) / np.linalg.norm(s.x[c.j] - s.x[c.i], axis=1)[:, None]
+    fn = -(c.force * nrm).sum(axis=1)
+    ft = c.force[:, 1] * nrm[:, 0] - c.force[:, 0] * nrm[:, 1]
+    assert np.all(np.abs(ft) <= mu * fn + 1e-9 * m.g)
+
+
+def test_counters_add_up_to_the_force_evaluations(ti_backend):
+    m = GrainModel(mu=1.0)
+    for settings in (LEGACY, NEW):
+        reps = grow(engine(m, **settings), m, 16, seed=2)
+        for r in reps:
+            c = r.cg
+            assert c.evals == r.iterations == c.line_search_evals + c.commit_evals
+            # one commit per iteration, plus the first point, minus those committed from
+            # a kept trial with no evaluation of their own
+            assert c.commit_evals == c.iterations + 1 - c.kept_commits
+            # each direction along the plain force is one iteration and starts a run;
+            # each restart gives one (the first direction is one too, a slip at the last
+            # iteration none)
+            restarts = c.restarts_slip + c.restarts_period + c.restarts_descent
+            assert restarts <= c.steepest == c.runs <= c.iterations
+        kept = sum(r.cg.kept_commits for r in reps)
+        assert kept == 0 if settings is LEGACY else kept > 0
+
+
+def test_a_slip_restarts_legacy_cg_and_not_the_threshold(ti_backend):
+    m = GrainModel(mu=0.1)
+    never = {"cg_line_search": "wolfe", "cg_slip_restart": 1e300}
+    old = [r.cg for r in grow(engine(m, **LEGACY), m, 16, seed=3)]
+    new = [r.cg for r in grow(engine(m, **never), m, 16, seed=3)]
+    assert sum(c.restarts_slip for c in old) > 0
+    assert sum(c.restarts_slip for c in new) == 0
+
+
+def test_fire_reports_no_cg_counters(ti_backend):
+    from taichipile.engine import Engine
+
+    m = GrainModel()
+    eng = Engine(m, Relaxation(), capacity=8)
+    eng.add_grain(0.0, 1.0, 1.0, 1.0)
+    assert eng.relax().cg is None
