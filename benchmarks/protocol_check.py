@@ -55,17 +55,23 @@ CG_PROTOCOLS = {
     "cg-legacy": {
         "solver": "cg",
         "cg_line_search": "regula",
-        "cg_slip_restart": 0.0,
+        "cg_slip_restart": "always",
         "cg_ls_tol": 0.1,
         "cg_restart": 50,
     },
-    "cg-wolfe-keep": {
+    "cg-23": {
         "solver": "cg",
         "cg_line_search": "wolfe",
-        "cg_slip_restart": 1.0,
+        "cg_slip_restart": "never",
         "cg_ls_tol": 0.1,
         "cg_restart": 50,
     },
+}
+#: how the check finds each protocol's piles in the campaigns when it differs from the
+#: settings it grows them with (the legacy piles of issue 23 were grown while
+#: cg_slip_restart was still a number, 0.0 for 'always')
+CG_MATCH = {
+    "cg-legacy": {"solver": "cg", "cg_line_search": "regula", "cg_restart": 50},
 }
 CG_POINTS = [(0.1, 500, 32), (1.0, 500, 32)]
 CG_SEED0 = 7_500_000
@@ -242,11 +248,13 @@ def _compare_two(a: dict[str, list], b: dict[str, list], rounds: int) -> dict:
 
 
 def measure_all(
-    campaigns: list[Path], table: dict = PROTOCOLS, points: list = POINTS
+    campaigns: list[Path], table: dict = PROTOCOLS, points: list = POINTS, match: dict | None = None
 ) -> dict[tuple, list[dict]]:
-    """(mu, n, protocol) -> the per-pile measures of every finished pile."""
+    """(mu, n, protocol) -> the per-pile measures of every finished pile (found by the
+    protocol's settings, or by ``match[protocol]`` where given)."""
+    match = match or {}
     return {
-        (mu, n, name): _per_pile(campaigns, mu, n, proto)
+        (mu, n, name): _per_pile(campaigns, mu, n, match.get(name, proto))
         for mu, n, _ in points
         for name, proto in table.items()
     }
@@ -390,7 +398,8 @@ def main() -> None:
     if not args.no_grow:
         camp = ens.Campaign.from_dict(campaign_dict(chosen, table, points, seed0, description))
         ens.run_campaign(camp, args.campaign, workers=args.workers)
-    measured = measure_all([args.campaign, *args.also], table, points)
+    match = CG_MATCH if args.check == "cg" else None
+    measured = measure_all([args.campaign, *args.also], table, points, match)
     rows = compare(measured, table=table, points=points)
     args.results.mkdir(parents=True, exist_ok=True)
     text = markdown(rows, base=next(iter(table)))

@@ -407,24 +407,24 @@ class Relaxation:
         default=8, metadata=_num(1, 100, doc="CG line search: most trial force evaluations")
     )
     cg_line_search: str = field(
-        default="regula",
+        default="wolfe",
         metadata={
-            "choices": ("regula", "wolfe"),
-            "doc": "CG line search: 'regula': secant / regula falsi to cg_ls_tol, then the "
-            "accepted point evaluated again to commit it; 'wolfe': the same search, the "
-            "accepted trial (strong Wolfe curvature |F(alpha).d| <= cg_ls_tol F(0).d) "
-            "committed from the springs it kept, with no second evaluation",
+            "choices": ("wolfe", "regula"),
+            "doc": "CG line search, secant / regula falsi on F(alpha).d in both: 'wolfe' "
+            "accepts a trial on the strong Wolfe curvature condition |F(alpha).d| <= "
+            "cg_ls_tol F(0).d and commits it from the springs it kept (no evaluation of its "
+            "own; the last trial when the search runs out); 'regula' (before issue 23) "
+            "evaluates the accepted point again to commit it",
         },
     )
-    cg_slip_restart: float = field(
-        default=0.0,
-        metadata=_num(
-            0,
-            1e300,
-            doc="CG: after a slip, restart with steepest descent only when the energy the "
-            "slips released exceeds this times the step's descent (0: after every slip; "
-            "needs cg_line_search='wolfe')",
-        ),
+    cg_slip_restart: str = field(
+        default="never",
+        metadata={
+            "choices": ("never", "always"),
+            "doc": "CG after a Coulomb slip at the accepted point: 'never' keeps the "
+            "conjugate direction (PR+ and the descent test restart it when needed); "
+            "'always' (before issue 23) restarts with steepest descent",
+        },
     )
     seat_iter: int = field(
         default=0,
@@ -483,7 +483,12 @@ def protocol_name(relax: Relaxation) -> str:
 
 #: parameters added after recordings were made, with the value that reproduces a recording
 #: that does not name them (its protocol), which is not always today's default
-LEGACY: dict[str, dict[str, Any]] = {"relax": {"seat_iter": 0}}
+LEGACY: dict[str, dict[str, Any]] = {
+    "relax": {"seat_iter": 0, "cg_line_search": "regula", "cg_slip_restart": "always"}
+}
+#: of those, the ones only CG reads (issue 23): a FIRE pile's name and its reading ignore
+#: them (a FIRE recording made before them reads with today's defaults, so it resumes)
+CG_ONLY: tuple[str, ...] = ("cg_line_search", "cg_slip_restart")
 
 
 @dataclass(frozen=True)
@@ -543,6 +548,9 @@ class Params:
             for name, value in fields.items():
                 if data[group].get(name) == value:
                     del data[group][name]
+        if self.relax.solver != "cg":
+            for name in CG_ONLY:
+                data["relax"].pop(name, None)
         return json.dumps(data, sort_keys=True)
 
     @classmethod
@@ -560,6 +568,10 @@ class Params:
                     f"(written by another taichipile version?)"
                 )
         groups = {g: {**LEGACY.get(g, {}), **data.get(g, {})} for g in _GROUPS}
+        if groups["relax"].get("solver", "fire") != "cg":
+            for name in CG_ONLY:
+                if name not in data.get("relax", {}):
+                    del groups["relax"][name]
         return cls(**{g: _GROUPS[g](**groups[g]) for g in _GROUPS})
 
 

@@ -8,8 +8,9 @@ from engine_helpers import balance, grow
 
 from taichipile.params import GrainModel, Relaxation
 
-LEGACY = {"cg_line_search": "regula", "cg_slip_restart": 0.0}
-NEW = {"cg_line_search": "wolfe", "cg_slip_restart": 1.0}
+#: the CG before issue 23 (every setting), and this round's defaults
+LEGACY = {"cg_line_search": "regula", "cg_slip_restart": "always", "cg_restart": 50}
+NEW = {}
 
 
 def engine(model, **relax):
@@ -73,11 +74,10 @@ def test_counters_add_up_to_the_force_evaluations(ti_backend):
         assert kept == 0 if settings is LEGACY else kept > 0
 
 
-def test_a_slip_restarts_legacy_cg_and_not_the_threshold(ti_backend):
+def test_a_slip_restarts_legacy_cg_and_not_todays(ti_backend):
     m = GrainModel(mu=0.1)
-    never = {"cg_line_search": "wolfe", "cg_slip_restart": 1e300}
     old = [r.cg for r in grow(engine(m, **LEGACY), m, 16, seed=3)]
-    new = [r.cg for r in grow(engine(m, **never), m, 16, seed=3)]
+    new = [r.cg for r in grow(engine(m, **NEW), m, 16, seed=3)]
     assert sum(c.restarts_slip for c in old) > 0
     assert sum(c.restarts_slip for c in new) == 0
 
@@ -89,3 +89,31 @@ def test_fire_reports_no_cg_counters(ti_backend):
     eng = Engine(m, Relaxation(), capacity=8)
     eng.add_grain(0.0, 1.0, 1.0, 1.0)
     assert eng.relax().cg is None
+
+
+def test_a_cg_recording_from_before_reads_as_the_legacy_cg_and_keeps_its_name():
+    """A recording names no cg_line_search / cg_slip_restart when it predates them: a CG
+    one was grown by the legacy CG (it must read so, and keep its campaign name), a FIRE
+    one does not depend on them (it reads with today's defaults, so it resumes)."""
+    import hashlib
+    import json
+
+    from taichipile.ensemble.campaign import point_name
+    from taichipile.params import LEGACY, Params
+
+    fresh = Params.from_kwargs(solver="cg", seed=0)
+    assert (fresh.relax.cg_line_search, fresh.relax.cg_slip_restart) == ("wolfe", "never")
+    for solver in ("cg", "fire"):
+        data = Params.from_kwargs(solver=solver, seed=0).to_dict()
+        for name in ("cg_line_search", "cg_slip_restart", "seat_iter"):
+            del data["relax"][name]  # as written before the parameters existed
+        old = Params.from_json(json.dumps(data))
+        digest = hashlib.sha1(json.dumps(data, sort_keys=True).encode())
+        assert point_name(old).endswith(digest.hexdigest()[:8])
+        if solver == "cg":
+            assert old.relax.cg_line_search == LEGACY["relax"]["cg_line_search"] == "regula"
+            assert old.relax.cg_slip_restart == "always"
+            assert old != fresh  # resuming it with today's CG is refused
+            assert not point_name(fresh).endswith(digest.hexdigest()[:8])
+        else:
+            assert old == Params.from_kwargs(solver="fire", seed=0)

@@ -22,37 +22,28 @@ from typing import Any
 
 import numpy as np
 
+#: the CG of every recording before issue 23
+LEGACY = {
+    "solver": "cg",
+    "cg_line_search": "regula",
+    "cg_slip_restart": "always",
+    "cg_restart": 50,
+    "cg_ls_tol": 0.1,
+}
 #: the variants the benchmark knows: name -> Relaxation settings over the point's defaults
 VARIANTS: dict[str, dict[str, Any]] = {
     "fire": {"solver": "fire"},
-    "cg": {"solver": "cg"},
-    "cg-legacy": {"solver": "cg", "cg_line_search": "regula", "cg_slip_restart": 0.0},
-    "cg-wolfe": {"solver": "cg", "cg_line_search": "wolfe", "cg_slip_restart": 0.0},
-    "cg-wolfe-c05": {"solver": "cg", "cg_line_search": "wolfe", "cg_ls_tol": 0.5},
-    "cg-keep0.1": {"solver": "cg", "cg_line_search": "wolfe", "cg_slip_restart": 0.1},
-    "cg-keep1": {"solver": "cg", "cg_line_search": "wolfe", "cg_slip_restart": 1.0},
-    "cg-never": {"solver": "cg", "cg_line_search": "wolfe", "cg_slip_restart": 1e300},
-    "cg-keep1-c05": {
-        "solver": "cg",
-        "cg_line_search": "wolfe",
-        "cg_slip_restart": 1.0,
-        "cg_ls_tol": 0.5,
-    },
-    "cg-keep10": {"solver": "cg", "cg_line_search": "wolfe", "cg_slip_restart": 10.0},
-    "cg-never-c05": {
-        "solver": "cg",
-        "cg_line_search": "wolfe",
-        "cg_slip_restart": 1e300,
-        "cg_ls_tol": 0.5,
-    },
-    "cg-never-r200": {
-        "solver": "cg",
-        "cg_line_search": "wolfe",
-        "cg_slip_restart": 1e300,
-        "cg_restart": 200,
-    },
+    "cg": {"solver": "cg"},  # today's defaults
+    # the CG before issue 23, and each of its levers on its own
+    "cg-legacy": {**LEGACY},
+    "cg-wolfe": {**LEGACY, "cg_line_search": "wolfe"},
+    "cg-noslip": {**LEGACY, "cg_slip_restart": "never"},
+    "cg-wolfe-noslip": {**LEGACY, "cg_line_search": "wolfe", "cg_slip_restart": "never"},
+    # today's defaults with one setting changed
+    "cg-r200": {"solver": "cg", "cg_restart": 200},
+    "cg-c05": {"solver": "cg", "cg_ls_tol": 0.5},
 }
-DEFAULT_VARIANTS = ("fire", "cg")
+DEFAULT_VARIANTS = ("fire", "cg", "cg-legacy")
 DEFAULT_MU = (0.1, 1.0)
 DEFAULT_WINDOW = 20
 SEED0 = 8_000_000  # disjoint from the figures' and the protocol check's seeds

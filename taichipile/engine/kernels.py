@@ -239,44 +239,25 @@ def cg_eval(
 
 
 @ti.func
-def kept_commit(X: T, F: T, D: T, GC: T, GA: T, GI: T, PI: T, PT: T, ctl: T, ist: T, CB: T, n: T):
+def kept_commit(
+    X: T, F: T, D: T, GC: T, GA: T, GI: T, PI: T, PT: T, ctl: T, ist: T, CB: T, n: T
+) -> ti.types.vector(2, ti.f64):
     """Commit the last trial point from the springs it kept, without evaluating it again.
 
     The committed forces equal the trial's except at a slip, where the trial capped the
     tangential force at the Coulomb limit and the commit sets it to ``retention`` times
-    that: the difference is added to the two grains (the floor's, to the grain). Returns
-    the energy the slips released, sum of (f_lim^2 - f_commit^2) / (2 K_T).
+    that: the difference is added to the two grains (the floor's, to the grain). The
+    point becomes the next line search's base. Returns the two largest squared moves
+    since the last rebuild (:func:`two_largest`), from the same pass over the grains.
     """
     kn = ctl[L.P_KN]
-    kt = ctl[L.P_KT]
     mu = ctl[L.P_MU]
     ret = ctl[L.P_RET]
-    ktf = ctl[L.P_KTF]
     roll = ctl[L.P_ROLL]
     b = ti.cast(ist[L.I_BUF], ti.i32)
     slips = 0
     made = 0
     broken = 0
-    erel = 0.0
-    for i in range(n):
-        if GI[i, L.J_FIXED] == 0:
-            c = CB[L.CB_TRIAL, i]
-            if c[1] > 0.5:
-                if GI[i, L.J_TFT] == 0:
-                    made += 1
-                    GI[i, L.J_TFT] = 1
-                GA[i][L.A_TF] = c[0]
-                if c[1] > 1.5:
-                    slips += 1
-                    dft = c[2]
-                    F[i] += L.vec3(dft, 0.0, roll * GC[i][L.K_RAD] * dft)
-                    ftc = -ktf * c[0]
-                    fcap = ftc - dft
-                    erel += 0.5 * (fcap * fcap - ftc * ftc) / ktf
-            elif GI[i, L.J_TFT] != 0:
-                broken += 1
-                GI[i, L.J_TFT] = 0
-                GA[i][L.A_TF] = 0.0
     for k in range(ti.cast(ist[L.I_NPAIR], ti.i32)):
         code = PI[1 - b, k, 2]
         if code > 0:
@@ -301,17 +282,35 @@ def kept_commit(X: T, F: T, D: T, GC: T, GA: T, GI: T, PI: T, PT: T, ctl: T, ist
                 dft = ret * ft - ft
                 F[i] += L.vec3(-dft * ny, dft * nx, ri * dft)
                 F[j] += L.vec3(dft * ny, -dft * nx, rj * dft)
-                erel += 0.5 * (ft * ft - (ret * ft) ** 2) / kt
         elif PI[b, k, 2] != 0:
             broken += 1
             PI[b, k, 2] = 0
             PT[b, k] = 0.0
+    m = ti.types.vector(2, ti.f64)(0.0, 0.0)
+    for i in range(n):
+        if GI[i, L.J_FIXED] == 0:
+            c = CB[L.CB_TRIAL, i]
+            if c[1] > 0.5:
+                if GI[i, L.J_TFT] == 0:
+                    made += 1
+                    GI[i, L.J_TFT] = 1
+                GA[i][L.A_TF] = c[0]
+                if c[1] > 1.5:
+                    slips += 1
+                    dft = c[2]
+                    F[i] += L.vec3(dft, 0.0, roll * GC[i][L.K_RAD] * dft)
+            elif GI[i, L.J_TFT] != 0:
+                broken += 1
+                GI[i, L.J_TFT] = 0
+                GA[i][L.A_TF] = 0.0
+        set_base(X, D, CB, i)
+        ex = X[i][0] - GA[i][L.A_RX]
+        ey = X[i][1] - GA[i][L.A_RY]
+        m = two_largest(m, ex * ex + ey * ey)
     ist[L.I_SLIPS] += slips
     ist[L.I_MADE] += made
     ist[L.I_BROKEN] += broken
-    for i in range(n):
-        set_base(X, D, CB, i)
-    return erel
+    return m
 
 
 @ti.func
@@ -369,7 +368,7 @@ def cg_run(
     lstol = ctl[L.P_CG_LSTOL]
     lsmax = ti.cast(ctl[L.P_CG_LSMAX], ti.i32)
     wolfe = ctl[L.P_CG_WOLFE] > 0.5
-    slip_thr = ctl[L.P_CG_SLIP]
+    slip_restart = ctl[L.P_CG_SLIP] > 0.5
     margin = ctl[L.P_SKIN] - 2.0 * dmax
     lim2 = tol2 * g * g  # (tol g)^2, in this solver's own order of rounding
     ti.loop_config(serialize=True)
@@ -392,13 +391,28 @@ def cg_run(
             cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, 0.0, True, False)
             ist[L.I_ITER] += 1
             ist[L.I_NEEDEVAL] = 0
-        res = residuals(F, GC, GI, n)
-        publish_residuals(ctl, res[0], res[1], g)
-        ff = res[2]
+        # the residuals and, when the direction is conjugate, PR+'s numerator in one pass
+        conj = ist[L.I_RESTART] == 0 and ist[L.I_CGIT] % nrestart != 0 and ctl[L.S_GG] > 0.0
+        fmax2 = 0.0
+        tmax2 = 0.0
+        ff = 0.0
+        num = 0.0
+        for i in range(n):
+            if GI[i, L.J_FIXED] == 0:
+                res = grain_residual(F, GC, i)
+                fmax2 = ti.max(fmax2, res[0])
+                tmax2 = ti.max(tmax2, res[1])
+                ff += res[2]
+                if conj:
+                    f = F[i]
+                    gp = CB[L.CB_PREV, i]
+                    fu = f[2] * GC[i][L.K_IR]
+                    num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
+        publish_residuals(ctl, fmax2, tmax2, g)
         if not (ff < 1e300):
             status = L.ST_NAN
             break
-        if converged(res[0], res[1], lim2):
+        if converged(fmax2, tmax2, lim2):
             status = L.ST_CONVERGED
             break
         if ist[L.I_ITER] >= maxit:
@@ -406,44 +420,33 @@ def cg_run(
             break
         # search direction (generalised: F_u = tau / r)
         beta = 0.0
-        if ist[L.I_RESTART] == 0 and ist[L.I_CGIT] % nrestart != 0 and ctl[L.S_GG] > 0.0:
-            num = 0.0
-            for i in range(n):
-                if GI[i, L.J_FIXED] == 0:
-                    f = F[i]
-                    gp = CB[L.CB_PREV, i]
-                    fu = f[2] * GC[i][L.K_IR]
-                    num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
+        if conj:
             beta = ti.max(0.0, num / ctl[L.S_GG])
         elif ist[L.I_RESTART] == 0:
             ist[L.I_RST_PERIOD] += 1
         gd0 = 0.0
         dm = 0.0
-        for i in range(n):
+        for i in range(n):  # the direction, F(0).d, the force kept for PR+, max |d|^2
             if GI[i, L.J_FIXED] == 0:
                 f = F[i]
                 fu = f[2] * GC[i][L.K_IR]
+                CB[L.CB_PREV, i] = L.vec3(f[0], f[1], fu)
                 d = DIR[i]
                 d = L.vec3(f[0] + beta * d[0], f[1] + beta * d[1], fu + beta * d[2])
                 DIR[i] = d
                 gd0 += f[0] * d[0] + f[1] * d[1] + fu * d[2]
+                dm = ti.max(dm, ti.max(d[0] ** 2 + d[1] ** 2, d[2] ** 2))
         if gd0 <= 0.0:
-            gd0 = 0.0
+            dm = 0.0
             for i in range(n):
                 if GI[i, L.J_FIXED] == 0:
-                    f = F[i]
-                    DIR[i] = L.vec3(f[0], f[1], f[2] * GC[i][L.K_IR])
+                    d = CB[L.CB_PREV, i]
+                    DIR[i] = d
+                    dm = ti.max(dm, ti.max(d[0] ** 2 + d[1] ** 2, d[2] ** 2))
             gd0 = ff
             beta = 0.0
             ist[L.I_RST_DESCENT] += 1
         cg_count_direction(ctl, ist, beta, ff)
-        for i in range(n):
-            if GI[i, L.J_FIXED] == 0:
-                f = F[i]
-                CB[L.CB_PREV, i] = L.vec3(f[0], f[1], f[2] * GC[i][L.K_IR])
-                d = DIR[i]
-                d2 = d[0] ** 2 + d[1] ** 2
-                dm = ti.max(dm, ti.max(d2, d[2] ** 2))
         ctl[L.S_GG] = ff
         ist[L.I_RESTART] = 0
         amax = dmax / ti.sqrt(dm)
@@ -454,13 +457,11 @@ def cg_run(
         gb = 0.0
         alpha = ti.min(ctl[L.S_ALPHA], amax)
         kept = -1.0  # the step of the trial whose springs are kept (Wolfe search)
-        gkept = 0.0
         for _ls in range(lsmax):
             gv = 0.0
             if wolfe:
                 gv = cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, False, True)
                 kept = alpha
-                gkept = gv
             else:
                 gv = cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, False, False)
             ist[L.I_ITER] += 1
@@ -490,29 +491,22 @@ def cg_run(
         if wolfe:
             alpha = kept  # the last trial, also when the search ran out of trials
         s0 = ist[L.I_SLIPS]
-        released = 0.0
+        m = ti.types.vector(2, ti.f64)(0.0, 0.0)  # two largest squared moves since rebuild
         if kept == alpha:  # the accepted point is the last trial: commit what it kept
-            released = kept_commit(X, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n)
+            m = kept_commit(X, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n)
             ist[L.I_KEPT] += 1
         else:
             cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, True, False)
             ist[L.I_ITER] += 1
+            for i in range(n):
+                ex = X[i][0] - GA[i][L.A_RX]
+                ey = X[i][1] - GA[i][L.A_RY]
+                m = two_largest(m, ex * ex + ey * ey)
         ist[L.I_CGIT] += 1
-        if ist[L.I_SLIPS] > s0:
-            restart = 1
-            if slip_thr > 0.0 and kept == alpha:
-                # keep the direction while the slips released little against the descent
-                # of this step (trapezoid of F . d along the step)
-                restart = 1 if released > slip_thr * 0.5 * alpha * (gd0 + gkept) else 0
-            if restart == 1:
-                ist[L.I_RESTART] = 1
-                ist[L.I_RST_SLIP] += 1
+        if ist[L.I_SLIPS] > s0 and slip_restart:
+            ist[L.I_RESTART] = 1
+            ist[L.I_RST_SLIP] += 1
         ctl[L.S_ALPHA] = ti.max(alpha, 1e-3 * amax)
-        m = ti.types.vector(2, ti.f64)(0.0, 0.0)
-        for i in range(n):
-            ex = X[i][0] - GA[i][L.A_RX]
-            ey = X[i][1] - GA[i][L.A_RY]
-            m = two_largest(m, ex * ex + ey * ey)
         # trial points move each grain by at most dmax from the base: rebuild early
         if ti.sqrt(m[0]) + ti.sqrt(m[1]) > margin:
             ist[L.I_PENDING] = 1

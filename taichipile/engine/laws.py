@@ -96,7 +96,7 @@ S_DT, S_ALPHA, S_FMAX, S_TMAX, S_P, S_ENERGY, S_GG = range(30, 37)
 # the decades |F|^2 fell over the runs that ended (engine.types.CGStats)
 S_SEG_FF0, S_SEG_FALL = range(37, 39)
 # ... CG's line search (0 regula falsi then a commit evaluation, 1 Wolfe with the
-# accepted trial's springs kept) and the slip-restart threshold (Relaxation)
+# accepted trial's springs kept) and its restart after a slip (1: always, 0: never)
 P_CG_WOLFE, P_CG_SLIP = range(39, 41)
 N_CTL = 41
 
