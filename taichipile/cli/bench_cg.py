@@ -156,9 +156,9 @@ def markdown(rows: list[dict], variants: list[str]) -> list[str]:
     ratio and the wall-time ratio to FIRE on the same states, and CG's counters."""
     table = [
         "| mu | N | variant | grains | evals/grain | evals / FIRE | wall / FIRE | "
-        "CG its/grain | LS evals/it | restarts slip / period / descent per 100 its | "
+        "CG its/grain | evals/it | LS evals/it | restarts slip / period / descent per 100 its | "
         "steepest share | LS capped | decades per run | unconverged |",
-        "|" + "---|" * 14,
+        "|" + "---|" * 15,
     ]
     points = sorted({(r["mu"], r["n"]) for r in rows}, key=lambda p: (p[1], p[0]))
     for mu, n in points:
@@ -181,12 +181,13 @@ def markdown(rows: list[dict], variants: list[str]) -> list[str]:
                 f"{wall / fw:.2f}",
             ]
             if "cg" in mine[0]:
-                c = {k: sum(r["cg"][k] for r in mine) for k in CG_FIELDS}
+                c = {k: sum(r["cg"].get(k, 0) for r in mine) for k in CG_FIELDS}
                 it = max(c["iterations"], 1)
                 falls = [r["cg"]["decades_per_run"] for r in mine]
                 falls = [f for f in falls if math.isfinite(f)]
                 cells += [
                     f"{c['iterations'] / grains:.0f}",
+                    f"{ev / it:.2f}",
                     f"{c['line_search_evals'] / it:.2f}",
                     f"{100 * c['restarts_slip'] / it:.1f} / {100 * c['restarts_period'] / it:.1f}"
                     f" / {100 * c['restarts_descent'] / it:.1f}",
@@ -195,7 +196,7 @@ def markdown(rows: list[dict], variants: list[str]) -> list[str]:
                     f"{np.mean(falls):.2f}" if falls else "-",
                 ]
             else:
-                cells += ["-"] * 6
+                cells += ["-"] * 7
             cells.append(f"{_sum(mine, 'unconverged'):.0f}")
             table.append("| " + " | ".join(cells) + " |")
     return table

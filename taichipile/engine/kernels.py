@@ -222,19 +222,17 @@ def cg_eval(
             X[i] = L.vec3(x0[0] + ddx, x0[1] + ddy, x0[2] + ddt)
             D[i] = L.vec3(ddx, ddy, ddt)
         cnt += L.floor_one_k(X, F, D, GC, GA, GI, ctl, i, commit, keep, CB)
-    L.pair_pass_k(X, F, D, GC, PI, PT, ctl, ist, commit, keep)
+    gd = L.pair_pass_k(X, F, D, GC, PI, PT, ctl, ist, commit, keep, DIR, GI, n)
     if ti.static(commit):
         ist[L.I_SLIPS] += cnt[0]
         ist[L.I_MADE] += cnt[1]
         ist[L.I_BROKEN] += cnt[2]
         for i in range(n):
             set_base(X, D, CB, i)
-    gd = 0.0
-    for i in range(n):
-        if GI[i, L.J_FIXED] == 0:
-            f = F[i]
-            d = DIR[i]
-            gd += f[0] * d[0] + f[1] * d[1] + f[2] * GC[i][L.K_IR] * d[2]
+    if ti.static(not keep):  # a kept trial's pair pass summed F . d already
+        gd = 0.0
+        for i in range(n):
+            gd += L.grain_gd(F, DIR, GC, GI, i)
     return gd
 
 
@@ -287,6 +285,10 @@ def kept_commit(
             PI[b, k, 2] = 0
             PT[b, k] = 0.0
     m = ti.types.vector(2, ti.f64)(0.0, 0.0)
+    fmax2 = 0.0
+    tmax2 = 0.0
+    ff = 0.0
+    num = 0.0
     for i in range(n):
         if GI[i, L.J_FIXED] == 0:
             c = CB[L.CB_TRIAL, i]
@@ -303,6 +305,15 @@ def kept_commit(
                 broken += 1
                 GI[i, L.J_TFT] = 0
                 GA[i][L.A_TF] = 0.0
+            # the point's residuals and PR+'s numerator, as the next iteration sums them
+            res = grain_residual(F, GC, i)
+            fmax2 = ti.max(fmax2, res[0])
+            tmax2 = ti.max(tmax2, res[1])
+            ff += res[2]
+            f = F[i]
+            gp = CB[L.CB_PREV, i]
+            fu = f[2] * GC[i][L.K_IR]
+            num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
         set_base(X, D, CB, i)
         ex = X[i][0] - GA[i][L.A_RX]
         ey = X[i][1] - GA[i][L.A_RY]
@@ -310,6 +321,11 @@ def kept_commit(
     ist[L.I_SLIPS] += slips
     ist[L.I_MADE] += made
     ist[L.I_BROKEN] += broken
+    ctl[L.S_K_FMAX2] = fmax2
+    ctl[L.S_K_TMAX2] = tmax2
+    ctl[L.S_K_FF] = ff
+    ctl[L.S_K_NUM] = num
+    ist[L.I_HAVE_RES] = 1
     return m
 
 
@@ -397,17 +413,24 @@ def cg_run(
         tmax2 = 0.0
         ff = 0.0
         num = 0.0
-        for i in range(n):
-            if GI[i, L.J_FIXED] == 0:
-                res = grain_residual(F, GC, i)
-                fmax2 = ti.max(fmax2, res[0])
-                tmax2 = ti.max(tmax2, res[1])
-                ff += res[2]
-                if conj:
-                    f = F[i]
-                    gp = CB[L.CB_PREV, i]
-                    fu = f[2] * GC[i][L.K_IR]
-                    num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
+        if ist[L.I_HAVE_RES] == 1:  # summed by the kept commit that made this point
+            fmax2 = ctl[L.S_K_FMAX2]
+            tmax2 = ctl[L.S_K_TMAX2]
+            ff = ctl[L.S_K_FF]
+            num = ctl[L.S_K_NUM]
+            ist[L.I_HAVE_RES] = 0
+        else:
+            for i in range(n):
+                if GI[i, L.J_FIXED] == 0:
+                    res = grain_residual(F, GC, i)
+                    fmax2 = ti.max(fmax2, res[0])
+                    tmax2 = ti.max(tmax2, res[1])
+                    ff += res[2]
+                    if conj:
+                        f = F[i]
+                        gp = CB[L.CB_PREV, i]
+                        fu = f[2] * GC[i][L.K_IR]
+                        num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
         publish_residuals(ctl, fmax2, tmax2, g)
         if not (ff < 1e300):
             status = L.ST_NAN

@@ -98,7 +98,10 @@ S_SEG_FF0, S_SEG_FALL = range(37, 39)
 # ... CG's line search (0 regula falsi then a commit evaluation, 1 Wolfe with the
 # accepted trial's springs kept) and its restart after a slip (1: always, 0: never)
 P_CG_WOLFE, P_CG_SLIP = range(39, 41)
-N_CTL = 41
+# ... and the residuals and PR+ numerator of a kept commit's point, summed in its pass
+# over the grains (kernels.kept_commit) for the next iteration
+S_K_FMAX2, S_K_TMAX2, S_K_FF, S_K_NUM = range(41, 45)
+N_CTL = 45
 
 # ist: i64 counters and bookkeeping
 I_ITER, I_POS, I_NEG, I_SLIPS, I_MADE, I_BROKEN, I_DTMIN = range(7)
@@ -113,7 +116,9 @@ I_SEAT_BUF, I_SEAT_N = range(18, 20)
 I_LS_EVAL, I_RST_SLIP, I_RST_PERIOD, I_RST_DESCENT, I_SD, I_LS_CAP, I_SEGS = range(20, 27)
 # ... and the accepted points committed from their trial's kept springs (no evaluation)
 I_KEPT = 27
-N_IST = 28
+# ... 1 while the S_K_* sums describe the current point
+I_HAVE_RES = 28
+N_IST = 29
 
 # status codes, as plain ints for the kernels (Taichi folds them as constants)
 ST_RUNNING, ST_CONVERGED = int(Status.RUNNING), int(Status.CONVERGED)
@@ -310,7 +315,18 @@ def pair_pass(X: T, F: T, D: T, GC: T, PI: T, PT: T, ctl: T, ist: T, commit: ti.
     Pairs are sorted by i, so grain i's share is summed in registers and written once
     per grain; grain j's share is scattered. Serial: the order is canonical.
     """
-    pair_pass_k(X, F, D, GC, PI, PT, ctl, ist, commit, False)
+    pair_pass_k(X, F, D, GC, PI, PT, ctl, ist, commit, False, X, X, 0)
+
+
+@ti.func
+def grain_gd(F: T, DIR: T, GC: T, GI: T, g: T) -> ti.f64:
+    """Grain g's share of F . d (generalised: F_u = tau / r); 0 for a fixed grain."""
+    out = 0.0
+    if GI[g, J_FIXED] == 0:
+        f = F[g]
+        d = DIR[g]
+        out = f[0] * d[0] + f[1] * d[1] + f[2] * GC[g][K_IR] * d[2]
+    return out
 
 
 @ti.func
@@ -325,12 +341,23 @@ def pair_pass_k(
     ist: T,
     commit: ti.template(),
     keep: ti.template(),
-):
+    DIR: T,
+    GI: T,
+    n: T,
+) -> ti.f64:
     """:func:`pair_pass`; with ``keep`` (a CG trial point, ``commit`` False) the spring
     each pair would commit goes to the spare buffer, ``PT[1 - b, k]``, and a code to
     ``PI[1 - b, k, 2]``: 0 not touching, 1 touching, 2 / 3 slipping with a positive /
     negative tangential force. The spare buffer is free between rebuilds (a rebuild
-    writes it whole before reading it)."""
+    writes it whole before reading it).
+
+    With ``keep`` it also returns F . DIR over the free grains, summed in grain order as
+    a pass of its own would: a grain's force is final once the rows of the grains before
+    it and its own are done (rows come sorted by i, and a row adds only to grains after
+    its own), so each grain is added as the pass moves past it. Else 0.
+    """
+    gd = 0.0
+    nextg = 0  # the first grain not yet in gd
     kn = ctl[P_KN]
     kt = ctl[P_KT]
     mu = ctl[P_MU]
@@ -358,6 +385,10 @@ def pair_pass_k(
         if i != cur:
             if cur >= 0:
                 F[cur] += vec3(ax, ay, at)
+            if ti.static(keep):
+                for g in range(nextg, i):
+                    gd += grain_gd(F, DIR, GC, GI, g)
+                nextg = i
             cur = i
             ax = 0.0
             ay = 0.0
@@ -424,10 +455,14 @@ def pair_pass_k(
                     PT[b, k] = 0.0
     if cur >= 0:
         F[cur] += vec3(ax, ay, at)
+    if ti.static(keep):
+        for g in range(nextg, n):
+            gd += grain_gd(F, DIR, GC, GI, g)
     if ti.static(commit):
         ist[I_SLIPS] += slips
         ist[I_MADE] += made
         ist[I_BROKEN] += broken
+    return gd
 
 
 @ti.func
