@@ -56,7 +56,7 @@ def test_bench_help_documents_every_benchmark_and_option():
 
     top = _run("bench", "--help").stdout
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
-    assert set(sub.choices) == set(BENCHMARKS) == {"tolerance", "scaling", "memory", "lammps"}
+    assert set(sub.choices) == set(BENCHMARKS) == {"tolerance", "scaling", "memory", "lammps", "cg"}
     for what, parser in sub.choices.items():
         assert what in top
         for action in parser._actions:

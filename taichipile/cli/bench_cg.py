@@ -153,7 +153,8 @@ def _sum(rows: list[dict], key: str) -> float:
 
 def markdown(rows: list[dict], variants: list[str]) -> list[str]:
     """Per point and variant, summed over the seeds: force evaluations per grain, their
-    ratio and the wall-time ratio to FIRE on the same states, and CG's counters."""
+    ratio and the wall-time ratio to FIRE's (per grain, on the same states), and CG's
+    counters."""
     table = [
         "| mu | N | variant | grains | evals/grain | evals / FIRE | wall / FIRE | "
         "CG its/grain | evals/it | LS evals/it | restarts slip / period / descent per 100 its | "
@@ -164,7 +165,8 @@ def markdown(rows: list[dict], variants: list[str]) -> list[str]:
     for mu, n in points:
         here = [r for r in rows if (r["mu"], r["n"]) == (mu, n)]
         fire = [r for r in here if r["variant"] == "fire"]
-        fe, fw = (_sum(fire, "evals"), _sum(fire, "wall_s")) if fire else (math.nan, math.nan)
+        fg = _sum(fire, "grains") if fire else math.nan
+        fe, fw = (_sum(fire, "evals") / fg, _sum(fire, "wall_s") / fg) if fire else (math.nan,) * 2
         for name in variants:
             mine = [r for r in here if r["variant"] == name]
             if not mine:
@@ -177,8 +179,8 @@ def markdown(rows: list[dict], variants: list[str]) -> list[str]:
                 name,
                 f"{grains:.0f}",
                 f"{ev / grains:.0f}",
-                f"{ev / fe:.2f}",
-                f"{wall / fw:.2f}",
+                f"{ev / grains / fe:.2f}",
+                f"{wall / grains / fw:.2f}",
             ]
             if "cg" in mine[0]:
                 c = {k: sum(r["cg"].get(k, 0) for r in mine) for k in CG_FIELDS}
