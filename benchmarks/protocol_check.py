@@ -59,13 +59,21 @@ CG_PROTOCOLS = {
         "cg_ls_tol": 0.1,
         "cg_restart": 50,
     },
-    "cg-23": {
+    "cg-continued": {
         "solver": "cg",
         "cg_line_search": "wolfe",
         "cg_slip_restart": "never",
         "cg_ls_tol": 0.1,
         "cg_restart": 50,
     },
+    "cg-kept": {
+        "solver": "cg",
+        "cg_line_search": "wolfe",
+        "cg_slip_restart": "always",
+        "cg_ls_tol": 0.1,
+        "cg_restart": 50,
+    },
+    "fire": {"solver": "fire", "seat_iter": 0, "n_delay": 20, "f_alpha": 0.9},
 }
 #: how the check finds each protocol's piles in the campaigns when it differs from the
 #: settings it grows them with (the legacy piles of issue 23 were grown while

@@ -418,12 +418,14 @@ class Relaxation:
         },
     )
     cg_slip_restart: str = field(
-        default="never",
+        default="always",
         metadata={
-            "choices": ("never", "always"),
-            "doc": "CG after a Coulomb slip at the accepted point: 'never' keeps the "
-            "conjugate direction (PR+ and the descent test restart it when needed); "
-            "'always' (before issue 23) restarts with steepest descent",
+            "choices": ("always", "never"),
+            "doc": "CG after a Coulomb slip at the accepted point: 'always' restarts with "
+            "steepest descent (the CG of every recording); 'never' keeps the conjugate "
+            "direction (PR+ and the descent test restart it when needed): the "
+            "'cg-continued' protocol, about FIRE's cost, but other piles at mu = 0.1 "
+            "(docs/benchmarks.md)",
         },
     )
     seat_iter: int = field(

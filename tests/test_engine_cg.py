@@ -8,9 +8,9 @@ from engine_helpers import balance, grow
 
 from taichipile.params import GrainModel, Relaxation
 
-#: the CG before issue 23 (every setting), and this round's defaults
+#: the CG before issue 23 (every setting), and this round's 'cg-continued' protocol
 LEGACY = {"cg_line_search": "regula", "cg_slip_restart": "always", "cg_restart": 50}
-NEW = {}
+NEW = {"cg_slip_restart": "never"}
 
 
 def engine(model, **relax):
@@ -57,7 +57,7 @@ def test_kept_commits_leave_the_forces_the_springs_give(ti_backend, mu):
 
 def test_counters_add_up_to_the_force_evaluations(ti_backend):
     m = GrainModel(mu=1.0)
-    for settings in (LEGACY, NEW):
+    for settings in (LEGACY, {}, NEW):  # {}: today's defaults
         reps = grow(engine(m, **settings), m, 16, seed=2)
         for r in reps:
             c = r.cg
@@ -74,7 +74,7 @@ def test_counters_add_up_to_the_force_evaluations(ti_backend):
         assert kept == 0 if settings is LEGACY else kept > 0
 
 
-def test_a_slip_restarts_legacy_cg_and_not_todays(ti_backend):
+def test_a_slip_restarts_legacy_cg_and_not_cg_continued(ti_backend):
     m = GrainModel(mu=0.1)
     old = [r.cg for r in grow(engine(m, **LEGACY), m, 16, seed=3)]
     new = [r.cg for r in grow(engine(m, **NEW), m, 16, seed=3)]
@@ -102,7 +102,7 @@ def test_a_cg_recording_from_before_reads_as_the_legacy_cg_and_keeps_its_name():
     from taichipile.params import LEGACY, Params
 
     fresh = Params.from_kwargs(solver="cg", seed=0)
-    assert (fresh.relax.cg_line_search, fresh.relax.cg_slip_restart) == ("wolfe", "never")
+    assert (fresh.relax.cg_line_search, fresh.relax.cg_slip_restart) == ("wolfe", "always")
     for solver in ("cg", "fire"):
         data = Params.from_kwargs(solver=solver, seed=0).to_dict()
         for name in ("cg_line_search", "cg_slip_restart", "seat_iter"):

@@ -33,17 +33,17 @@ LEGACY = {
 #: the variants the benchmark knows: name -> Relaxation settings over the point's defaults
 VARIANTS: dict[str, dict[str, Any]] = {
     "fire": {"solver": "fire"},
-    "cg": {"solver": "cg"},  # today's defaults
+    "cg": {"solver": "cg"},  # today's defaults: the legacy CG with the kept commits
     # the CG before issue 23, and each of its levers on its own
     "cg-legacy": {**LEGACY},
     "cg-wolfe": {**LEGACY, "cg_line_search": "wolfe"},
     "cg-noslip": {**LEGACY, "cg_slip_restart": "never"},
-    "cg-wolfe-noslip": {**LEGACY, "cg_line_search": "wolfe", "cg_slip_restart": "never"},
-    # today's defaults with one setting changed
-    "cg-r200": {"solver": "cg", "cg_restart": 200},
-    "cg-c05": {"solver": "cg", "cg_ls_tol": 0.5},
+    # both levers: the 'cg-continued' protocol, and it with one setting changed
+    "cg-continued": {**LEGACY, "cg_line_search": "wolfe", "cg_slip_restart": "never"},
+    "cg-continued-r200": {"solver": "cg", "cg_slip_restart": "never", "cg_restart": 200},
+    "cg-continued-c05": {"solver": "cg", "cg_slip_restart": "never", "cg_ls_tol": 0.5},
 }
-DEFAULT_VARIANTS = ("fire", "cg", "cg-legacy")
+DEFAULT_VARIANTS = ("fire", "cg", "cg-continued")
 DEFAULT_MU = (0.1, 1.0)
 DEFAULT_WINDOW = 20
 SEED0 = 8_000_000  # disjoint from the figures' and the protocol check's seeds
