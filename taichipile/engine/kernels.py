@@ -369,8 +369,11 @@ def cg_run(
     gives the capped force. The line search looks for F(alpha) . d = 0 (the minimum of
     the spring-plus-gravity energy along d for a conservative law) by secant /
     regula falsi, with |alpha d| <= dmax per grain. The accepted point is committed
-    (springs updated, Coulomb slips applied); CG restarts (d = F) after a slip, every
-    ``cg_restart`` iterations and whenever d is not a descent direction.
+    (springs updated, Coulomb slips applied): with ``cg_line_search='wolfe'`` from the
+    springs its trial kept (:func:`kept_commit`, no evaluation), with 'regula' by a
+    commit evaluation. CG restarts (d = F) after a slip (``cg_slip_restart='always'``),
+    every ``cg_restart`` iterations and whenever d is not a descent direction; the
+    counters of :class:`engine.types.CGStats` say which.
     ``ist[I_ITER]`` counts force evaluations (the cost), ``I_CGIT`` CG iterations.
     The search direction d lives in DIR (the velocity array V: CG has none), the previous
     generalised force in ``CB[CB_PREV]``.
