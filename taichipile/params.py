@@ -424,8 +424,8 @@ class Relaxation:
             "doc": "CG after a Coulomb slip at the accepted point: 'always' restarts with "
             "steepest descent (the CG of every recording); 'never' keeps the conjugate "
             "direction (PR+ and the descent test restart it when needed): the "
-            "'cg-continued' protocol, about FIRE's cost, but other piles at mu = 0.1 "
-            "(docs/benchmarks.md)",
+            "'cg-continued' protocol, about FIRE's cost and FIRE's piles, flatter than "
+            "the legacy CG's (docs/benchmarks.md)",
         },
     )
     seat_iter: int = field(
