@@ -406,6 +406,28 @@ class Relaxation:
     cg_ls_max: int = field(
         default=8, metadata=_num(1, 100, doc="CG line search: most trial force evaluations")
     )
+    cg_line_search: str = field(
+        default="wolfe",
+        metadata={
+            "choices": ("wolfe", "regula"),
+            "doc": "CG line search, secant / regula falsi on F(alpha).d in both: 'wolfe' "
+            "accepts a trial on the strong Wolfe curvature condition |F(alpha).d| <= "
+            "cg_ls_tol F(0).d and commits it from the springs it kept (no evaluation of its "
+            "own; the last trial when the search runs out); 'regula' (before issue 23) "
+            "evaluates the accepted point again to commit it",
+        },
+    )
+    cg_slip_restart: str = field(
+        default="always",
+        metadata={
+            "choices": ("always", "never"),
+            "doc": "CG after a Coulomb slip at the accepted point: 'always' restarts with "
+            "steepest descent (the CG of every recording); 'never' keeps the conjugate "
+            "direction (PR+ and the descent test restart it when needed): the "
+            "'cg-continued' protocol, about FIRE's cost and FIRE's piles, flatter than "
+            "the legacy CG's (docs/benchmarks.md)",
+        },
+    )
     seat_iter: int = field(
         default=0,
         metadata=_num(
@@ -463,7 +485,12 @@ def protocol_name(relax: Relaxation) -> str:
 
 #: parameters added after recordings were made, with the value that reproduces a recording
 #: that does not name them (its protocol), which is not always today's default
-LEGACY: dict[str, dict[str, Any]] = {"relax": {"seat_iter": 0}}
+LEGACY: dict[str, dict[str, Any]] = {
+    "relax": {"seat_iter": 0, "cg_line_search": "regula", "cg_slip_restart": "always"}
+}
+#: of those, the ones only CG reads (issue 23): a FIRE pile's name and its reading ignore
+#: them (a FIRE recording made before them reads with today's defaults, so it resumes)
+CG_ONLY: tuple[str, ...] = ("cg_line_search", "cg_slip_restart")
 
 
 @dataclass(frozen=True)
@@ -523,6 +550,9 @@ class Params:
             for name, value in fields.items():
                 if data[group].get(name) == value:
                     del data[group][name]
+        if self.relax.solver != "cg":
+            for name in CG_ONLY:
+                data["relax"].pop(name, None)
         return json.dumps(data, sort_keys=True)
 
     @classmethod
@@ -540,6 +570,10 @@ class Params:
                     f"(written by another taichipile version?)"
                 )
         groups = {g: {**LEGACY.get(g, {}), **data.get(g, {})} for g in _GROUPS}
+        if groups["relax"].get("solver", "fire") != "cg":
+            for name in CG_ONLY:
+                if name not in data.get("relax", {}):
+                    del groups["relax"][name]
         return cls(**{g: _GROUPS[g](**groups[g]) for g in _GROUPS})
 
 

@@ -201,10 +201,13 @@ def cg_eval(
     n: T,
     alpha: T,
     commit: ti.template(),
+    keep: ti.template(),
 ):
     """Forces at x0 + alpha d (springs: anchors + increment); returns F(alpha) . d.
 
     With ``commit`` the point becomes the new base: springs, flags, slips are written.
+    With ``keep`` (a trial) the springs the point would commit are kept aside
+    (``laws.pair_pass_k``) for :func:`kept_commit`.
     Generalised coordinates (x, y, u = r theta): d = (d_x, d_y, d_u) (kept in DIR),
     force (F, tau/r).
     """
@@ -218,21 +221,124 @@ def cg_eval(
             ddt = alpha * d[2] * GC[i][L.K_IR]
             X[i] = L.vec3(x0[0] + ddx, x0[1] + ddy, x0[2] + ddt)
             D[i] = L.vec3(ddx, ddy, ddt)
-        cnt += L.floor_one(X, F, D, GC, GA, GI, ctl, i, commit)
-    L.pair_pass(X, F, D, GC, PI, PT, ctl, ist, commit)
+        cnt += L.floor_one_k(X, F, D, GC, GA, GI, ctl, i, commit, keep, CB)
+    gd = L.pair_pass_k(X, F, D, GC, PI, PT, ctl, ist, commit, keep, DIR, GI, n)
     if ti.static(commit):
         ist[L.I_SLIPS] += cnt[0]
         ist[L.I_MADE] += cnt[1]
         ist[L.I_BROKEN] += cnt[2]
         for i in range(n):
             set_base(X, D, CB, i)
-    gd = 0.0
+    if ti.static(not keep):  # a kept trial's pair pass summed F . d already
+        gd = 0.0
+        for i in range(n):
+            gd += L.grain_gd(F, DIR, GC, GI, i)
+    return gd
+
+
+@ti.func
+def kept_commit(
+    X: T, F: T, D: T, GC: T, GA: T, GI: T, PI: T, PT: T, ctl: T, ist: T, CB: T, n: T
+) -> ti.types.vector(2, ti.f64):
+    """Commit the last trial point from the springs it kept, without evaluating it again.
+
+    The committed forces equal the trial's except at a slip, where the trial capped the
+    tangential force at the Coulomb limit and the commit sets it to ``retention`` times
+    that: the difference is added to the two grains (the floor's, to the grain). The
+    point becomes the next line search's base. Returns the two largest squared moves
+    since the last rebuild (:func:`two_largest`), from the same pass over the grains.
+    """
+    kn = ctl[L.P_KN]
+    mu = ctl[L.P_MU]
+    ret = ctl[L.P_RET]
+    roll = ctl[L.P_ROLL]
+    b = ti.cast(ist[L.I_BUF], ti.i32)
+    slips = 0
+    made = 0
+    broken = 0
+    for k in range(ti.cast(ist[L.I_NPAIR], ti.i32)):
+        code = PI[1 - b, k, 2]
+        if code > 0:
+            if PI[b, k, 2] == 0:
+                made += 1
+                PI[b, k, 2] = 1
+            PT[b, k] = PT[1 - b, k]
+            if code >= 2:
+                slips += 1
+                i = PI[b, k, 0]
+                j = PI[b, k, 1]
+                ex = X[j][0] - X[i][0]
+                ey = X[j][1] - X[i][1]
+                dist = ti.sqrt(ex * ex + ey * ey)
+                inv = 1.0 / dist
+                nx = ex * inv
+                ny = ey * inv
+                ri = GC[i][L.K_RAD]
+                rj = GC[j][L.K_RAD]
+                lim = mu * (kn * (ri + rj - dist))
+                ft = lim if code == 2 else -lim
+                dft = ret * ft - ft
+                F[i] += L.vec3(-dft * ny, dft * nx, ri * dft)
+                F[j] += L.vec3(dft * ny, -dft * nx, rj * dft)
+        elif PI[b, k, 2] != 0:
+            broken += 1
+            PI[b, k, 2] = 0
+            PT[b, k] = 0.0
+    m = ti.types.vector(2, ti.f64)(0.0, 0.0)
+    fmax2 = 0.0
+    tmax2 = 0.0
+    ff = 0.0
+    num = 0.0
     for i in range(n):
         if GI[i, L.J_FIXED] == 0:
+            c = CB[L.CB_TRIAL, i]
+            if c[1] > 0.5:
+                if GI[i, L.J_TFT] == 0:
+                    made += 1
+                    GI[i, L.J_TFT] = 1
+                GA[i][L.A_TF] = c[0]
+                if c[1] > 1.5:
+                    slips += 1
+                    dft = c[2]
+                    F[i] += L.vec3(dft, 0.0, roll * GC[i][L.K_RAD] * dft)
+            elif GI[i, L.J_TFT] != 0:
+                broken += 1
+                GI[i, L.J_TFT] = 0
+                GA[i][L.A_TF] = 0.0
+            # the point's residuals and PR+'s numerator, as the next iteration sums them
+            res = grain_residual(F, GC, i)
+            fmax2 = ti.max(fmax2, res[0])
+            tmax2 = ti.max(tmax2, res[1])
+            ff += res[2]
             f = F[i]
-            d = DIR[i]
-            gd += f[0] * d[0] + f[1] * d[1] + f[2] * GC[i][L.K_IR] * d[2]
-    return gd
+            gp = CB[L.CB_PREV, i]
+            fu = f[2] * GC[i][L.K_IR]
+            num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
+        set_base(X, D, CB, i)
+        ex = X[i][0] - GA[i][L.A_RX]
+        ey = X[i][1] - GA[i][L.A_RY]
+        m = two_largest(m, ex * ex + ey * ey)
+    ist[L.I_SLIPS] += slips
+    ist[L.I_MADE] += made
+    ist[L.I_BROKEN] += broken
+    ctl[L.S_K_FMAX2] = fmax2
+    ctl[L.S_K_TMAX2] = tmax2
+    ctl[L.S_K_FF] = ff
+    ctl[L.S_K_NUM] = num
+    ist[L.I_HAVE_RES] = 1
+    return m
+
+
+@ti.func
+def cg_count_direction(ctl: T, ist: T, beta: T, ff: T):
+    """CG's diagnostics of a new direction: one along the plain force (beta = 0) starts a
+    run of conjugate directions and closes the last one (the decades |F|^2 fell in it)."""
+    if beta == 0.0:
+        ist[L.I_SD] += 1
+        if ist[L.I_SEGS] > 0 and ff > 0.0 and ctl[L.S_SEG_FF0] > 0.0:
+            ctl[L.S_SEG_FALL] += ti.log(ctl[L.S_SEG_FF0] / ff) / ti.log(10.0)
+        ist[L.I_SEGS] += 1
+        ctl[L.S_SEG_FF0] = ff
 
 
 @ti.kernel
@@ -263,8 +369,11 @@ def cg_run(
     gives the capped force. The line search looks for F(alpha) . d = 0 (the minimum of
     the spring-plus-gravity energy along d for a conservative law) by secant /
     regula falsi, with |alpha d| <= dmax per grain. The accepted point is committed
-    (springs updated, Coulomb slips applied); CG restarts (d = F) after a slip, every
-    ``cg_restart`` iterations and whenever d is not a descent direction.
+    (springs updated, Coulomb slips applied): with ``cg_line_search='wolfe'`` from the
+    springs its trial kept (:func:`kept_commit`, no evaluation), with 'regula' by a
+    commit evaluation. CG restarts (d = F) after a slip (``cg_slip_restart='always'``),
+    every ``cg_restart`` iterations and whenever d is not a descent direction; the
+    counters of :class:`engine.types.CGStats` say which.
     ``ist[I_ITER]`` counts force evaluations (the cost), ``I_CGIT`` CG iterations.
     The search direction d lives in DIR (the velocity array V: CG has none), the previous
     generalised force in ``CB[CB_PREV]``.
@@ -277,6 +386,8 @@ def cg_run(
     nrestart = ti.cast(ctl[L.P_CG_RESTART], ti.i64)
     lstol = ctl[L.P_CG_LSTOL]
     lsmax = ti.cast(ctl[L.P_CG_LSMAX], ti.i32)
+    wolfe = ctl[L.P_CG_WOLFE] > 0.5
+    slip_restart = ctl[L.P_CG_SLIP] > 0.5
     margin = ctl[L.P_SKIN] - 2.0 * dmax
     lim2 = tol2 * g * g  # (tol g)^2, in this solver's own order of rounding
     ti.loop_config(serialize=True)
@@ -286,6 +397,8 @@ def cg_run(
                 set_base(X, D, CB, i)
                 zero_motion(DIR, D, i)  # the search direction too
             ctl[L.S_ALPHA] = 1.0
+            ctl[L.S_SEG_FF0] = 0.0
+            ctl[L.S_SEG_FALL] = 0.0
             reset_counters(ctl, ist)
             ist[L.I_NEEDEVAL] = 1
             ist[L.I_RESTART] = 1
@@ -294,16 +407,38 @@ def cg_run(
             if status != L.ST_RUNNING:
                 break
         if ist[L.I_NEEDEVAL] == 1:
-            cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, 0.0, True)
+            cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, 0.0, True, False)
             ist[L.I_ITER] += 1
             ist[L.I_NEEDEVAL] = 0
-        res = residuals(F, GC, GI, n)
-        publish_residuals(ctl, res[0], res[1], g)
-        ff = res[2]
+        # the residuals and, when the direction is conjugate, PR+'s numerator in one pass
+        conj = ist[L.I_RESTART] == 0 and ist[L.I_CGIT] % nrestart != 0 and ctl[L.S_GG] > 0.0
+        fmax2 = 0.0
+        tmax2 = 0.0
+        ff = 0.0
+        num = 0.0
+        if ist[L.I_HAVE_RES] == 1:  # summed by the kept commit that made this point
+            fmax2 = ctl[L.S_K_FMAX2]
+            tmax2 = ctl[L.S_K_TMAX2]
+            ff = ctl[L.S_K_FF]
+            num = ctl[L.S_K_NUM]
+            ist[L.I_HAVE_RES] = 0
+        else:
+            for i in range(n):
+                if GI[i, L.J_FIXED] == 0:
+                    res = grain_residual(F, GC, i)
+                    fmax2 = ti.max(fmax2, res[0])
+                    tmax2 = ti.max(tmax2, res[1])
+                    ff += res[2]
+                    if conj:
+                        f = F[i]
+                        gp = CB[L.CB_PREV, i]
+                        fu = f[2] * GC[i][L.K_IR]
+                        num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
+        publish_residuals(ctl, fmax2, tmax2, g)
         if not (ff < 1e300):
             status = L.ST_NAN
             break
-        if converged(res[0], res[1], lim2):
+        if converged(fmax2, tmax2, lim2):
             status = L.ST_CONVERGED
             break
         if ist[L.I_ITER] >= maxit:
@@ -311,39 +446,33 @@ def cg_run(
             break
         # search direction (generalised: F_u = tau / r)
         beta = 0.0
-        if ist[L.I_RESTART] == 0 and ist[L.I_CGIT] % nrestart != 0 and ctl[L.S_GG] > 0.0:
-            num = 0.0
-            for i in range(n):
-                if GI[i, L.J_FIXED] == 0:
-                    f = F[i]
-                    gp = CB[L.CB_PREV, i]
-                    fu = f[2] * GC[i][L.K_IR]
-                    num += f[0] * (f[0] - gp[0]) + f[1] * (f[1] - gp[1]) + fu * (fu - gp[2])
+        if conj:
             beta = ti.max(0.0, num / ctl[L.S_GG])
+        elif ist[L.I_RESTART] == 0:
+            ist[L.I_RST_PERIOD] += 1
         gd0 = 0.0
         dm = 0.0
-        for i in range(n):
+        for i in range(n):  # the direction, F(0).d, the force kept for PR+, max |d|^2
             if GI[i, L.J_FIXED] == 0:
                 f = F[i]
                 fu = f[2] * GC[i][L.K_IR]
+                CB[L.CB_PREV, i] = L.vec3(f[0], f[1], fu)
                 d = DIR[i]
                 d = L.vec3(f[0] + beta * d[0], f[1] + beta * d[1], fu + beta * d[2])
                 DIR[i] = d
                 gd0 += f[0] * d[0] + f[1] * d[1] + fu * d[2]
+                dm = ti.max(dm, ti.max(d[0] ** 2 + d[1] ** 2, d[2] ** 2))
         if gd0 <= 0.0:
-            gd0 = 0.0
+            dm = 0.0
             for i in range(n):
                 if GI[i, L.J_FIXED] == 0:
-                    f = F[i]
-                    DIR[i] = L.vec3(f[0], f[1], f[2] * GC[i][L.K_IR])
+                    d = CB[L.CB_PREV, i]
+                    DIR[i] = d
+                    dm = ti.max(dm, ti.max(d[0] ** 2 + d[1] ** 2, d[2] ** 2))
             gd0 = ff
-        for i in range(n):
-            if GI[i, L.J_FIXED] == 0:
-                f = F[i]
-                CB[L.CB_PREV, i] = L.vec3(f[0], f[1], f[2] * GC[i][L.K_IR])
-                d = DIR[i]
-                d2 = d[0] ** 2 + d[1] ** 2
-                dm = ti.max(dm, ti.max(d2, d[2] ** 2))
+            beta = 0.0
+            ist[L.I_RST_DESCENT] += 1
+        cg_count_direction(ctl, ist, beta, ff)
         ctl[L.S_GG] = ff
         ist[L.I_RESTART] = 0
         amax = dmax / ti.sqrt(dm)
@@ -353,11 +482,20 @@ def cg_run(
         bnd = -1.0
         gb = 0.0
         alpha = ti.min(ctl[L.S_ALPHA], amax)
+        kept = -1.0  # the step of the trial whose springs are kept (Wolfe search)
         for _ls in range(lsmax):
-            gv = cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, False)
+            gv = 0.0
+            if wolfe:
+                gv = cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, False, True)
+                kept = alpha
+            else:
+                gv = cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, False, False)
             ist[L.I_ITER] += 1
+            ist[L.I_LS_EVAL] += 1
             if ti.abs(gv) <= lstol * gd0:
                 break
+            if _ls == lsmax - 1:
+                ist[L.I_LS_CAP] += 1
             nxt = alpha
             if gv > 0.0:
                 a = alpha
@@ -376,18 +514,25 @@ def cg_run(
                 gb = gv
                 nxt = a + (bnd - a) * ga / (ga - gb)
             alpha = nxt
+        if wolfe:
+            alpha = kept  # the last trial, also when the search ran out of trials
         s0 = ist[L.I_SLIPS]
-        cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, True)
-        ist[L.I_ITER] += 1
+        m = ti.types.vector(2, ti.f64)(0.0, 0.0)  # two largest squared moves since rebuild
+        if kept == alpha:  # the accepted point is the last trial: commit what it kept
+            m = kept_commit(X, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n)
+            ist[L.I_KEPT] += 1
+        else:
+            cg_eval(X, DIR, F, D, GC, GA, GI, PI, PT, ctl, ist, CB, n, alpha, True, False)
+            ist[L.I_ITER] += 1
+            for i in range(n):
+                ex = X[i][0] - GA[i][L.A_RX]
+                ey = X[i][1] - GA[i][L.A_RY]
+                m = two_largest(m, ex * ex + ey * ey)
         ist[L.I_CGIT] += 1
-        if ist[L.I_SLIPS] > s0:
+        if ist[L.I_SLIPS] > s0 and slip_restart:
             ist[L.I_RESTART] = 1
+            ist[L.I_RST_SLIP] += 1
         ctl[L.S_ALPHA] = ti.max(alpha, 1e-3 * amax)
-        m = ti.types.vector(2, ti.f64)(0.0, 0.0)
-        for i in range(n):
-            ex = X[i][0] - GA[i][L.A_RX]
-            ey = X[i][1] - GA[i][L.A_RY]
-            m = two_largest(m, ex * ex + ey * ey)
         # trial points move each grain by at most dmax from the base: rebuild early
         if ti.sqrt(m[0]) + ti.sqrt(m[1]) > margin:
             ist[L.I_PENDING] = 1
