@@ -71,7 +71,7 @@ def collect(dirs: list[Path], out: Path) -> int:
             if not pile.complete:
                 continue
             key0 = (
-                pile.params.relax.solver,
+                lfl.relaxation(pile),
                 pile.params.model.floor,
                 str(float(pile.params.model.mu)),
                 str(pile.n),
@@ -202,6 +202,7 @@ READING_STYLE = {
     ("fire", "fixed"): ("C1", "s"),
     ("cg", "gripping"): ("C2", "^"),
     ("cg", "fixed"): ("C3", "D"),
+    ("cg-continued", "gripping"): ("C4", "v"),
 }
 N_TICKS = (300, 500, 1000, 3000, 5000)
 

@@ -47,7 +47,7 @@ PROFILE_U = np.linspace(0.0, 1.0, 101)
 def pile_row(pile: Pile, dip: PileDip | None = None) -> dict[str, float | int | str]:
     """One pile's row: its reading, point, seed, both angles, its layout-free dip
     (``dip_smooth``, :mod:`.smoothdip`) and its cost."""
-    m, g, r = pile.params.model, pile.params.growth, pile.params.relax
+    m, g = pile.params.model, pile.params.growth
     tri = fit_triangle(pile.x, pile.radius)
     try:
         flank = fit_flanks(pile.x, pile.radius).tan
@@ -56,7 +56,7 @@ def pile_row(pile: Pile, dip: PileDip | None = None) -> dict[str, float | int | 
     dip = pile_dip(pile) if dip is None else dip
     seconds = np.asarray(pile.log["seconds"], dtype=float)
     return {
-        "solver": r.solver,
+        "solver": relaxation(pile),
         "floor": m.floor,
         "mu": float(m.mu),
         "n": int(pile.n),
@@ -89,8 +89,20 @@ class PointRow:
     source: str
 
 
+RELAXATION_NAMES = {"fire": "FIRE", "cg": "CG", "cg-continued": "CG-continued"}
+
+
+def relaxation(pile: Pile) -> str:
+    """'fire', 'cg' (steepest descent after every slip: the CG of every recording) or
+    'cg-continued' (the conjugate direction kept across slips, issue 23)."""
+    r = pile.params.relax
+    if r.solver != "cg":
+        return r.solver
+    return "cg-continued" if r.cg_slip_restart == "never" else "cg"
+
+
 def reading_name(solver: str, floor: str) -> str:
-    return f"{solver.upper()}, {floor} floor"
+    return f"{RELAXATION_NAMES.get(solver, solver.upper())}, {floor} floor"
 
 
 def _key(solver: str, floor: str) -> tuple[str, str]:
