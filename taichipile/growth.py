@@ -26,7 +26,7 @@ import numpy as np
 from . import validity
 from .outputs import holds_recording
 from .params import Params
-from .pile import LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
+from .pile import LOG_FIELDS, Contacts, FloorContacts, Pile, SnapshotContacts, Snapshots
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,9 @@ class GrainEvent:
     :class:`Pile` so far (angles, contacts, floor, log, snapshots); it reads the full
     state back from the engine, which costs about as much as a short relaxation, so the
     growth builds it only when asked, and only during the callback for this grain (it
-    raises ``RuntimeError`` once the growth has moved on).
+    raises ``RuntimeError`` once the growth has moved on). ``checkpoint()`` writes this
+    grain to the recording now (e.g. when a page pauses the growth), under the same
+    rule; it does nothing without a recording or when the grain is on disk already.
     """
 
     index: int  # 0-based index of the grain just relaxed
@@ -49,12 +51,19 @@ class GrainEvent:
     elapsed: float  # seconds since this (possibly resumed) run started
     positions: Callable[[], tuple[np.ndarray, np.ndarray]]  # () -> (x (n,2), radius (n,))
     _pile: Callable[[], Pile] | None = field(default=None, repr=False, compare=False)
+    _checkpoint: Callable[[], None] | None = field(default=None, repr=False, compare=False)
 
     def pile(self) -> Pile:
         """The whole pile after this grain (built on demand; see the class docstring)."""
         if self._pile is None:
             raise RuntimeError("this GrainEvent carries no pile")
         return self._pile()
+
+    def checkpoint(self) -> None:
+        """Write this grain to the recording now (see the class docstring)."""
+        if self._checkpoint is None:
+            raise RuntimeError("this GrainEvent cannot checkpoint")
+        self._checkpoint()
 
 
 def grain_sizes(params: Params, rng: np.random.Generator, k: int) -> tuple[float, float]:
@@ -104,8 +113,24 @@ class _Log:
         return out
 
 
+def snapshot_contacts(state: Any) -> SnapshotContacts:
+    """The forces a snapshot keeps, from an engine state: pairs and floor grains with
+    their forces (no overlaps, which follow from positions, and no springs)."""
+    c, f = state.contacts, state.floor
+    return SnapshotContacts(
+        np.stack([np.asarray(c.i, np.int64), np.asarray(c.j, np.int64)], axis=1).reshape(-1, 2),
+        np.asarray(c.force, float).reshape(-1, 2),
+        np.asarray(f.i, np.int64).reshape(-1),
+        np.asarray(f.force, float).reshape(-1, 2),
+    )
+
+
 def pile_from_state(
-    params: Params, state: Any, log: dict[str, np.ndarray], frames: list[np.ndarray]
+    params: Params,
+    state: Any,
+    log: dict[str, np.ndarray],
+    frames: list[np.ndarray],
+    frame_contacts: list[SnapshotContacts] | None = None,
 ) -> Pile:
     """A Pile of plain arrays from an engine state."""
     c, f = state.contacts, state.floor
@@ -130,7 +155,7 @@ def pile_from_state(
         ),
         fixed=np.asarray(state.fixed, bool),
         log=log,
-        snapshots=Snapshots.in_memory(frames),
+        snapshots=Snapshots.in_memory(frames, frame_contacts),
     )
 
 
@@ -209,7 +234,12 @@ class _Run:
     the snapshot frames, the radii, and the record of the last finished grain."""
 
     def __init__(
-        self, params: Params, engine: Any, recording: str | Path | None, author: str | None
+        self,
+        params: Params,
+        engine: Any,
+        recording: str | Path | None,
+        author: str | None,
+        snapshot_forces: bool = True,
     ):
         self.params = params
         self.engine = engine
@@ -218,6 +248,8 @@ class _Run:
         self.rng = np.random.default_rng(params.growth.seed)
         self.log = _Log()
         self.frames: list[np.ndarray] = []
+        # each frame's forces; None when this growth keeps positions only
+        self.frame_contacts: list[SnapshotContacts] | None = [] if snapshot_forces else None
         self.radii = np.zeros(params.growth.n)  # every grain's radius, set at its insertion
         self.done = _Record(0, np.zeros((0, 2)), self.rng.bit_generator.state, 0)
         self.written = -1  # n_done of the checkpoint on disk
@@ -229,6 +261,10 @@ class _Run:
         self.rng.bit_generator.state = cp.rng_state
         self.log = _Log(p.log)
         self.frames = [p.snapshots.positions(k) for k in range(len(p.snapshots))]
+        if self.frame_contacts is not None and (p.snapshots.has_contacts or not self.frames):
+            self.frame_contacts = [p.snapshots.contacts(k) for k in range(len(self.frames))]
+        else:  # a recording of positions only goes on as one
+            self.frame_contacts = None
         self.radii[: p.n] = p.radius
         self.done = _Record(p.n, self.engine.positions(), cp.rng_state, len(self.frames))
         self.written = p.n
@@ -250,6 +286,8 @@ class _Run:
         positions = self.engine.positions()  # all the next insertion needs
         if (k + 1) % gp.snapshot_every == 0 or k + 1 == gp.n:
             self.frames.append(positions)
+            if self.frame_contacts is not None:
+                self.frame_contacts.append(snapshot_contacts(self.engine.state()))
         # one assignment publishes the whole grain (see _Record)
         self.done = _Record(k + 1, positions, self.rng.bit_generator.state, len(self.frames))
         return report
@@ -261,7 +299,13 @@ class _Run:
             raise RuntimeError(f"the engine has moved on from grain {r.n_done}")
         log_rows = {k: v[: r.n_done] for k, v in self.log.arrays().items()}
         state = self.engine.state()
-        return pile_from_state(self.params, state, log_rows, self.frames[: r.n_frames])
+        return pile_from_state(
+            self.params, state, log_rows, self.frames[: r.n_frames], self._contacts_of(r)
+        )
+
+    def _contacts_of(self, r: _Record) -> list[SnapshotContacts] | None:
+        fc = self.frame_contacts
+        return fc[: r.n_frames] if fc is not None else None
 
     def checkpoint(self, complete: bool = False, pile: Pile | None = None) -> Pile | None:
         """Write the last finished grain to the recording (unless already there); ``pile``:
@@ -280,6 +324,7 @@ class _Run:
             rng_state=r.rng_state,
             complete=complete,
             author=self.author,
+            frame_contacts=self._contacts_of(r),
         )
         self.written = r.n_done
         return pile
@@ -299,8 +344,22 @@ class _Run:
         def positions() -> tuple[np.ndarray, np.ndarray]:
             return r.x.copy(), self.radii[: r.n_done].copy()
 
+        def checkpoint() -> None:
+            if self.done is not r:
+                raise RuntimeError("GrainEvent.checkpoint() is only available during its callback")
+            if self.recording is not None and self.written != r.n_done:
+                self.checkpoint(pile=pile())
+
         return GrainEvent(
-            k, r.n_done, self.params.growth.n, report, report.touching, elapsed, positions, pile
+            k,
+            r.n_done,
+            self.params.growth.n,
+            report,
+            report.touching,
+            elapsed,
+            positions,
+            pile,
+            checkpoint,
         )
 
 
@@ -315,6 +374,7 @@ def grow(
     checkpoint_seconds: float = 30.0,
     overwrite: bool = False,
     author: str | None = None,
+    snapshot_forces: bool = True,
     **kwargs: Any,
 ) -> Pile:
     """Grow one pile grain by grain.
@@ -344,6 +404,10 @@ def grow(
     author
         The person the recording names in ``h5md/author`` (default: the environment's
         ``TAICHIPILE_AUTHOR``, else "unknown").
+    snapshot_forces
+        Keep the contact and floor forces of every snapshot (the default; see
+        docs/recording.md for the size); False keeps positions only, as recordings made
+        before did. A resumed recording of positions only goes on as one.
 
     Before any work the recording's folder is checked (made if needed) and
     ``<recording>.lock`` is locked for the run: a second run on the same recording is
@@ -361,7 +425,8 @@ def grow(
             "it or overwrite=True to replace it"
         )
     init(arch=arch)
-    run = _Run(params, Engine(params.model, params.relax, capacity=gp.n), recording, author)
+    engine = Engine(params.model, params.relax, capacity=gp.n)
+    run = _Run(params, engine, recording, author, snapshot_forces)
     if resume:
         if recording is None:
             raise ValueError("resume=True needs a recording path to resume from")

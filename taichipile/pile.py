@@ -66,26 +66,65 @@ class FloorContacts:
         return len(self.i)
 
 
-class Snapshots:
-    """Positions recorded during growth: ``n[k]`` grains at snapshot k.
+@dataclass(frozen=True)
+class SnapshotContacts:
+    """The forces of one growth snapshot, in the storage frame (as :class:`Pile`'s).
 
-    The grains' radii never change, so a snapshot is only positions; grain ``g`` of any
-    snapshot has radius ``pile.radius[g]``. Loading from a recording is lazy: the final
-    state's analyses never touch the snapshots.
+    ``pairs`` (K, 2) touching grains (i < j) and ``force`` (K, 2) the force on grain i
+    from grain j; ``floor`` (F,) the grains on the floor and ``floor_force`` (F, 2) the
+    floor's force on each. Overlaps follow from the snapshot's positions; the tangential
+    springs are not kept (a snapshot is for looking at, not for resuming).
     """
 
-    def __init__(self, n: np.ndarray, loader: Callable[[int], np.ndarray]):
+    pairs: np.ndarray
+    force: np.ndarray
+    floor: np.ndarray
+    floor_force: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+
+class Snapshots:
+    """Positions recorded during growth: ``n[k]`` grains at snapshot k, and, where the
+    growth kept them (the default), the contact and floor forces of each snapshot.
+
+    The grains' radii never change, so a snapshot is only positions (plus its forces);
+    grain ``g`` of any snapshot has radius ``pile.radius[g]``. Loading from a recording
+    is lazy: the final state's analyses never touch the snapshots.
+    """
+
+    def __init__(
+        self,
+        n: np.ndarray,
+        loader: Callable[[int], np.ndarray],
+        contacts_loader: Callable[[int], SnapshotContacts] | None = None,
+    ):
         self.n = np.asarray(n, dtype=np.int64)
         self._loader = loader
+        self._contacts_loader = contacts_loader
 
     def __len__(self) -> int:
         return len(self.n)
 
-    def positions(self, k: int) -> np.ndarray:
-        """(n[k], 2) positions of snapshot k."""
+    def _index(self, k: int) -> int:
         if not -len(self) <= k < len(self):
             raise IndexError(f"snapshot {k} out of range: the pile has {len(self)} snapshots")
-        return self._loader(k % len(self))
+        return k % len(self)
+
+    def positions(self, k: int) -> np.ndarray:
+        """(n[k], 2) positions of snapshot k."""
+        return self._loader(self._index(k))
+
+    @property
+    def has_contacts(self) -> bool:
+        """True when every snapshot's forces are known (see :meth:`contacts`)."""
+        return self._contacts_loader is not None and len(self) > 0
+
+    def contacts(self, k: int) -> SnapshotContacts | None:
+        """The forces of snapshot k; None for a recording that kept positions only."""
+        k = self._index(k)
+        return self._contacts_loader(k) if self._contacts_loader is not None else None
 
     def __iter__(self):
         for k in range(len(self)):
@@ -94,12 +133,18 @@ class Snapshots:
     def __repr__(self) -> str:
         if not len(self):
             return "Snapshots(0 frames)"
-        return f"Snapshots({len(self)} frames, {self.n[0]} to {self.n[-1]} grains)"
+        forces = ", with forces" if self.has_contacts else ""
+        return f"Snapshots({len(self)} frames, {self.n[0]} to {self.n[-1]} grains{forces})"
 
     @classmethod
-    def in_memory(cls, frames: list[np.ndarray]) -> Snapshots:
+    def in_memory(
+        cls, frames: list[np.ndarray], contacts: list[SnapshotContacts] | None = None
+    ) -> Snapshots:
         frames = [np.asarray(f, dtype=float) for f in frames]
-        return cls(np.array([len(f) for f in frames], dtype=np.int64), lambda k: frames[k])
+        if contacts is not None and len(contacts) != len(frames):
+            raise ValueError(f"{len(contacts)} snapshot contacts for {len(frames)} frames")
+        loader = (lambda k: contacts[k]) if contacts is not None else None
+        return cls(np.array([len(f) for f in frames], dtype=np.int64), lambda k: frames[k], loader)
 
 
 LOG_FIELDS = (
@@ -267,6 +312,26 @@ class Pile:
             fixed=np.zeros(n, bool),
             log=unknown_log(n, "imported"),
         )
+
+    def at_snapshot(self, k: int) -> Pile:
+        """The pile as it stood at growth snapshot ``k``: its ``n[k]`` grains, and the
+        contact and floor forces where the recording kept them (positions only
+        otherwise: no contact and no floor force). Overlaps come from the positions,
+        tangential springs are zero, the per-grain log is the first ``n[k]`` rows."""
+        n = int(self.snapshots.n[k])
+        x = self.snapshots.positions(k)
+        sc = self.snapshots.contacts(k)
+        forces = {}
+        if sc is not None:
+            forces = {
+                "contacts": (sc.pairs[:, 0], sc.pairs[:, 1], sc.force),
+                "floor": (sc.floor, sc.floor_force),
+            }
+        pile = Pile.from_arrays(x, self.radius[:n], self.mass[:n], params=self.params, **forces)
+        pile.log = {name: np.asarray(v)[:n] for name, v in self.log.items()}
+        pile.fixed = self.fixed[:n].copy()
+        pile.versions = self.versions
+        return pile
 
     def plot(self, scene: str = "pile", fig: Any = None, **options: Any) -> Any:
         """Draw a render scene of this pile and return the figure (shown inline in a

@@ -61,7 +61,7 @@ def test_slider_at_a_snapshot_shows_that_many_grains(panel, reference):
         np.testing.assert_array_equal(
             panel.grains.data["x"], reference.snapshots.positions(k)[:, 0]
         )
-        assert f"{n} grains" in panel.slider.title
+        assert f"{n} grains" in panel.frame_label.text
     assert panel.frame.final and np.isfinite(panel.grains.data["pressure"]).all()
 
 
@@ -144,10 +144,10 @@ def test_psi_directions_on_a_scale_centred_at_y_1(panel, reference):
     sf = an.stress_field([reference])
     ok = (sf.coverage >= 0.5) & np.isfinite(sf.psi) & np.isfinite(sf.Y)
     np.testing.assert_allclose(np.sort(panel.psi.data["Y"]), np.sort(sf.Y[ok]))
-    assert (panel.y_mapper.low + panel.y_mapper.high) / 2 == pytest.approx(1.0)
-    assert panel.y_mapper.high >= np.nanmax(sf.Y[ok]) and panel.y_mapper.low <= np.nanmin(sf.Y[ok])
+    assert (panel.scales.y.low + panel.scales.y.high) / 2 == pytest.approx(1.0)
+    assert panel.scales.y.high >= np.nanmax(sf.Y[ok]) and panel.scales.y.low <= np.nanmin(sf.Y[ok])
     assert panel.y_bar.visible and not panel.pressure_bar.visible
-    palette = panel.y_mapper.palette  # blue below Y = 1, red above
+    palette = panel.scales.y.palette  # blue below Y = 1, red above
     assert palette[0].startswith("#05") and palette[-1].startswith("#67")
 
 
@@ -216,36 +216,43 @@ def _wait_for(condition, timeout=60.0, what="condition"):
 
 def test_growth_runner_pauses_steps_resumes_and_records(tmp_path):
     params = tp.Params.from_kwargs(n=12, mu=0.5, snapshot_every=4, checkpoint_every=4)
-    runner = GrowthRunner(params, tmp_path / "live.h5", paused=True)
+    out = tmp_path / "live.h5"
+    runner = GrowthRunner(params, out, paused=True)
     runner.start()
     try:
         _wait_for(lambda: runner.latest().phase == "paused", what="the first pause")
         held = runner.latest().n_done
+        assert held == 1 and tp.load(out).n == 1  # a pause checkpoints (bug 5)
         time.sleep(0.3)
-        assert runner.latest().n_done == held == 1
+        assert runner.latest().n_done == held
         runner.step()
         _wait_for(lambda: runner.latest().n_done == held + 1, what="one step")
         _wait_for(lambda: runner.latest().phase == "paused", what="the pause after a step")
-        assert runner.latest().n_done == held + 1
+        assert runner.latest().n_done == held + 1 and tp.load(out).n == held + 1
         view = LiveView(runner)
-        assert len(view.grains.data["x"]) == held + 1 and len(view.log.data["grain"]) == held + 1
+        assert len(view.panel.grains.data["x"]) == held + 1
+        assert len(view.log.data["grain"]) == held + 1
         assert "paused" in view.status.text and not view.step.disabled
-        assert view.held is not None and view.held.layout.visible  # the held pile, below
-        assert len(view.held.grains.data["x"]) == held + 1
+        assert view.held is view.panel and not view.panel.live  # the whole pile, in place
         np.testing.assert_array_equal(runner.latest().held.x, runner.latest().x)
         runner.resume_growth()
         _wait_for(lambda: runner.latest().phase == "finished", what="the end of growth")
         view.refresh()
         assert len(view.log.data["grain"]) == 12 and "grains done: 12 of 12" in view.status.text
-        assert not view.held.layout.visible
+        # the finished pile is inspectable in the same plot, and the controls are off
+        assert view.held is view.panel and view.panel.pile.n == 12
+        assert view.pause.disabled and view.resume.disabled and view.step.disabled
+        assert "<b>finished</b>" in view.title.text
+        view.panel.grains.selected.indices = [3]
+        assert "net force" in view.panel.selection.text
     finally:
         runner.stop()
-    pile = tp.load(tmp_path / "live.h5")
+    pile = tp.load(out)
     assert pile.complete and pile.n == 12
     np.testing.assert_array_equal(pile.log["iterations"], runner.rows_since(0)["iterations"])
 
 
-def test_a_held_pile_with_forces_is_inspected_under_the_live_charts(reference):
+def test_a_held_pile_with_forces_is_inspected_in_the_live_plot(reference):
     state = LiveState(
         version=7,
         n_done=reference.n,
@@ -265,15 +272,16 @@ def test_a_held_pile_with_forces_is_inspected_under_the_live_charts(reference):
         recording=Path("live.h5"),
     )
     view = LiveView(runner)
-    assert view.held.layout.visible and "click a grain" in view.held_note.text
-    view.held.grains.selected.indices = [5]
+    assert view.held is view.panel
+    view.panel.grains.selected.indices = [5]
     np.testing.assert_allclose(
         data.grain_forces(reference, 5).net, reference.net_forces()[5] / data.weight_unit(reference)
     )
-    assert "net force" in view.held.selection.text
-    state = dataclasses.replace(state, phase="running")
+    assert "net force" in view.panel.selection.text
+    state = dataclasses.replace(state, phase="running", version=8)
     view.refresh()
-    assert not view.held.layout.visible
+    assert view.held is None and view.panel.live  # growing again: grains only
+    assert len(view.panel.contacts.data["partner"]) == 0
 
 
 def test_stopping_the_growth_keeps_every_finished_grain(tmp_path):

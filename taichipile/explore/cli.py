@@ -12,6 +12,7 @@ stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +22,7 @@ from ..outputs import default_recording
 from ..params import Params, describe
 
 DEFAULT_PORT = 5006  # also server.DEFAULT_PORT; here so that --help needs no Bokeh
+MAX_DELAY = 3600.0  # also server.MAX_DELAY
 
 
 PROG = "taichipile explore"
@@ -71,8 +73,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         parser.error("--resume needs --grow and --out RECORDING, the run to continue")
     if not 0 < args.port < 65536:
         parser.error(f"--port {args.port}: must be in 1..65535")
-    if args.delay < 0:
-        parser.error(f"--delay {args.delay}: must be >= 0")
+    if not math.isfinite(args.delay) or not 0 <= args.delay <= MAX_DELAY:
+        parser.error(f"--delay {args.delay}: must be a number of seconds in 0..{MAX_DELAY:g}")
     try:
         from . import require_bokeh
 

@@ -6,8 +6,10 @@ grains, contacts and cells a plot shows and puts them in the page's units: lengt
 lambda (the small radius), forces in m g (the small grain's weight), as the scenes of
 :mod:`taichipile.render.scenes` do.
 
-Snapshots hold positions only, so forces (pressure, chains, Psi, base pressure, a
-grain's contacts) exist only for the final state; :class:`Frame` says which is which.
+Recordings keep the contact and floor forces of every snapshot (``grow``'s default),
+so pressure, chains, Psi, base pressure and a grain's contacts exist at every position
+of the growth slider; older recordings (or ``snapshot_forces=False``) kept positions
+only, and then only the final state has forces: :class:`Frame` says which.
 """
 
 from __future__ import annotations
@@ -23,12 +25,15 @@ from ..pile import Pile
 
 @dataclass(frozen=True)
 class Frame:
-    """One position of the growth slider: ``n`` grains at positions ``x``; ``final``
-    when they are the recorded final state, whose forces are known."""
+    """One position of the growth slider: ``n`` grains at positions ``x``; ``snapshot``
+    its index in ``pile.snapshots`` (None for the final state); ``forces`` when its
+    contact forces are known; ``final`` when it is the recorded final state."""
 
     n: int
     x: np.ndarray
     final: bool
+    forces: bool = False
+    snapshot: int | None = None
 
 
 def has_forces(pile: Pile) -> bool:
@@ -39,17 +44,47 @@ def has_forces(pile: Pile) -> bool:
 
 def frames(pile: Pile) -> list[Frame]:
     """The growth snapshots in order, ending with the final state (appended when the last
-    snapshot is not it, e.g. an interrupted run); its forces are known unless the pile
-    holds positions only."""
-    out = [
-        Frame(int(n), pile.snapshots.positions(k), False) for k, n in enumerate(pile.snapshots.n)
-    ]
-    final = Frame(pile.n, pile.x, has_forces(pile))
+    snapshot is not it, e.g. an interrupted run); a snapshot's forces are known where
+    the recording kept them, the final state's unless the pile holds positions only."""
+    snaps = pile.snapshots
+    kept = snaps.has_contacts
+    out = [Frame(int(n), snaps.positions(k), False, kept, k) for k, n in enumerate(snaps.n)]
+    final = Frame(pile.n, pile.x, True, has_forces(pile))
     if out and out[-1].n == pile.n and np.array_equal(out[-1].x, pile.x):
         out[-1] = final
     else:
         out.append(final)
     return out
+
+
+def frame_pile(pile: Pile, frame: Frame) -> Pile:
+    """The pile the frame shows: ``pile`` itself for the final state, else the pile at
+    that snapshot (``Pile.at_snapshot``: with its forces where they were kept)."""
+    return pile if frame.snapshot is None else pile.at_snapshot(frame.snapshot)
+
+
+def tan_phi(pile: Pile) -> float:
+    """tan of the angle of repose of the triangle fit (``an.fit_triangle``); NaN for a
+    pile too small for it."""
+    try:
+        return float(an.fit_triangle(pile.x, pile.radius).tan)
+    except ValueError:
+        return float("nan")
+
+
+def height(pile: Pile) -> float:
+    """The top of the highest grain, in lambda (0 for an empty pile)."""
+    return float(np.max(pile.x[:, 1] + pile.radius)) if pile.n else 0.0
+
+
+def nearest_frame(frames_n: np.ndarray, n: int) -> int:
+    """Index of the frame whose grain count is nearest ``n`` (the earlier on a tie):
+    what links the snapshot sliders of piles side by side.
+
+    >>> nearest_frame(np.array([50, 100, 150]), 120)
+    1
+    """
+    return int(np.argmin(np.abs(np.asarray(frames_n) - n)))
 
 
 def weight_unit(pile: Pile) -> float:
@@ -65,12 +100,15 @@ def pressure_unit(pile: Pile) -> float:
 
 def grain_columns(pile: Pile, frame: Frame) -> dict[str, np.ndarray]:
     """One row per grain of the frame: id, centre, radius, size class and pressure
-    (P / (m g / lambda), NaN for a snapshot, whose forces are not recorded)."""
+    (P / (m g / lambda); NaN where the frame's forces are not recorded, and then the
+    hover text ``pressure_text`` says so). ``pile``: the frame's own (``frame_pile``)."""
     n = frame.n
-    if frame.final:
+    if frame.forces:
         pressure = an.grain_stress(pile)[1] / pressure_unit(pile)
+        text = [f"{p:.3f} m g/\u03bb" for p in pressure]
     else:
         pressure = np.full(n, np.nan)
+        text = ["not recorded at this snapshot"] * n
     large = is_large(pile)[:n]
     return {
         "id": np.arange(n),
@@ -79,6 +117,47 @@ def grain_columns(pile: Pile, frame: Frame) -> dict[str, np.ndarray]:
         "radius": pile.radius[:n].copy(),
         "size": np.where(large, "large", "small"),
         "pressure": pressure,
+        "pressure_text": np.array(text, dtype=object),
+    }
+
+
+def per_grain_table(pile: Pile, frame: Frame) -> dict[str, np.ndarray]:
+    """The per-grain data of a frame for a CSV: id, x, y, radius, mass, size,
+    pressure, and the number of contacts (floor included) where the forces are known."""
+    cols = grain_columns(pile, frame)
+    contacts = np.zeros(frame.n, np.int64)
+    if frame.forces:
+        np.add.at(contacts, pile.contacts.i, 1)
+        np.add.at(contacts, pile.contacts.j, 1)
+        np.add.at(contacts, pile.floor.i, 1)
+    return {
+        "id": cols["id"],
+        "x": cols["x"],
+        "y": cols["y"],
+        "radius": cols["radius"],
+        "mass": pile.mass[: frame.n],
+        "size": cols["size"],
+        "pressure": cols["pressure"],
+        "contacts": contacts,
+    }
+
+
+def partner_arrows(pile: Pile, grain: int, length: float = 4.0) -> dict[str, np.ndarray]:
+    """Arrows of the forces on ``grain`` (from each partner and from the floor) drawn
+    from its centre, their lengths in proportion to |f| (the largest ``length`` lambda);
+    ``force`` in m g. What the page draws for a clicked grain."""
+    gf = grain_forces(pile, grain)
+    fx = np.concatenate([gf.contacts["fx"], [gf.floor[0]] if gf.floor.any() else []])
+    fy = np.concatenate([gf.contacts["fy"], [gf.floor[1]] if gf.floor.any() else []])
+    mag = np.hypot(fx, fy)
+    scale = length / max(float(mag.max()) if len(mag) else 1.0, 1e-300)
+    x0, y0 = pile.x[grain]
+    return {
+        "x0": np.full(len(fx), x0),
+        "y0": np.full(len(fx), y0),
+        "x1": x0 + fx * scale,
+        "y1": y0 + fy * scale,
+        "force": mag,
     }
 
 

@@ -4,9 +4,11 @@ Owns only the thread and the latest state. The page never waits on the growth an
 growth never waits on the page: after each grain the callback replaces one slot with the
 newest positions (so updates coalesce; a slow page skips states, never falls behind) and
 appends one row to the per-grain log. While the growth is held (paused), the whole pile
-at that grain is read once, for the page to inspect. The recording is written and
-checkpointed by :func:`taichipile.grow` itself; stopping raises from the callback, which
-makes ``grow`` checkpoint every finished grain before it returns.
+at that grain is read once, for the page to inspect, and checkpointed (so a pause always
+leaves the recording on disk); the finished pile is published the same way. The
+recording is written by :func:`taichipile.grow` itself; stopping raises from the
+callback, which makes ``grow`` checkpoint every finished grain before it returns. A
+resumed growth starts its log with the rows of the recording it continues.
 
 No Bokeh here, and nothing of the engine beyond the public GrainEvent.
 """
@@ -23,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import fit_triangle
 from ..analysis._util import is_large
 from ..params import Params
 from ..pile import Pile
+from .data import tan_phi
 
 LOG_COLUMNS = ("grain", "iterations", "residual", "slips", "tan_phi")
 
@@ -56,12 +58,35 @@ def _pile_of(event: Any, params: Params) -> Pile:
     return _positions_pile(event, params)
 
 
-def tan_phi(pile: Pile) -> float:
-    """tan of the angle of repose of the triangle fit; NaN for a pile too small for it."""
-    try:
-        return float(fit_triangle(pile.x, pile.radius).tan)
-    except ValueError:
-        return float("nan")
+def resumed_rows(pile: Pile) -> list[tuple[float, ...]]:
+    """The log rows (LOG_COLUMNS) of the grains a resumed growth starts from: its
+    recording's per-grain log; tan(phi) at the snapshots (NaN between them)."""
+    tan = np.full(pile.n, np.nan)
+    for k, n in enumerate(pile.snapshots.n):
+        if n > 0:
+            x = pile.snapshots.positions(k)
+            tan[n - 1] = tan_phi(Pile.from_arrays(x, pile.radius[:n], params=pile.params))
+    log = pile.log
+    return [
+        (
+            float(g),
+            float(log["iterations"][g]),
+            float(log["max_force"][g]),
+            float(log["slips"][g]),
+            float(tan[g]),
+        )
+        for g in range(pile.n)
+    ]
+
+
+def _checkpoint(event: Any) -> None:
+    """Write the event's grain to the recording, where the event can (GrainEvent)."""
+    write = getattr(event, "checkpoint", None)
+    if callable(write):
+        try:
+            write()
+        except RuntimeError:  # an event that cannot checkpoint
+            pass
 
 
 @dataclass(frozen=True)
@@ -78,6 +103,7 @@ class LiveState:
     error: str = ""
     held: Pile | None = None  # the whole pile where the growth is held (version held_at)
     held_at: int = -1
+    resumed_at: int = 0  # grains of the recording a resumed growth started from
 
 
 class GrowthRunner:
@@ -105,6 +131,19 @@ class GrowthRunner:
         self._waiting = False
         self._state = LiveState(n_total=params.growth.n)
         self._rows: list[tuple[float, ...]] = []
+        if resume:
+            from ..recording import load_pile
+
+            start = load_pile(self.recording)
+            self._rows = resumed_rows(start)
+            self._state = LiveState(
+                n_done=start.n,
+                n_total=params.growth.n,
+                x=start.x,
+                radius=start.radius,
+                large=is_large(start),
+                resumed_at=start.n,
+            )
         self._thread = threading.Thread(target=self._run, name="taichipile-growth", daemon=True)
 
     # ------------------------------------------------------------------ controls
@@ -178,7 +217,7 @@ class GrowthRunner:
         with self._cond:
             self._set(phase="running")
         try:
-            tp.grow(
+            final = tp.grow(
                 self.params,
                 recording=self.recording,
                 resume=self.resume,
@@ -194,8 +233,17 @@ class GrowthRunner:
                 self._set(phase="failed", error=msg)
             print(f"explore: the growth failed: {msg}", file=sys.stderr, flush=True)
         else:
-            with self._cond:
-                self._set(phase="finished")
+            with self._cond:  # the finished pile, forces and all, for the page to inspect
+                self._set(
+                    phase="finished",
+                    version=self._state.version + 1,
+                    n_done=final.n,
+                    x=final.x,
+                    radius=final.radius,
+                    large=is_large(final),
+                    held=final,
+                    held_at=self._state.version + 1,
+                )
 
     def _on_grain(self, event: Any) -> None:
         pile = _positions_pile(event, self.params)
@@ -227,6 +275,7 @@ class GrowthRunner:
                     self._cond.release()  # the page keeps reading while the pile is read
                     try:
                         held = _pile_of(event, self.params)
+                        _checkpoint(event)  # a paused growth is on disk
                     finally:
                         self._cond.acquire()
                     self._set(held=held, held_at=self._state.version)

@@ -1,25 +1,35 @@
-"""The recordings mode: one panel per recording, side by side with linked axes.
+"""The recordings mode: one panel per recording, side by side, on shared scales.
 
 A panel (:class:`PilePanel`) holds a growth slider with play, a scene selector (pile by
 size or by pressure, force chains with a threshold slider, Psi directions coloured by Y),
 the base pressure in a plot linked to the pile's x axis, hover on a grain (id, radius,
-pressure) and, on a click, that grain's contacts table with its floor and net force.
-Watch mode reuses the panel and hands it each new version of the recording.
+pressure) and, on a click, that grain's partners outlined, its forces drawn as arrows
+and listed in a table with its floor and net force (both tables download as CSV). Every
+snapshot has its forces where the recording kept them (see :mod:`.data`). Watch mode and
+live growth reuse the panel: ``show_pile`` hands it a new version of the pile and keeps
+what the user set (scene, threshold, the clicked grain, the slider where it was moved).
+
+Side by side (:class:`RecordingsView`), the panels share their axes, their colour
+scales and chain widths; their sliders move together by grain count; one chart overlays
+the base pressure of every panel and another tan(phi) against the grain count.
 
 The numbers come from :mod:`taichipile.explore.data`; this module only lays them out.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from bokeh.document import Document
 from bokeh.layouts import column, row
 from bokeh.models import (
+    Arrow,
     Button,
     ColorBar,
     ColumnDataSource,
+    CustomJS,
     DataRange1d,
     DataTable,
     Div,
@@ -30,10 +40,11 @@ from bokeh.models import (
     Slider,
     TableColumn,
     TapTool,
+    VeeHead,
 )
-from bokeh.palettes import RdBu11, Viridis256
+from bokeh.palettes import Category10_10, RdBu11, Viridis256
 from bokeh.plotting import figure
-from bokeh.transform import linear_cmap
+from bokeh.transform import transform
 
 from ..pile import Pile
 from . import data
@@ -42,8 +53,10 @@ SCENES = ("pile: size", "pile: pressure", "force chains", "\u03a8 directions")
 SIZE, PRESSURE, CHAINS, PSI = range(len(SCENES))
 SMALL_COLOUR, LARGE_COLOUR = "#d9b370", "#8c592b"  # the scenes' SMALL/LARGE_COLOUR
 BLUE_TO_RED = RdBu11  # diverging, Bokeh orders it dark blue to dark red: Y < 1 blue
+WEAK_COLOUR = "#8a8a8a"  # weak chain links: visible on the pale grains, below the strong
 PLAY_PERIOD_MS = 600
-PANEL_WIDTH = 620
+ASPECT_RANGE = (1.4, 4.0)  # the pile plot's width / height: it fills the window's width
+SCENE_ALPHA = {CHAINS: 0.3, PSI: 0.12}  # grains fade where segments are drawn over them
 SCENE_NOTES = (
     "grains by size: small light, large dark",
     "grains coloured by pressure P = trace/2 of the grain's contact stress (an.grain_stress)",
@@ -53,9 +66,22 @@ SCENE_NOTES = (
     "Y = R/(P sin \u03c6): blue below 1, red above",
 )
 NO_FORCES = (
-    "positions only here: forces, pressure, chains and \u03a8 are known for the final "
-    "state of a recording (the slider's end), not for its snapshots"
+    "positions only here: this recording kept no forces for its snapshots, so pressure, "
+    "chains and \u03a8 are known for its final state (the slider's end) only"
 )
+DOWNLOAD_JS = """
+const cols = source.columns();
+const lines = [header, cols.join(',')];
+const n = source.get_length() ?? 0;
+for (let r = 0; r < n; r++) lines.push(cols.map((c) => String(source.data[c][r])).join(','));
+const blob = new Blob([lines.join('\\n') + '\\n'], {type: 'text/csv'});
+const a = document.createElement('a');
+a.href = URL.createObjectURL(blob);
+a.download = filename;
+document.body.appendChild(a);
+a.click();
+a.remove();
+"""
 
 
 def _empty(*names: str) -> dict[str, list]:
@@ -65,72 +91,182 @@ def _empty(*names: str) -> dict[str, list]:
 def _viridis(values: np.ndarray, low: float, high: float) -> list[str]:
     """Hex colours of Viridis256 for values on [low, high] (grey where NaN)."""
     span = max(high - low, 1e-300)
-    idx = np.clip(((values - low) / span * 255).astype(float), 0, 255)
+    idx = np.clip(np.nan_to_num((values - low) / span * 255), 0, 255)
     return [Viridis256[int(k)] if np.isfinite(v) else "#bbbbbb" for k, v in zip(idx, values)]
 
 
+def pile_aspect(pile: Pile) -> float:
+    """Width / height of the pile plot: the pile's own (its bounding box with a margin),
+    within ASPECT_RANGE, so that the pile fills the plot rather than a corner of it
+    (equal scales on x and y extend the shorter side to the plot's shape)."""
+    if pile.n == 0:
+        return 3.0
+    width = float(np.ptp(pile.x[:, 0]) + 2 * pile.radius.max()) + 4.0
+    top = float(np.max(pile.x[:, 1] + pile.radius)) + 3.0
+    return float(np.clip(width / top, *ASPECT_RANGE))
+
+
+@dataclass
+class Scales:
+    """The colour scales and chain widths panels share (one per page side by side)."""
+
+    pressure: LinearColorMapper = field(
+        default_factory=lambda: LinearColorMapper(palette=Viridis256, low=0, high=1)
+    )
+    y: LinearColorMapper = field(
+        default_factory=lambda: LinearColorMapper(palette=BLUE_TO_RED, low=0, high=2)
+    )
+    fmax: float = 1.0  # m g: the force drawn widest
+    base_y: DataRange1d = field(default_factory=lambda: DataRange1d(start=0))
+    fixed: bool = False  # set by the view from every pile: a panel does not change them
+
+
+def scales_for(piles: Sequence[Pile]) -> Scales:
+    """One set of scales wide enough for every pile's final state."""
+    s = Scales(fixed=True)
+    pressures, forces, ys = [], [], []
+    for p in piles:
+        fr = data.frames(p)[-1]
+        if not fr.forces:
+            continue
+        P = data.grain_columns(p, fr)["pressure"]
+        pressures.append(P[np.isfinite(P)])
+        forces.append(data.contact_forces(p) / data.weight_unit(p))
+        psi = data.psi_segments(p)
+        if psi is not None:
+            ys.append(np.asarray(psi["Y"], float))
+    allp = np.concatenate(pressures) if pressures else np.zeros(0)
+    s.pressure.update(
+        low=float(allp.min()) if len(allp) else 0.0, high=float(allp.max()) if len(allp) else 1.0
+    )
+    allf = np.concatenate(forces) if forces else np.zeros(0)
+    s.fmax = float(allf.max()) if len(allf) else 1.0
+    half = data.y_scale_half_width(np.concatenate(ys) if ys else np.zeros(0))
+    s.y.update(low=1 - half, high=1 + half)
+    return s
+
+
+@dataclass
+class FrameView:
+    """What one slider position shows, computed once: its pile, grain columns, the
+    spanning threshold, Psi segments (on demand) and base pressure."""
+
+    frame: data.Frame
+    pile: Pile
+    columns: dict
+    f_star: float | None
+    base: dict | None
+    _psi: dict | None = None
+    _psi_done: bool = False
+
+    @property
+    def psi(self) -> dict | None:
+        if not self._psi_done:
+            self._psi, self._psi_done = data.psi_segments(self.pile), True
+        return self._psi
+
+
+def _frame_view(pile: Pile, frame: data.Frame) -> FrameView:
+    fp = data.frame_pile(pile, frame)
+    forces = frame.forces
+    return FrameView(
+        frame=frame,
+        pile=fp,
+        columns=data.grain_columns(fp, frame),
+        f_star=data.spanning_threshold_mg(fp) if forces else None,
+        base=data.base_pressure_columns(fp) if forces else None,
+    )
+
+
 class PilePanel:
-    """Everything shown for one recording; ``show_pile`` replaces the pile (watch mode)."""
+    """Everything shown for one recording; ``show_pile`` replaces the pile (watch mode,
+    live growth) and keeps the user's settings; ``show_positions`` shows grains only
+    (a growing pile between its held states)."""
 
     def __init__(
         self,
-        pile: Pile,
+        pile: Pile | None,
         label: str,
         doc: Document | None = None,
         x_range: DataRange1d | None = None,
         y_range: DataRange1d | None = None,
+        scales: Scales | None = None,
+        on_frame: Callable[[PilePanel], None] | None = None,
     ):
         self.doc = doc
         self.label = label
+        self.scales = scales or Scales()
+        self.on_frame = on_frame  # called after the user moves the slider
         self._play_callback = None
+        self._quiet = 0  # > 0 while the panel sets its own widgets
+        self.user_threshold: float | None = None  # the threshold the user chose, if any
+        self.selected_grain: int | None = None
+        self.live = False  # showing positions only, from show_positions
         self.grains = ColumnDataSource(
-            _empty("id", "x", "y", "radius", "size", "pressure", "colour")
+            _empty("id", "x", "y", "radius", "size", "pressure", "pressure_text", "colour")
         )
         self.strong = ColumnDataSource(_empty("x0", "y0", "x1", "y1", "i", "j", "force", "width"))
         self.weak = ColumnDataSource(_empty("x0", "y0", "x1", "y1", "i", "j", "force"))
         self.strong_floor = ColumnDataSource(_empty("x0", "y0", "x1", "y1", "i", "force", "width"))
         self.psi = ColumnDataSource(_empty("x0", "y0", "x1", "y1", "Y", "psi"))
         self.base = ColumnDataSource(_empty("x", "p"))
+        self.partners = ColumnDataSource(_empty("x", "y", "radius"))
+        self.arrows = ColumnDataSource(_empty("x0", "y0", "x1", "y1", "force"))
         self.contacts = ColumnDataSource(
             _empty("partner", "f_n", "f_t", "mobilisation", "overlap", "fx", "fy")
         )
-        self.title = Div()
+        self.per_grain = ColumnDataSource(_empty("id"))
+        self.title = Div(sizing_mode="stretch_width")
+        self.frame_label = Div(text="snapshot", width=260)
         self.slider = Slider(
-            start=0, end=1, value=0, step=1, title="snapshot", width=420, show_value=False
+            start=0, end=1, value=0, step=1, title=None, show_value=False, width=360
         )
         self.play = Button(label="\u25b6 play", width=90)
         self.scene = RadioButtonGroup(labels=list(SCENES), active=SIZE)
-        self.threshold = Slider(start=0, end=1, value=0, step=0.01, title="chain threshold")
-        self.info = Div(width=PANEL_WIDTH)
-        self.selection = Div(width=PANEL_WIDTH, text="click a grain for its forces")
+        self.threshold = Slider(
+            start=0, end=1, value=0, step=0.01, title="chain threshold |f| / (m g)", width=360
+        )
+        self.info = Div(sizing_mode="stretch_width")
+        self.selection = Div(sizing_mode="stretch_width", text="click a grain for its forces")
         self.table = DataTable(
             source=self.contacts,
             columns=self._table_columns(),
-            width=PANEL_WIDTH,
+            sizing_mode="stretch_width",
             height=160,
             index_position=None,
+            reorderable=False,
         )
-        self.pressure_mapper = LinearColorMapper(palette=Viridis256, low=0, high=1)
-        self.y_mapper = LinearColorMapper(palette=BLUE_TO_RED, low=0, high=2)
+        self.download_grain = self._download_button(
+            "\u2913 clicked grain (CSV)", self.contacts, "grain.csv"
+        )
+        self.download_pile = self._download_button(
+            "\u2913 every grain (CSV)", self.per_grain, "grains.csv"
+        )
         self.pile_fig = self._pile_figure(x_range or DataRange1d(), y_range or DataRange1d())
+        self.pile_fig.aspect_ratio = pile_aspect(pile) if pile is not None else 2.5
         self.base_fig = self._base_figure()
-        self.slider.on_change("value", lambda _a, _o, _n: self._show_frame())
+        self.slider.on_change("value", lambda _a, _o, _n: self._on_slider())
         self.scene.on_change("active", lambda _a, _o, _n: self._show_scene())
-        self.threshold.on_change("value", lambda _a, _o, _n: self._show_chains())
-        self.grains.selected.on_change("indices", lambda _a, _o, _n: self._show_selection())
+        self.threshold.on_change("value", lambda _a, _o, _n: self._on_threshold())
+        self.grains.selected.on_change("indices", lambda _a, _o, _n: self._on_pick())
         self.play.on_click(self._toggle_play)
         self.layout = column(
             self.title,
-            row(self.play, self.slider),
+            row(self.play, self.slider, self.frame_label),
             self.scene,
             self.threshold,
             self.pile_fig,
-            self.base_fig,
             self.info,
+            self.base_fig,
             self.selection,
             self.table,
+            row(self.download_grain, self.download_pile),
+            sizing_mode="stretch_width",
         )
-        self.show_pile(pile)
+        if pile is not None:
+            self.show_pile(pile)
+        else:  # a growth not yet started: show_positions or show_pile comes next
+            self.live = True
 
     # ------------------------------------------------------------------ construction
 
@@ -151,10 +287,19 @@ class PilePanel:
             for f, t, m in names
         ]
 
+    def _download_button(self, label: str, source: ColumnDataSource, name: str) -> Button:
+        button = Button(label=label, width=190)
+        button.js_on_click(
+            CustomJS(
+                args={"source": source, "filename": name, "header": f"# {self.label}"},
+                code=DOWNLOAD_JS,
+            )
+        )
+        return button
+
     def _pile_figure(self, x_range: DataRange1d, y_range: DataRange1d):
         fig = figure(
-            width=PANEL_WIDTH,
-            height=360,
+            sizing_mode="scale_width",
             match_aspect=True,
             x_range=x_range,
             y_range=y_range,
@@ -173,10 +318,9 @@ class PilePanel:
             line_width=0.3,
             selection_line_color="red",
             selection_line_width=2,
-            nonselection_fill_alpha=0.6,
         )
         self.weak_renderer = fig.segment(
-            "x0", "y0", "x1", "y1", source=self.weak, line_color="#bfbfbf", line_width=0.6
+            "x0", "y0", "x1", "y1", source=self.weak, line_color=WEAK_COLOUR, line_width=1.0
         )
         self.strong_renderer = fig.segment(
             "x0", "y0", "x1", "y1", source=self.strong, line_color="black", line_width="width"
@@ -191,10 +335,31 @@ class PilePanel:
             "y1",
             source=self.psi,
             line_width=3,
-            line_color=linear_cmap("Y", BLUE_TO_RED, 0, 2),
+            line_color=transform("Y", self.scales.y),
         )
-        self.pressure_bar = ColorBar(color_mapper=self.pressure_mapper, title="P / (m g/\u03bb)")
-        self.y_bar = ColorBar(color_mapper=self.y_mapper, title="Y = R/(P sin \u03c6)")
+        fig.circle(
+            x="x",
+            y="y",
+            radius="radius",
+            source=self.partners,
+            fill_alpha=0,
+            line_color="#d62728",
+            line_width=2,
+        )
+        fig.add_layout(
+            Arrow(
+                end=VeeHead(size=8, fill_color="#1f4fd6", line_color="#1f4fd6"),
+                x_start="x0",
+                y_start="y0",
+                x_end="x1",
+                y_end="y1",
+                source=self.arrows,
+                line_color="#1f4fd6",
+                line_width=2,
+            )
+        )
+        self.pressure_bar = ColorBar(color_mapper=self.scales.pressure, title="P / (m g/\u03bb)")
+        self.y_bar = ColorBar(color_mapper=self.scales.y, title="Y = R/(P sin \u03c6)")
         fig.add_layout(self.pressure_bar, "right")
         fig.add_layout(self.y_bar, "right")
         fig.add_tools(
@@ -203,7 +368,7 @@ class PilePanel:
                 tooltips=[
                     ("grain", "@id"),
                     ("radius", "@radius{0.00} \u03bb"),
-                    ("pressure", "@pressure{0.000} m g/\u03bb"),
+                    ("pressure", "@pressure_text"),
                 ],
             ),
             TapTool(renderers=[self.grain_renderer]),
@@ -212,9 +377,10 @@ class PilePanel:
 
     def _base_figure(self):
         fig = figure(
-            width=PANEL_WIDTH,
             height=170,
+            sizing_mode="stretch_width",
             x_range=self.pile_fig.x_range,
+            y_range=self.scales.base_y,
             tools="pan,wheel_zoom,reset",
             x_axis_label="x / \u03bb",
             y_axis_label="p / (M g / 2 x_max)",
@@ -228,121 +394,244 @@ class PilePanel:
     # ------------------------------------------------------------------ state
 
     def show_pile(self, pile: Pile) -> None:
-        """Show ``pile`` (at its final state); the scene and threshold carry over."""
+        """Show ``pile``; the scene, the threshold the user chose, the clicked grain and
+        a slider the user moved off the end carry over (watch mode, live growth)."""
+        old_frames = getattr(self, "frames", None)
+        at_end = old_frames is None or self.live or int(self.slider.value) >= len(old_frames) - 1
+        self.live = False
         self.pile = pile
         self.frames = data.frames(pile)
+        self._views: dict[int, FrameView] = {}
         self.unit = data.weight_unit(pile)
-        self.f_star = data.spanning_threshold_mg(pile)
         forces = data.contact_forces(pile) / self.unit
-        self.fmax = float(forces.max()) if len(forces) else 1.0
+        if not self.scales.fixed:
+            self.scales.fmax = float(forces.max()) if len(forces) else 1.0
+            final = self.view_of(len(self.frames) - 1)
+            P = final.columns["pressure"]
+            finite = P[np.isfinite(P)]
+            if len(finite):
+                self.scales.pressure.update(low=float(finite.min()), high=float(finite.max()))
+            psi = final.psi if final.frame.forces else None
+            half = data.y_scale_half_width(np.asarray(psi["Y"] if psi else [], dtype=float))
+            self.scales.y.update(low=1 - half, high=1 + half)
         m, g = pile.params.model, pile.params.growth
-        self.title.text = (
+        self._head = (
             f"<b>{self.label}</b>: N = {pile.n} of {g.n}, \u03bc = {m.mu:g}, "
             f"floor {m.floor}, seed {g.seed}"
         )
-        self._final_columns = data.grain_columns(pile, self.frames[-1])
-        P = self._final_columns["pressure"]
-        finite = P[np.isfinite(P)]
-        self.pressure_mapper.low = float(finite.min()) if len(finite) else 0.0
-        self.pressure_mapper.high = float(finite.max()) if len(finite) else 1.0
-        psi = data.psi_segments(pile)
-        self._psi_columns = psi if psi is not None else _empty("x0", "y0", "x1", "y1", "Y", "psi")
-        half = data.y_scale_half_width(np.asarray(self._psi_columns["Y"], dtype=float))
-        self.y_mapper.update(low=1 - half, high=1 + half)
-        self.psi_renderer.glyph.line_color = linear_cmap("Y", BLUE_TO_RED, 1 - half, 1 + half)
-        self._base_columns = data.base_pressure_columns(pile)
-        self.threshold.update(
-            start=0.0,
-            end=max(self.fmax, 1e-9),
-            step=max(self.fmax, 1e-9) / 200,
-            title=(
-                "chain threshold |f| \u2265 (m g); spanning f* = "
-                + (f"{self.f_star:.3g}" if self.f_star is not None else "none (does not span)")
-            ),
-        )
-        self.threshold.value = self.f_star if self.f_star is not None else 0.0
         last = len(self.frames) - 1
-        self.slider.update(start=0, end=max(last, 1), disabled=last == 0)
-        if self.slider.value != last:
-            self.slider.value = last  # triggers _show_frame
-        else:
-            self._show_frame()
+        k = last if at_end else min(int(self.slider.value), last)
+        self._quiet += 1
+        try:
+            self.slider.update(start=0, end=max(last, 1), disabled=last == 0, visible=True)
+            self.slider.value = k
+        finally:
+            self._quiet -= 1
+        self._show_frame()
+
+    def show_positions(self, x: np.ndarray, radius: np.ndarray, large: np.ndarray, note: str):
+        """Grains only, no forces (a growing pile): the overlays wait for ``show_pile``."""
+        self.live = True
+        n = len(radius)
+        self.grains.data = {
+            "id": np.arange(n),
+            "x": x[:, 0],
+            "y": x[:, 1],
+            "radius": radius,
+            "size": np.where(large, "large", "small"),
+            "pressure": np.full(n, np.nan),
+            "pressure_text": np.array(["known once the growth is held"] * n, dtype=object),
+            "colour": np.where(large, LARGE_COLOUR, SMALL_COLOUR),
+        }
+        for source in (self.strong, self.weak, self.strong_floor, self.psi, self.base):
+            source.data = _empty(*source.data)
+        for source in (self.partners, self.arrows, self.contacts):
+            source.data = _empty(*source.data)
+        self.selection.text = "a clicked grain's forces: pause the growth"
+        self.slider.visible = False
+        self.frame_label.text = f"{n} grains"
+        self.title.text = note
+        self.info.text = "pressure, chains, \u03a8 and a clicked grain's forces: pause the growth"
+
+    def view_of(self, k: int) -> FrameView:
+        if k not in self._views:
+            self._views[k] = _frame_view(self.pile, self.frames[k])
+        return self._views[k]
 
     @property
     def frame(self) -> data.Frame:
         return self.frames[min(int(self.slider.value), len(self.frames) - 1)]
 
+    @property
+    def current(self) -> FrameView:
+        return self.view_of(min(int(self.slider.value), len(self.frames) - 1))
+
+    def _on_slider(self) -> None:
+        if self._quiet or self.live:
+            return
+        self._show_frame()
+        if self.on_frame is not None:
+            self.on_frame(self)
+
+    def go_to_grains(self, n: int) -> None:
+        """Move the slider to the frame nearest ``n`` grains (linked sliders)."""
+        if self.live:
+            return
+        k = data.nearest_frame(np.array([f.n for f in self.frames]), n)
+        if k != int(self.slider.value):
+            self._quiet += 1
+            try:
+                self.slider.value = k
+            finally:
+                self._quiet -= 1
+            self._show_frame()
+
     def _show_frame(self) -> None:
-        fr = self.frame
-        cols = self._final_columns if fr.final else data.grain_columns(self.pile, fr)
-        self.grains.selected.indices = []
+        view = self.current
+        fr, fp = view.frame, view.pile
+        cols = view.columns
         self.grains.data = {**cols, "colour": self._colours(cols)}
-        self.slider.title = (
+        self.per_grain.data = data.per_grain_table(fp, fr)
+        self.frame_label.text = (
             f"snapshot {int(self.slider.value) + 1} of {len(self.frames)}: {fr.n} grains"
         )
-        self.base.data = self._base_columns if fr.final and self._base_columns else _empty("x", "p")
+        tan, top = data.tan_phi(fp), data.height(fp)
+        self.title.text = (
+            f"{self._head}<br>at {fr.n} grains: tan \u03c6 = "
+            + (f"{tan:.3f}" if np.isfinite(tan) else "\u2014 (too few grains)")
+            + f", height {top:.1f} \u03bb"
+        )
+        self.base.data = view.base if view.base else _empty("x", "p")
+        self._quiet += 1
+        try:
+            self._set_threshold_range(view)
+        finally:
+            self._quiet -= 1
         self._show_scene()
+        self._reselect()
+
+    def _set_threshold_range(self, view: FrameView) -> None:
+        top = max(self.scales.fmax, 1e-9)
+        self.threshold.update(start=0.0, end=top, step=top / 200)
+        if self.user_threshold is not None:
+            self.threshold.value = min(self.user_threshold, top)
+        else:
+            self.threshold.value = view.f_star if view.f_star is not None else 0.0
+
+    def _on_threshold(self) -> None:
+        if not self._quiet:
+            self.user_threshold = float(self.threshold.value)
+        self._show_chains()
 
     def _colours(self, cols: dict) -> list[str]:
         if self.scene.active == PRESSURE:
-            return _viridis(cols["pressure"], self.pressure_mapper.low, self.pressure_mapper.high)
+            p = self.scales.pressure
+            return _viridis(np.asarray(cols["pressure"], float), p.low, p.high)
         return [LARGE_COLOUR if s == "large" else SMALL_COLOUR for s in cols["size"]]
 
     def _show_scene(self) -> None:
-        scene, final = self.scene.active, self.frame.final
+        if self.live:
+            return
+        scene = self.scene.active
+        view = self.current
+        forces = view.frame.forces
         self.grains.data = {**self.grains.data, "colour": self._colours(self.grains.data)}
-        self.grain_renderer.glyph.fill_alpha = {CHAINS: 0.3, PSI: 0.12}.get(scene, 1.0)
+        alpha = SCENE_ALPHA.get(scene, 1.0)
+        # a click must not cover the overlays: unselected grains keep the scene's alpha
+        self.grain_renderer.glyph.fill_alpha = alpha
+        self.grain_renderer.nonselection_glyph.fill_alpha = alpha
+        self.grain_renderer.nonselection_glyph.line_alpha = 1.0
         self.pressure_bar.visible = scene == PRESSURE
         self.y_bar.visible = scene == PSI
         self.threshold.visible = scene == CHAINS
-        self.psi.data = self._psi_columns if scene == PSI and final else _empty(*self.psi.data)
+        psi = view.psi if scene == PSI and forces else None
+        self.psi.data = psi if psi is not None else _empty(*self.psi.data)
         self._show_chains()
         notes = [SCENE_NOTES[scene]]
-        if not final:
+        if not forces:
             notes.append(NO_FORCES)
-        elif scene == PSI and not len(self._psi_columns["Y"]):
+        elif scene == PSI and psi is None:
             notes.append("the pile is too small for the stress field's triangle fit")
-        elif scene == CHAINS and self.f_star is None:
-            notes.append("the contact network does not span the pile")
-        if final and self._base_columns is None:
+        elif scene == CHAINS:
+            notes.append(
+                f"spanning f* = {view.f_star:.3g} m g (the threshold's default)"
+                if view.f_star is not None
+                else "the contact network does not span the pile"
+            )
+        if forces and view.base is None:
             notes.append("no grain touches the floor: no base pressure")
         self.info.text = "<br>".join(notes)
 
     def _show_chains(self) -> None:
-        if self.scene.active != CHAINS or not self.frame.final:
+        view = self.current
+        if self.live or self.scene.active != CHAINS or not view.frame.forces:
             for source in (self.strong, self.weak, self.strong_floor):
                 source.data = _empty(*source.data)
             return
         threshold = float(self.threshold.value)
-        strong, weak = data.chain_segments(self.pile, threshold)
-        floor = data.floor_chain_segments(self.pile, threshold)
+        strong, weak = data.chain_segments(view.pile, threshold)
+        floor = data.floor_chain_segments(view.pile, threshold)
         self.strong.data = {**strong, "width": self._width(strong["force"])}
         self.strong_floor.data = {**floor, "width": self._width(floor["force"])}
         self.weak.data = weak
 
     def _width(self, force_mg: np.ndarray) -> np.ndarray:
         """Line width proportional to |f|, as in the chains scene."""
-        return 0.5 + 3.0 * force_mg / max(self.fmax, 1e-300)
+        return 0.5 + 3.0 * force_mg / max(self.scales.fmax, 1e-300)
+
+    # ------------------------------------------------------------------ a clicked grain
+
+    def _on_pick(self) -> None:
+        if self._quiet:
+            return
+        picked = self.grains.selected.indices
+        self.selected_grain = int(self.grains.data["id"][picked[0]]) if picked else None
+        self._show_selection()
+
+    def _reselect(self) -> None:
+        """Select the clicked grain again in the frame now shown (if it is there)."""
+        g = self.selected_grain
+        indices = [g] if g is not None and g < len(self.grains.data["id"]) else []
+        self._quiet += 1
+        try:
+            self.grains.selected.indices = indices
+        finally:
+            self._quiet -= 1
+        self._show_selection()
 
     def _show_selection(self) -> None:
-        picked = self.grains.selected.indices
-        if not picked:
-            self.contacts.data = _empty(*self.contacts.data)
-            self.selection.text = "click a grain for its forces"
+        grain = self.selected_grain
+        clear = (self.contacts, self.partners, self.arrows)
+        if self.live or grain is None or grain >= self.current.frame.n:
+            for s in clear:
+                s.data = _empty(*s.data)
+            self.selection.text = "click a grain for its forces" if grain is None else ""
+            if grain is not None and not self.live:
+                self.selection.text = f"grain {grain} is not in this snapshot yet"
             return
-        grain = int(self.grains.data["id"][picked[0]])
-        if not self.frame.final:
-            self.contacts.data = _empty(*self.contacts.data)
+        view = self.current
+        fp = view.pile
+        if not view.frame.forces:
+            for s in clear:
+                s.data = _empty(*s.data)
             self.selection.text = f"grain {grain}: {NO_FORCES}"
             return
-        gf = data.grain_forces(self.pile, grain)
+        gf = data.grain_forces(fp, grain)
         self.contacts.data = gf.contacts
-        tol = self.pile.params.relax.tol
+        partners = gf.contacts["partner"]
+        self.partners.data = {
+            "x": fp.x[partners, 0],
+            "y": fp.x[partners, 1],
+            "radius": fp.radius[partners],
+        }
+        self.arrows.data = data.partner_arrows(fp, grain)
+        tol = fp.params.relax.tol
         self.selection.text = (
-            f"<b>grain {grain}</b> (radius {self.pile.radius[grain]:.2f} \u03bb): "
-            f"{len(gf.contacts['partner'])} contacts; floor force ({gf.floor[0]:.4f}, "
-            f"{gf.floor[1]:.4f}) mg; weight ({gf.weight[0]:.4f}, {gf.weight[1]:.4f}) mg; "
-            f"<b>net force</b> ({gf.net[0]:.2e}, {gf.net[1]:.2e}) mg, "
+            f"<b>grain {grain}</b> (radius {fp.radius[grain]:.2f} \u03bb): "
+            f"{len(partners)} contacts (outlined in red, forces on it as blue arrows); "
+            f"floor force ({gf.floor[0]:.4f}, {gf.floor[1]:.4f}) mg; weight "
+            f"({gf.weight[0]:.4f}, {gf.weight[1]:.4f}) mg; <b>net force</b> "
+            f"({gf.net[0]:.2e}, {gf.net[1]:.2e}) mg, "
             f"|F|/(m_i g) = {gf.residual:.2e} (tolerance {tol:g})"
         )
 
@@ -384,22 +673,88 @@ def params_table(piles: Sequence[Pile], labels: Sequence[str]) -> DataTable | Di
         width=min(1800, 200 * (len(labels) + 1)),
         height=30 + 26 * len(diff),
         index_position=None,
+        reorderable=False,
     )
 
 
+class ComparisonCharts:
+    """The base pressure of every panel's current frame on one chart, and tan(phi)
+    against the grain count at every frame of every pile on another."""
+
+    def __init__(self, panels: Sequence[PilePanel]):
+        self.panels = list(panels)
+        colours = [Category10_10[k % 10] for k in range(len(panels))]
+        self.base_sources = [ColumnDataSource(_empty("x", "p")) for _ in panels]
+        self.marker_sources = [ColumnDataSource(_empty("n", "tan")) for _ in panels]
+        self.base_fig = figure(
+            height=220,
+            sizing_mode="stretch_width",
+            title="base pressure of every pile at its slider's snapshot",
+            x_axis_label="x / \u03bb",
+            y_axis_label="p / (M g / 2 x_max)",
+            tools="pan,wheel_zoom,reset,save",
+        )
+        self.tan_fig = figure(
+            height=220,
+            sizing_mode="stretch_width",
+            title="tan \u03c6 (triangle fit) against grains grown; dot: the slider's snapshot",
+            x_axis_label="grains",
+            y_axis_label="tan \u03c6",
+            tools="pan,wheel_zoom,reset,save",
+        )
+        self.tan_sources = []
+        for p, colour, bs, ms in zip(panels, colours, self.base_sources, self.marker_sources):
+            self.base_fig.line("x", "p", source=bs, color=colour, legend_label=p.label)
+            n = np.array([f.n for f in p.frames])
+            tan = np.array([data.tan_phi(p.view_of(k).pile) for k in range(len(p.frames))])
+            ok = np.isfinite(tan)
+            src = ColumnDataSource({"n": n[ok], "tan": tan[ok]})
+            self.tan_sources.append(src)
+            self.tan_fig.line("n", "tan", source=src, color=colour, legend_label=p.label)
+            self.tan_fig.scatter("n", "tan", source=ms, color=colour, size=9)
+        for fig in (self.base_fig, self.tan_fig):
+            fig.legend.location = "top_left"
+            fig.legend.click_policy = "hide"
+        self.layout = row(self.base_fig, self.tan_fig, sizing_mode="stretch_width")
+        self.update()
+
+    def update(self) -> None:
+        for p, bs, ms in zip(self.panels, self.base_sources, self.marker_sources):
+            view = p.current
+            bs.data = view.base if view.base else _empty("x", "p")
+            tan = data.tan_phi(view.pile)
+            ms.data = (
+                {"n": [view.frame.n], "tan": [tan]} if np.isfinite(tan) else _empty("n", "tan")
+            )
+
+
 class RecordingsView:
-    """Panels side by side, x and y axes linked, and the parameters that differ."""
+    """Panels side by side (axes, colour scales and chain widths shared; sliders
+    linked by grain count), the overlaid charts and the parameters that differ."""
 
     def __init__(self, piles: Sequence[Pile], labels: Sequence[str], doc: Document | None = None):
         x_range, y_range = DataRange1d(), DataRange1d()
+        scales = scales_for(piles) if len(piles) > 1 else None
         self.panels = [
-            PilePanel(p, label, doc, x_range, y_range) for p, label in zip(piles, labels)
+            PilePanel(p, label, doc, x_range, y_range, scales, on_frame=self._linked)
+            for p, label in zip(piles, labels)
         ]
-        parts = [row(*[p.layout for p in self.panels])]
+        parts = [row(*[p.layout for p in self.panels], sizing_mode="stretch_width")]
+        self.comparison: ComparisonCharts | None = None
         if len(self.panels) > 1:
             self.params = params_table(piles, labels)
-            parts.insert(0, self.params)
-        self.layout = column(*parts)
+            self.comparison = ComparisonCharts(self.panels)
+            parts = [self.params, *parts, self.comparison.layout]
+        self.layout = column(*parts, sizing_mode="stretch_width")
+
+    def _linked(self, moved: PilePanel) -> None:
+        """Every other panel to the frame nearest the moved one's grain count."""
+        n = moved.frame.n
+        for p in self.panels:
+            if p is not moved:
+                p.go_to_grains(n)
+        if self.comparison is not None:
+            self.comparison.update()
 
 
 def recordings_document(

@@ -7,6 +7,7 @@ stop (Ctrl-C or SIGTERM stops the growth after its checkpoint, then the server).
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import threading
@@ -18,6 +19,7 @@ from bokeh.application.handlers.function import FunctionHandler
 from bokeh.document import Document
 from bokeh.server.server import Server
 
+from ..outputs import check_recording
 from ..params import Params
 from ..pile import Pile, load
 from .growth_runner import GrowthRunner
@@ -26,6 +28,7 @@ from .recordings import recordings_document
 from .watch import watch_document
 
 DEFAULT_PORT = 5006
+MAX_DELAY = 3600.0  # seconds per grain: beyond an hour a grain is not "slowed down"
 LOCAL = "127.0.0.1"
 
 
@@ -44,10 +47,27 @@ def unique_labels(paths: Sequence[Path]) -> list[str]:
     return names if len(set(names)) == len(names) else [str(p) for p in paths]
 
 
+# BokehJS bundles the pages never use (no TeX anywhere, no WebGL output): left out of
+# every page, 2 MB of the 4 MB of JavaScript a first load would fetch
+UNUSED_BUNDLES = ("bokeh-mathjax", "bokeh-gl")
+
+
+def _lean_resources(server: Server) -> None:
+    """Serve pages without UNUSED_BUNDLES (Bokeh's server page would load them all)."""
+    tornado = server._tornado
+    full = tornado.resources
+
+    def resources(absolute_url=None):
+        r = full(absolute_url)
+        return r.clone(components=[c for c in r.components if c not in UNUSED_BUNDLES])
+
+    tornado.resources = resources
+
+
 def make_server(make_document: Callable[[Document], None], port: int, address: str) -> Server:
     """A Bokeh server of one page at ``/``, bound to ``address:port`` only."""
     try:
-        return Server(
+        server = Server(
             {"/": Application(FunctionHandler(make_document))},
             address=address,
             port=port,
@@ -59,6 +79,8 @@ def make_server(make_document: Callable[[Document], None], port: int, address: s
             f"cannot listen on {address}:{port} ({e.strerror or e}): "
             "is another server using it? pass --port"
         ) from None
+    _lean_resources(server)
+    return server
 
 
 def serve(
@@ -99,7 +121,8 @@ def serve(
         what = "recordings " + ", ".join(labels)
     elif watch is not None:
         path = Path(watch)
-        load(path)  # a missing or unreadable file is an error before the server starts
+        if path.exists():  # an unreadable file is an error before the server starts
+            load(path)  # (a missing one is waited for: grow creates it at its checkpoint)
 
         def make_document(doc: Document) -> None:
             watch_document(doc, path)
@@ -109,16 +132,24 @@ def serve(
         if out is None:
             raise ExploreError("growing needs a recording path (out=...)")
         out = Path(out)
+        if not math.isfinite(delay) or not 0 <= delay <= MAX_DELAY:
+            raise ExploreError(f"--delay {delay}: must be a number of seconds in 0..{MAX_DELAY:g}")
         if out.exists() and not resume:
             raise ExploreError(f"{out} exists: pass --resume to continue it, or another --out")
         if resume and not out.exists():
             raise ExploreError(f"{out}: no such file to resume")
+        check_recording(out, f"--out {out}")  # writable and not in use, as grow checks
         runner = GrowthRunner(grow, out, resume=resume, arch=arch, delay=delay)
 
         def make_document(doc: Document) -> None:
             live_document(doc, runner)
 
-        what = f"growing {grow.growth.n} grains into {out}"
+        start = runner.latest().n_done
+        what = (
+            f"resuming {out} at grain {start} of {grow.growth.n}"
+            if resume
+            else f"growing {grow.growth.n} grains into {out}"
+        )
     server = make_server(make_document, port, address)
     url = f"http://{address}:{port}/"
     (announce or (lambda line: print(line, flush=True)))(
@@ -149,9 +180,11 @@ def _serve_until_stopped(server: Server, runner: GrowthRunner | None, show: str 
             signal.signal(signal.SIGTERM, previous)
         if runner is not None:
             runner.stop()
-            print(
-                f"explore: growth stopped; every finished grain is in {runner.recording}",
-                file=sys.stderr,
-                flush=True,
+            state = runner.latest()
+            line = (
+                f"explore: the growth had failed ({state.error})"
+                if state.phase == "failed"
+                else f"explore: growth stopped; every finished grain is in {runner.recording}"
             )
+            print(line, file=sys.stderr, flush=True)
         server.stop()

@@ -3,7 +3,8 @@
 ``grow`` writes every checkpoint to a temporary file and renames it over the recording,
 so a changed file is always whole: on a change (size, mtime or inode) the page re-reads
 it and shows the new state. A file that cannot be read is named on the page and in the
-terminal, and the last good state stays on show.
+terminal, and the last good state stays on show. A file not there yet (``grow`` was
+just started and has not checkpointed) is waited for, with a line on the page.
 """
 
 from __future__ import annotations
@@ -40,9 +41,9 @@ class WatchView:
         self.path = path
         self.doc = doc
         self.stamp: tuple[int, int, int] | None = None
-        self.status = Div(width=900)
+        self.status = Div(sizing_mode="stretch_width")
         self.panel: PilePanel | None = None
-        self.layout = column(self.status)
+        self.layout = column(self.status, sizing_mode="stretch_width")
         self.poll()
 
     def poll(self) -> None:
@@ -51,6 +52,13 @@ class WatchView:
         if stamp == self.stamp and self.panel is not None:
             return
         self.stamp = stamp
+        if stamp is None:
+            kept = "; showing the last state read" if self.panel is not None else ""
+            self.status.text = (
+                f"waiting for <code>{html.escape(str(self.path))}</code> to appear (a grow "
+                f"run writes it at its first checkpoint){kept}"
+            )
+            return
         try:
             pile = load(self.path)
         except (OSError, ValueError, KeyError) as e:

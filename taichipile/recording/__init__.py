@@ -6,7 +6,14 @@ it is used; ``schema`` holds the tags, the errors and :class:`Checkpoint`; ``com
 says whether two recordings hold the same pile, bit for bit.
 """
 
-from .reader import growth_seconds, load_pile, read_checkpoint, recording_progress, schema_version
+from .reader import (
+    growth_seconds,
+    load_pile,
+    read_checkpoint,
+    read_snapshot_contacts,
+    recording_progress,
+    schema_version,
+)
 from .schema import (
     SCHEMA,
     SCHEMA_1,
@@ -29,6 +36,7 @@ __all__ = [
     "grain_species",
     "load_pile",
     "read_checkpoint",
+    "read_snapshot_contacts",
     "recording_progress",
     "save_pile",
     "schema_version",

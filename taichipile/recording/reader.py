@@ -16,8 +16,26 @@ import h5py
 import numpy as np
 
 from ..params import Params
-from ..pile import LOG_DEFAULTS, LOG_FIELDS, Contacts, FloorContacts, Pile, Snapshots
-from .schema import ABSENT, LARGE, SCHEMA, SCHEMA_1, SCHEMA_VERSION, Checkpoint, RecordingError
+from ..pile import (
+    LOG_DEFAULTS,
+    LOG_FIELDS,
+    Contacts,
+    FloorContacts,
+    Pile,
+    SnapshotContacts,
+    Snapshots,
+)
+from .schema import (
+    ABSENT,
+    LARGE,
+    SCHEMA,
+    SCHEMA_1,
+    SCHEMA_VERSION,
+    SNAPSHOT_CONTACTS,
+    SNAPSHOT_FLOOR,
+    Checkpoint,
+    RecordingError,
+)
 
 
 def _text(value: Any) -> Any:
@@ -194,7 +212,9 @@ class Reader:
             floor=self.floor(n),
             fixed=self.dataset("state/fixed", (n,), _BOOL),
             log=self.log(n),
-            snapshots=Snapshots(steps, self.snapshot_loader(steps)),
+            snapshots=Snapshots(
+                steps, self.snapshot_loader(steps), self.snapshot_contacts_loader(steps)
+            ),
             versions=self.versions(),
             source=self.path,
         )
@@ -374,6 +394,34 @@ class Reader:
     def snapshot_loader(self, steps: np.ndarray) -> Callable[[int], np.ndarray]:
         return _snapshot_loader(self.path, steps)
 
+    def offsets(self, where: str, steps: np.ndarray, rows: str) -> np.ndarray:
+        """offset (S + 1,) of a snapshot-forces group: 0, non-decreasing, ending at the
+        length of its ``rows`` dataset; its step the snapshots' grain counts."""
+        s = len(steps)
+        if not np.array_equal(self.dataset(f"{where}/step", (s,), _INT), steps):
+            self.fail(f"/{where}/step differs from /particles/grains/position/step")
+        offset = self.dataset(f"{where}/offset", (s + 1,), _INT).astype(np.int64)
+        total = self._id(f"{where}/{rows}").shape[:1]
+        if offset[0] != 0 or (np.diff(offset) < 0).any() or (offset[-1],) != total:
+            self.fail(f"/{where}/offset is not 0, non-decreasing, to the length of {rows}")
+        return offset
+
+    def snapshot_contacts_loader(
+        self, steps: np.ndarray
+    ) -> Callable[[int], SnapshotContacts] | None:
+        """The loader of each snapshot's forces (shapes checked now, values when read);
+        None for a recording that kept positions only."""
+        if SNAPSHOT_CONTACTS not in self.h5 and SNAPSHOT_FLOOR not in self.h5:
+            return None
+        pairs = self.offsets(SNAPSHOT_CONTACTS, steps, "pairs")
+        floor = self.offsets(SNAPSHOT_FLOOR, steps, "grain")
+        k, f = int(pairs[-1]), int(floor[-1])
+        self.declared(f"{SNAPSHOT_CONTACTS}/pairs", (k, 2), _INT)
+        self.declared(f"{SNAPSHOT_CONTACTS}/force", (k, 2), _FLOAT)
+        self.declared(f"{SNAPSHOT_FLOOR}/grain", (f,), _INT)
+        self.declared(f"{SNAPSHOT_FLOOR}/force", (f, 2), _FLOAT)
+        return _snapshot_contacts_loader(self.path, steps, pairs, floor)
+
 
 def read_rows(path: Path, k: int, *names: str) -> list[np.ndarray]:
     try:
@@ -400,6 +448,50 @@ def _snapshot_loader(path: Path, steps: np.ndarray) -> Callable[[int], np.ndarra
         return frame[:n]
 
     return load
+
+
+def _snapshot_contacts_loader(
+    path: Path, steps: np.ndarray, pairs: np.ndarray, floor: np.ndarray
+) -> Callable[[int], SnapshotContacts]:
+    """The forces of snapshot k: its rows of the concatenated datasets, checked (grain
+    indices among that snapshot's grains, pairs i < j, forces finite)."""
+
+    def load(k: int) -> SnapshotContacts:
+        n = int(steps[k])
+        try:
+            with h5py.File(path, "r") as h5:
+                c, fl = h5[SNAPSHOT_CONTACTS], h5[SNAPSHOT_FLOOR]
+                ij = c["pairs"][pairs[k] : pairs[k + 1]].astype(np.int64)
+                force = c["force"][pairs[k] : pairs[k + 1]]
+                grain = fl["grain"][floor[k] : floor[k + 1]].astype(np.int64)
+                floor_force = fl["force"][floor[k] : floor[k + 1]]
+        except (OSError, KeyError, ValueError) as e:
+            raise RecordingError(f"{path}: the forces of snapshot {k} cannot be read ({e})") from e
+        ok = len(ij) == 0 or (ij.min() >= 0 and ij.max() < n and (ij[:, 0] < ij[:, 1]).all())
+        ok = ok and (len(grain) == 0 or (grain.min() >= 0 and grain.max() < n))
+        if not ok or not (np.isfinite(force).all() and np.isfinite(floor_force).all()):
+            raise RecordingError(
+                f"{path}: the forces of snapshot {k} are not recorded ones (grain indices "
+                f"must be in 0..{n - 1}, pairs i < j, forces finite)"
+            )
+        return SnapshotContacts(ij, force, grain, floor_force)
+
+    return load
+
+
+def read_snapshot_contacts(path: str | Path, k: int) -> SnapshotContacts | None:
+    """The contact and floor forces of growth snapshot ``k`` of the recording at
+    ``path`` (negative ``k`` counts from the end), as a
+    :class:`taichipile.pile.SnapshotContacts`; None when the recording kept positions
+    only (recordings from before the forces were kept, or grown with
+    ``snapshot_forces=False``). IndexError for a snapshot it does not have;
+    RecordingError for a file that is not a readable recording.
+
+    >>> sc = read_snapshot_contacts("recordings/reference_n300_mu1.h5", 0)  # doctest: +SKIP
+    >>> sc.pairs.shape, sc.force.shape  # doctest: +SKIP
+    ((72, 2), (72, 2))
+    """
+    return read_checkpoint(path).pile.snapshots.contacts(k)
 
 
 def load_pile(path: str | Path) -> Pile:

@@ -17,6 +17,9 @@ SCHEMA_1 = "taichipile-recording/1"
 
 # small grains are species 0, large grains species 1 (/particles/grains/species)
 SMALL, LARGE = 0, 1
+# every snapshot's forces (optional groups; a recording without them keeps positions only)
+SNAPSHOT_CONTACTS = "observables/snapshot_contacts"
+SNAPSHOT_FLOOR = "observables/snapshot_floor_contacts"
 # the id of a grain not yet present in a snapshot (/particles/grains/id/value)
 ABSENT = -1
 

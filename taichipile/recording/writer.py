@@ -15,8 +15,17 @@ import h5py
 import numpy as np
 
 from ..params import protocol_name
-from ..pile import LOG_FIELDS, Pile
-from .schema import ABSENT, LARGE, SCHEMA, SCHEMA_VERSION, SMALL, RecordingWriteError
+from ..pile import LOG_FIELDS, Pile, SnapshotContacts
+from .schema import (
+    ABSENT,
+    LARGE,
+    SCHEMA,
+    SCHEMA_VERSION,
+    SMALL,
+    SNAPSHOT_CONTACTS,
+    SNAPSHOT_FLOOR,
+    RecordingWriteError,
+)
 
 AUTHOR_VARIABLE = "TAICHIPILE_AUTHOR"
 
@@ -128,6 +137,36 @@ def _write_contacts(h5: h5py.File, pile: Pile) -> None:
             group.create_dataset(field, data=getattr(contacts, field))
 
 
+def _compressed(group: h5py.Group, name: str, values: np.ndarray) -> None:
+    """A gzip-compressed (byte-shuffled) dataset, chunked along its first axis."""
+    values = np.asarray(values)
+    chunks = (max(1, min(len(values), 16384)), *values.shape[1:]) if len(values) else None
+    opts = {"compression": "gzip", "compression_opts": 4, "shuffle": True} if chunks else {}
+    group.create_dataset(name, data=values, chunks=chunks, **opts)
+
+
+def _write_snapshot_contacts(h5: h5py.File, contacts: list[SnapshotContacts]) -> None:
+    """Every snapshot's forces, concatenated in snapshot order: rows offset[k] to
+    offset[k + 1] of each dataset belong to snapshot k (see docs/recording.md)."""
+    step = h5["particles/grains/position/step"]
+    pairs = h5.create_group(SNAPSHOT_CONTACTS)
+    pairs["step"] = step  # a hard link: sampled with the positions
+    counts = np.array([len(c.pairs) for c in contacts], dtype=np.int64)
+    pairs.create_dataset("offset", data=np.concatenate([[0], np.cumsum(counts)]))
+    stack = [np.asarray(c.pairs, np.int32).reshape(-1, 2) for c in contacts]
+    _compressed(pairs, "pairs", np.concatenate(stack) if stack else np.zeros((0, 2), np.int32))
+    forces = [np.asarray(c.force, float).reshape(-1, 2) for c in contacts]
+    _compressed(pairs, "force", np.concatenate(forces) if forces else np.zeros((0, 2)))
+    floor = h5.create_group(SNAPSHOT_FLOOR)
+    floor["step"] = step
+    counts = np.array([len(c.floor) for c in contacts], dtype=np.int64)
+    floor.create_dataset("offset", data=np.concatenate([[0], np.cumsum(counts)]))
+    grains = [np.asarray(c.floor, np.int32).reshape(-1) for c in contacts]
+    _compressed(floor, "grain", np.concatenate(grains) if grains else np.zeros(0, np.int32))
+    ff = [np.asarray(c.floor_force, float).reshape(-1, 2) for c in contacts]
+    _compressed(floor, "force", np.concatenate(ff) if ff else np.zeros((0, 2)))
+
+
 def _write_state(h5: h5py.File, pile: Pile, rng_state: dict | None) -> None:
     st = h5.create_group("state")
     st.create_dataset("position", data=pile.x)
@@ -143,9 +182,12 @@ def _write(
     rng_state: dict | None,
     complete: bool,
     author: str,
+    frame_contacts: list[SnapshotContacts] | None = None,
 ) -> None:
     _write_metadata(h5, pile, complete, author)
     _write_grains(h5, pile, frames)
+    if frame_contacts is not None:
+        _write_snapshot_contacts(h5, frame_contacts)
     _write_log(h5, pile)
     _write_contacts(h5, pile)
     _write_state(h5, pile, rng_state)
@@ -158,9 +200,12 @@ def write_recording(
     rng_state: dict | None = None,
     complete: bool | None = None,
     author: str | None = None,
+    frame_contacts: list[SnapshotContacts] | None = None,
 ) -> Path:
     """Write (or atomically replace) the recording at ``path``; ``author``: the person
-    named in ``h5md/author`` (default: see :func:`author_name`).
+    named in ``h5md/author`` (default: see :func:`author_name`); ``frame_contacts``: the
+    forces of each of ``frames`` (None: positions only). With ``frames`` left out, the
+    pile's own snapshots are written, with their forces where it has them.
 
     If it cannot be written there (the folder went read-only or away, the disk is full)
     the pile is written to a file in the system's temporary folder instead and
@@ -168,10 +213,15 @@ def write_recording(
     """
     path = Path(path)
     if frames is None:
-        frames = [pile.snapshots.positions(k) for k in range(len(pile.snapshots))]
+        snaps = pile.snapshots
+        frames = [snaps.positions(k) for k in range(len(snaps))]
+        if snaps.has_contacts:
+            frame_contacts = [snaps.contacts(k) for k in range(len(snaps))]
+    if frame_contacts is not None and len(frame_contacts) != len(frames):
+        raise ValueError(f"{len(frame_contacts)} snapshot contacts for {len(frames)} frames")
     if complete is None:
         complete = pile.complete
-    args = (pile, frames, rng_state, complete, author_name(author))
+    args = (pile, frames, rng_state, complete, author_name(author), frame_contacts)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         _write_atomically(path, *args)
