@@ -394,3 +394,105 @@ def test_the_explorer_knows_nothing_of_the_engine():
                 continue
             for name in names:
                 assert "engine" not in name and not name.startswith("taichi."), (path, name)
+
+
+def test_an_unwritable_out_is_refused_before_the_server_starts(tmp_path):
+    """Bug 3: a path under a file started the server and a growth that failed at once."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    proc = _explore("--grow", "--n", "30", "--out", str(blocker / "live.h5"))
+    _assert_one_line_error(proc, "--out", "a_file", "not a directory")
+    assert "on http" not in proc.stdout  # the server never said it was serving
+    readonly = tmp_path / "readonly"
+    readonly.mkdir()
+    readonly.chmod(0o555)
+    try:
+        probe = readonly / "probe"
+        try:
+            probe.write_text("")
+            writable = True  # root ignores the mode bits: nothing to check there
+            probe.unlink()
+        except OSError:
+            writable = False
+        if not writable:
+            proc = _explore("--grow", "--n", "30", "--out", str(readonly / "live.h5"))
+            _assert_one_line_error(proc, "--out", "cannot be written")
+    finally:
+        readonly.chmod(0o755)
+
+
+@pytest.mark.parametrize("delay", ["inf", "1e300", "nan", "-1"])
+def test_a_delay_that_is_not_a_number_of_seconds_is_a_one_line_error(tmp_path, delay):
+    out = tmp_path / "g.h5"
+    proc = _explore("--grow", "--n", "30", "--delay", delay, "--out", str(out))
+    _assert_one_line_error(proc, "--delay", "0..3600")
+    assert not out.exists()
+
+
+def test_a_resumed_growth_starts_its_log_at_grain_0(tmp_path):
+    """Bug 7: a resumed live growth's charts began at the grain it resumed from."""
+    out = tmp_path / "resumed.h5"
+
+    def interrupt(event):
+        if event.n_done == 9:
+            raise KeyboardInterrupt
+
+    params = tp.Params.from_kwargs(n=14, mu=0.5, snapshot_every=4)
+    with pytest.raises(KeyboardInterrupt):
+        tp.grow(params, recording=out, callback=interrupt)
+    start = tp.load(out)
+    runner = GrowthRunner(params, out, resume=True)
+    rows = runner.rows_since(0)
+    np.testing.assert_array_equal(rows["grain"], np.arange(9))
+    np.testing.assert_array_equal(rows["iterations"], start.log["iterations"])
+    tan = rows["tan_phi"]
+    for n in start.snapshots.n:  # tan(phi) where the recording has the positions
+        snap = start.at_snapshot(list(start.snapshots.n).index(n))
+        assert tan[n - 1] == data.tan_phi(snap) or np.isnan(data.tan_phi(snap))
+    assert runner.latest().resumed_at == 9 and runner.latest().n_done == 9
+    runner.start()
+    _wait_for(lambda: runner.latest().phase == "finished", what="the end of the growth")
+    assert len(runner.rows_since(0)["grain"]) == 14
+
+
+def test_panels_side_by_side_share_scales_and_follow_each_others_grain_count(tmp_path):
+    a = tp.grow(n=60, mu=0.5, snapshot_every=20, recording=tmp_path / "a.h5")
+    b = tp.grow(n=90, mu=0.1, seed=2, snapshot_every=30, recording=tmp_path / "b.h5")
+    a, b = tp.load(tmp_path / "a.h5"), tp.load(tmp_path / "b.h5")
+    view = RecordingsView([a, b], ["a.h5", "b.h5"])
+    pa, pb = view.panels
+    assert pa.scales is pb.scales and pa.base_fig.y_range is pb.base_fig.y_range
+    highest = max(np.nanmax(an.grain_stress(p)[1] / data.pressure_unit(p)) for p in (a, b))
+    assert pa.scales.pressure.high == pytest.approx(highest)
+    pa.slider.value = 0  # 20 grains: b's nearest frame is its first (30 grains)
+    pa._on_slider()  # what a user's move calls (a Python-side change is quiet)
+    assert pb.frame.n == 30
+    pb.slider.value = 2
+    pb._on_slider()
+    assert pa.frame.n == 60  # 90 grains: a's nearest is its last
+    shown = view.comparison.base_sources[0].data["p"]
+    np.testing.assert_allclose(shown, an.base_pressure(a).p)
+    tan = view.comparison.tan_sources[1].data
+    np.testing.assert_array_equal(tan["n"], [30, 60, 90])
+
+
+def test_a_snapshot_with_forces_shows_its_own_chains_and_clicked_grain(tmp_path):
+    tp.grow(n=60, mu=0.5, snapshot_every=20, recording=tmp_path / "a.h5")
+    pile = tp.load(tmp_path / "a.h5")
+    panel = PilePanel(pile, "a.h5")
+    panel.slider.value = 1  # 40 grains
+    snap = pile.at_snapshot(1)
+    panel.scene.active = CHAINS
+    f_star = an.chain_threshold(snap).value_mg
+    assert panel.threshold.value == pytest.approx(f_star) and NO_FORCES not in panel.info.text
+    f = np.linalg.norm(snap.contacts.force, axis=1) / data.weight_unit(snap)
+    assert len(panel.strong.data["x0"]) == int((f >= f_star).sum())
+    panel.grains.selected.indices = [7]
+    panel._on_pick()
+    gf = data.grain_forces(snap, 7)
+    np.testing.assert_array_equal(panel.contacts.data["partner"], gf.contacts["partner"])
+    assert len(panel.arrows.data["x0"]) == len(gf.contacts["partner"]) + int(gf.floor.any())
+    assert gf.residual < 10 * pile.params.relax.tol  # the snapshot's forces balance
+    panel.slider.value = 2
+    panel._on_slider()
+    assert panel.selected_grain == 7 and "grain 7</b> (radius" in panel.selection.text

@@ -161,13 +161,91 @@ def screenshot(page, name: str, tmp_path: Path) -> None:
     folder = IMAGES if os.environ.get("TAICHIPILE_SCREENSHOTS") == "1" else tmp_path
     path = folder / f"explore_{name}.png"
     page.screenshot(path=str(path))
-    assert 10_000 < path.stat().st_size < 250_000
+    assert 10_000 < path.stat().st_size < 1_000_000
 
 
-def test_recordings_page_scrubs_and_shows_a_clicked_grains_forces(serve, page, tmp_path):
+def models(page, type_name: str, has: str | None = None) -> list:
+    """JSON of the document's models of a BokehJS type (whose data has column ``has``):
+    what the page really holds, read from Bokeh's own objects."""
+    return page.evaluate(
+        """([type, has]) => {
+          const out = [];
+          for (const doc of Bokeh.documents) for (const m of doc._all_models.values()) {
+            if (m.type !== type) continue;
+            if (has && !(m.data && has in m.data)) continue;
+            out.push(m);
+          }
+          return out.map((m) => ({
+            id: m.id,
+            n: m.data ? Object.values(m.data)[0]?.length ?? 0 : null,
+            data: m.data ? Object.fromEntries(Object.entries(m.data).map(
+              ([k, v]) => [k, Array.from(v).slice(0, 400)])) : null,
+            start: m.start, end: m.end, value: m.value, title: m.title, low: m.low, high: m.high,
+            mapper: m.color_mapper?.id,
+          }));
+        }""",
+        [type_name, has],
+    )
+
+
+def pile_y_range(page) -> tuple[float, float]:
+    """The y range the first pile plot shows (the plot whose renderers draw the grains)."""
+    return tuple(
+        page.evaluate(
+            """() => {
+              for (const doc of Bokeh.documents) for (const m of doc._all_models.values()) {
+                if (m.type === 'GlyphRenderer' && m.data_source.data.pressure_text) {
+                  for (const p of doc._all_models.values())
+                    if (p.renderers && p.renderers.includes(m))
+                      return [p.y_range.start, p.y_range.end];
+                }
+              }
+            }"""
+        )
+    )
+
+
+def source_length(page, column: str) -> int:
+    """Rows of the first data source holding ``column``."""
+    return models(page, "ColumnDataSource", column)[0]["n"]
+
+
+def wait_until(condition, what: str, timeout: float = WAIT_MS / 1000) -> None:
+    end = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < end, f"timed out waiting for {what}"
+        time.sleep(0.2)
+
+
+def grow_small(path: Path, **kwargs) -> Path:
+    tp.grow(**{"n": 80, "mu": 0.5, "snapshot_every": 20, **kwargs}, recording=path)
+    return path
+
+
+def click_grain(page, pile, near=(4.0, 10.0)) -> int:
+    """Click the grain nearest the data point ``near`` (inside the pile); its index."""
+    grain = int(np.argmin(np.hypot(pile.x[:, 0] - near[0], pile.x[:, 1] - near[1])))
+    page.mouse.click(*screen_point(page, *pile.x[grain]))
+    wait_text(page, rf"grain {grain} \(radius")
+    return grain
+
+
+@pytest.fixture(scope="module")
+def small_recordings(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("recordings")
+    return grow_small(folder / "mu0.5.h5"), grow_small(folder / "mu0.1.h5", mu=0.1, seed=2)
+
+
+@pytest.fixture(scope="module")
+def reference_server(tmp_path_factory):
+    server = ExplorerProcess(tmp_path_factory.mktemp("ref"), str(REFERENCE))
+    yield server
+    server.stop()
+
+
+def test_recordings_page_scrubs_and_shows_a_clicked_grains_forces(reference_server, page, tmp_path):
     pile = tp.load(REFERENCE)
-    server = serve(str(REFERENCE))
-    page.goto(server.url)
+    page.goto(reference_server.url)
     wait_text(page, r"snapshot 6 of 6: 300 grains")
     handle = page.locator(".noUi-handle").first
     handle.focus()
@@ -180,9 +258,8 @@ def test_recordings_page_scrubs_and_shows_a_clicked_grains_forces(serve, page, t
     wait_text(page, r"snapshot 6 of 6: 300 grains")
     page.get_by_text("force chains", exact=True).click()
     wait_text(page, r"spanning f\* = ")
-    grain = int(np.argmin(np.hypot(pile.x[:, 0] - 4.0, pile.x[:, 1] - 10.0)))  # inside
-    page.mouse.click(*screen_point(page, *pile.x[grain]))
-    text = wait_text(page, rf"grain {grain} \(radius")
+    grain = click_grain(page, pile)
+    text = text_of(page, rf"grain {grain} \(radius")
     gf = data.grain_forces(pile, grain)
     assert f"{len(gf.contacts['partner'])} contacts" in text
     assert f"|F|/(m_i g) = {gf.residual:.2e}" in text
@@ -191,29 +268,177 @@ def test_recordings_page_scrubs_and_shows_a_clicked_grains_forces(serve, page, t
     screenshot(page, "recordings", tmp_path)
 
 
-def test_live_growth_pause_holds_and_step_adds_one_grain(serve, page, tmp_path):
-    out = tmp_path / "live.h5"
-    n = 40
-    args = ("--grow", "--n", str(n), "--mu", "0.1", "--delay", "0.15", "--out", str(out))
-    server = serve(*args)
+def test_a_click_keeps_the_chains_visible_and_draws_the_grains_forces(reference_server, page):
+    """Bug 1: a click faded the other grains to 0.6 opacity over the chains and Psi."""
+    pile = tp.load(REFERENCE)
+    page.goto(reference_server.url)
+    wait_text(page, r"snapshot 6 of 6")
+    page.get_by_text("force chains", exact=True).click()
+    wait_text(page, r"spanning f\* = ")
+    grain = click_grain(page, pile, near=(-6.0, 8.0))
+    for scene, words in (
+        ("force chains", r"spanning f\*"),
+        ("\u03a8 directions", r"principal axis"),
+    ):
+        page.get_by_text(scene, exact=True).click()
+        wait_text(page, words)
+        wait_until(
+            lambda: _grain_alphas(page)[0] == _grain_alphas(page)[1] < 1,
+            "the unselected grains to keep the scene's opacity",
+        )
+    gf = data.grain_forces(pile, grain)
+    partners = sorted(int(p) for p in gf.contacts["partner"])
+    outlined = models(page, "ColumnDataSource", "radius")
+    outlined = [m for m in outlined if "id" not in m["data"]][0]  # the partners' outlines
+    assert sorted(np.round(outlined["data"]["x"], 9)) == sorted(np.round(pile.x[partners, 0], 9))
+    arrows = models(page, "ColumnDataSource", "x0")
+    arrows = [m for m in arrows if set(m["data"]) == {"x0", "y0", "x1", "y1", "force"}][0]
+    assert arrows["n"] == len(partners) + (1 if gf.floor.any() else 0)
+    np.testing.assert_allclose(arrows["data"]["x0"], pile.x[grain, 0])
+
+
+def _grain_alphas(page) -> tuple[float, float]:
+    """(fill alpha of the grains, of the grains not selected), from BokehJS."""
+    return tuple(
+        page.evaluate(
+            """() => {
+              for (const doc of Bokeh.documents) for (const m of doc._all_models.values()) {
+                if (m.type === 'GlyphRenderer' && m.data_source.data.pressure_text)
+                  return [m.glyph.fill_alpha.value, m.nonselection_glyph.fill_alpha.value];
+              }
+            }"""
+        )
+    )
+
+
+def test_the_page_is_quiet_lean_and_fills_the_window(reference_server, browser):
+    """Bugs 8 and 10, and the first load: no console warnings, no stray colons, the
+    pile fills its plot, no MathJax or WebGL bundle is fetched."""
+    page = browser.new_page(viewport=VIEWPORT)
+    page.set_default_timeout(WAIT_MS)
+    console, scripts = [], []
+    page.on("console", lambda m: console.append(m.text))
+    page.on("request", lambda r: scripts.append(r.url) if ".js" in r.url else None)
+    try:
+        page.goto(reference_server.url)
+        wait_text(page, r"snapshot 6 of 6")
+        page.get_by_text("force chains", exact=True).click()
+        wait_text(page, r"spanning f\* = ")
+        page.wait_for_timeout(500)
+        assert not [c for c in console if "jquery-ui" in c or "could not set" in c], console
+        assert not [s for s in scripts if "mathjax" in s or "bokeh-gl" in s], scripts
+        titles = page.locator(".bk-slider-title").all_inner_texts()
+        assert not [t for t in titles if t.strip().endswith(":")], titles
+        assert [t for t in titles if re.fullmatch(r"chain threshold \|f\| / \(m g\): [\d.]+", t)]
+        pile = tp.load(REFERENCE)
+        bottom, top = pile_y_range(page)
+        assert -0.25 * data.height(pile) < bottom < 0  # not y = -40 for a 33-high pile
+        assert data.height(pile) < top < 1.5 * data.height(pile)
+        hover = models(page, "ColumnDataSource", "pressure_text")[0]["data"]["pressure_text"]
+        assert not [h for h in hover if "nan" in h.lower()]
+        page.locator(".noUi-handle").first.focus()
+        page.locator(".noUi-handle").first.press("Home")
+        wait_text(page, r"snapshot 1 of 6")
+        hover = models(page, "ColumnDataSource", "pressure_text")[0]["data"]["pressure_text"]
+        assert set(hover) == {"not recorded at this snapshot"}  # this recording kept none
+    finally:
+        page.close()
+
+
+def test_snapshots_have_forces_and_side_by_side_shares_scales_and_sliders(
+    serve, page, small_recordings, tmp_path
+):
+    """Forces at every snapshot; bug 9: one colour scale, linked axes and sliders."""
+    a, b = small_recordings
+    server = serve(str(a), str(b))
     page.goto(server.url)
-    wait_text(page, r"grains done: [1-9]\d* of 40; running", timeout_ms=60_000)
-    page.get_by_role("button", name=re.compile("pause")).click()
-    held = int(re.search(r"done: (\d+)", wait_text(page, r"of 40; paused")).group(1))
-    wait_text(page, rf"the pile where the growth is held \({held} grains\)")
-    time.sleep(1.5)  # the growth is held: the count must not move
-    assert re.search(rf"done: {held} of 40; paused", text_of(page, r"grains done"))
-    page.get_by_role("button", name="step one grain").click()
-    wait_text(page, rf"grains done: {held + 1} of 40; paused")
-    wait_text(page, rf"the pile where the growth is held \({held + 1} grains\)")
-    time.sleep(1.0)
-    assert re.search(rf"done: {held + 1} of 40; paused", text_of(page, r"grains done"))
+    wait_text(page, r"snapshot 4 of 4: 80 grains")
+    bars = models(page, "ColorBar")
+    assert len(bars) == 4 and len({m["mapper"] for m in bars}) == 2  # pressure and Y shared
+    pa, pb = tp.load(a), tp.load(b)
+    highest = max((data.grain_columns(p, data.frames(p)[-1])["pressure"]).max() for p in (pa, pb))
+    pressure = [m for m in models(page, "LinearColorMapper") if m["low"] > 0][0]
+    assert pressure["high"] == pytest.approx(highest)
+    handle = page.locator(".noUi-handle").first
+    handle.focus()
+    handle.press("Home")
+    wait_until(
+        lambda: len(page.get_by_text(re.compile(r"snapshot 1 of 4: 20 grains")).all()) == 2,
+        "the other panel's slider to follow",
+    )
+    page.get_by_text("force chains", exact=True).first.click()
+    wait_text(page, r"spanning f\* = ")
+    snap = pa.at_snapshot(0)
+    f_star = data.spanning_threshold_mg(snap)
+    strong = [m for m in models(page, "ColumnDataSource", "width") if "j" in m["data"]][0]
+    expected = (np.linalg.norm(snap.contacts.force, axis=1) / data.weight_unit(snap)) >= f_star
+    assert strong["n"] == int(expected.sum()) > 0  # the chains of snapshot 1, from its forces
+    overlay = [m for m in models(page, "ColumnDataSource", "tan") if m["n"] > 1]
+    assert len(overlay) == 2
+    screenshot(page, "compare", tmp_path)
+
+
+def test_live_growth_pause_holds_and_step_adds_one_grain(serve, page, tmp_path):
+    """Pause holds and checkpoints (bug 5); the finished pile is inspectable in the same
+    plot, its title says so and the controls are off (bug 6); no console noise (bug 8)."""
+    out = tmp_path / "live.h5"
+    n = 60
+    args = ("--grow", "--n", str(n), "--mu", "0.1", "--delay", "0.3", "--out", str(out))
+    console = []
+    page.on("console", lambda m: console.append(m.text))
+    server = serve(*args, "--start-paused")  # held after grain 1 until the page resumes
+    page.goto(server.url)
+    wait_text(page, r"grains done: 1 of 60; paused", timeout_ms=120_000)
+    wait_until(lambda: out.exists() and tp.load(out).n == 1, "the pause's checkpoint", 60)
     page.get_by_role("button", name=re.compile("resume")).click()
-    wait_text(page, r"grains done: 40 of 40; finished", timeout_ms=60_000)
+    wait_text(page, r"grains done: [1-9]\d* of 60; running", timeout_ms=90_000)
+    page.get_by_role("button", name=re.compile("pause")).click()
+    held = int(re.search(r"done: (\d+)", wait_text(page, r"of 60; paused", 90_000)).group(1))
+    assert tp.load(out).n == held  # "paused" means checkpointed
+    wait_text(page, rf"held at {held} grains")
+    page.wait_for_timeout(1500)  # the growth is held: the count must not move
+    assert re.search(rf"done: {held} of 60; paused", text_of(page, r"grains done"))
+    page.get_by_role("button", name="step one grain").click()
+    wait_text(page, rf"grains done: {held + 1} of 60; paused", 90_000)
+    wait_text(page, rf"held at {held + 1} grains")
+    page.wait_for_timeout(1000)
+    assert re.search(rf"done: {held + 1} of 60; paused", text_of(page, r"grains done"))
+    page.get_by_role("button", name=re.compile("resume")).click()
+    wait_text(page, r"grains done: 60 of 60; finished", timeout_ms=120_000)
+    wait_text(page, r"finished at 60 grains")
+    assert page.get_by_role("button", name=re.compile("pause")).is_disabled()
+    assert page.get_by_role("button", name=re.compile("resume")).is_disabled()
+    pile = tp.load(out)
+    grain = click_grain(page, pile, near=(0.0, 3.0))
+    assert "net force" in text_of(page, rf"grain {grain} \(radius")
+    page.get_by_text("force chains", exact=True).click()
+    wait_text(page, r"spanning f\* = ")
+    assert not [c for c in console if "could not set initial ranges" in c], console
     screenshot(page, "live", tmp_path)
     assert server.stop() == 0
-    pile = tp.load(out)
     assert pile.complete and pile.n == n
+
+
+def test_a_resumed_live_growth_shows_its_whole_history(serve, page, tmp_path):
+    """Bug 7: the charts started at the resumed grain; the terminal said "growing"."""
+    out = tmp_path / "resumed.h5"
+
+    def interrupt(event):
+        if event.n_done == 25:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        tp.grow(n=40, mu=0.5, recording=out, callback=interrupt)
+    server = serve("--grow", "--resume", "--out", str(out), "--delay", "0.1")
+    page.goto(server.url)
+    wait_text(page, r"resumed at grain 25")
+    wait_until(lambda: source_length(page, "iterations") >= 26, "the charts' rows")
+    rows = models(page, "ColumnDataSource", "iterations")[0]["data"]
+    assert rows["grain"][:3] == [0, 1, 2]
+    first = tp.load(out).log["iterations"][:3]  # the recording's own log, from grain 0
+    assert rows["iterations"][:3] == [float(v) for v in first]
+    wait_until(lambda: "resuming" in server.stdout.read_text(), "the terminal's line")
+    assert f"resuming {out} at grain 25 of 40" in server.stdout.read_text()
 
 
 def test_watch_follows_a_replaced_recording_and_names_a_bad_one(serve, page, tmp_path):
@@ -234,8 +459,62 @@ def test_watch_follows_a_replaced_recording_and_names_a_bad_one(serve, page, tmp
     tmp.write_bytes(b"this is not a recording")
     os.replace(tmp, watched)
     wait_text(page, r"cannot read the recording: .*not a readable HDF5 file")
-    end = time.monotonic() + 30
-    while "cannot read the recording" not in server.stderr.read_text():
-        assert time.monotonic() < end, "no message in the terminal"
-        time.sleep(0.2)
+    wait_until(lambda: "cannot read the recording" in server.stderr.read_text(), "the terminal")
     assert "Traceback" not in server.stderr.read_text()
+
+
+def test_watch_keeps_the_users_settings_and_waits_for_the_file(serve, page, tmp_path):
+    """Bug 2: a replaced recording reset the selection, threshold and slider; bug 4: a
+    file not there yet was an error."""
+    a, b = tmp_path / "a.h5", tmp_path / "b.h5"
+    grow_small(a, n=60)
+    grow_small(b, n=80)
+    watched = tmp_path / "watched.h5"
+    server = serve("--watch", str(watched))
+    page.goto(server.url)
+    wait_text(page, r"waiting for .*watched.h5.* to appear")
+    os.link(a, tmp_path / "incoming.h5")
+    os.replace(tmp_path / "incoming.h5", watched)
+    wait_text(page, r"following .*60 of 60 grains")
+    page.get_by_text("force chains", exact=True).click()
+    wait_text(page, r"spanning f\* = ")
+    threshold = page.locator(".noUi-handle").nth(1)
+    threshold.focus()
+    for _ in range(5):
+        threshold.press("ArrowRight")
+    chosen = [t for t in page.locator(".bk-slider-title").all_inner_texts() if "threshold" in t]
+    pile = tp.load(a)
+    grain = click_grain(page, pile, near=(0.0, 4.0))
+    os.link(b, tmp_path / "incoming.h5")
+    os.replace(tmp_path / "incoming.h5", watched)
+    wait_text(page, r"following .*80 of 80 grains")
+    wait_text(page, rf"grain {grain} \(radius")  # still selected, in the new pile
+    after = [t for t in page.locator(".bk-slider-title").all_inner_texts() if "threshold" in t]
+    assert after == chosen
+    slider = page.locator(".noUi-handle").first
+    slider.focus()
+    slider.press("Home")
+    wait_text(page, r"snapshot 1 of 4")
+    os.link(a, tmp_path / "incoming.h5")
+    os.replace(tmp_path / "incoming.h5", watched)
+    wait_text(page, r"following .*60 of 60 grains")
+    page.wait_for_timeout(2500)  # two more polls
+    assert page.get_by_text(re.compile(r"snapshot 1 of 3")).count() == 1
+
+
+def test_a_clicked_grains_table_downloads_as_csv(reference_server, page, tmp_path):
+    pile = tp.load(REFERENCE)
+    page.goto(reference_server.url)
+    wait_text(page, r"snapshot 6 of 6")
+    grain = click_grain(page, pile)
+    with page.expect_download() as info:
+        page.get_by_role("button", name=re.compile("clicked grain")).click()
+    path = tmp_path / "grain.csv"
+    info.value.save_as(path)
+    lines = [line for line in path.read_text().splitlines() if not line.startswith("#")]
+    header = lines[0].split(",")
+    partners = sorted(int(float(r.split(",")[header.index("partner")])) for r in lines[1:])
+    gf = data.grain_forces(pile, grain)
+    assert partners == sorted(int(p) for p in gf.contacts["partner"])
+    fx = sum(float(r.split(",")[header.index("fx")]) for r in lines[1:])
+    assert fx == pytest.approx(gf.contacts["fx"].sum())

@@ -40,6 +40,7 @@ def serve(
     resume: bool = False,
     arch: str = "cpu",
     delay: float = 0.0,
+    start_paused: bool = False,
     watch: str | Path | None = None,
     port: int = 5006,
     address: str = "127.0.0.1",
@@ -47,7 +48,8 @@ def serve(
 ) -> None:
     """Serve the explorer on ``address:port`` until Ctrl-C, in exactly one mode:
     ``recordings`` (paths, side by side), ``grow=Params(...)`` into recording ``out``
-    (``resume`` to continue it, ``delay`` seconds per grain) or ``watch=PATH``.
+    (``resume`` to continue it, ``delay`` seconds per grain, ``start_paused`` to hold it
+    after its first grain) or ``watch=PATH``.
 
     Raises ``ValueError`` (one line) for a bad recording, parameters or a port in use.
     """
@@ -61,6 +63,7 @@ def serve(
         resume=resume,
         arch=arch,
         delay=delay,
+        start_paused=start_paused,
         watch=watch,
         port=port,
         address=address,

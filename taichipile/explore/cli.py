@@ -36,6 +36,11 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="--grow: recording path (default recordings/...)")
     p.add_argument("--resume", action="store_true", help="--grow: continue the run in --out")
     p.add_argument("--delay", type=float, default=0.0, help="--grow: seconds after each grain")
+    p.add_argument(
+        "--start-paused",
+        action="store_true",
+        help="--grow: hold the growth after its first grain until the page resumes it",
+    )
     p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"default {DEFAULT_PORT}")
     p.add_argument(
@@ -69,6 +74,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         parser.error("give recordings, or --grow, or --watch RECORDING (exactly one)")
     if given and not args.grow:
         parser.error(f"growth parameters ({', '.join('--' + k for k in given)}) need --grow")
+    if args.start_paused and not args.grow:
+        parser.error("--start-paused needs --grow")
     if args.resume and (not args.grow or args.out is None):
         parser.error("--resume needs --grow and --out RECORDING, the run to continue")
     if not 0 < args.port < 65536:
@@ -95,6 +102,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
             resume=args.resume,
             arch=args.arch,
             delay=args.delay,
+            start_paused=args.start_paused,
             watch=args.watch,
             port=args.port,
             address=args.address,

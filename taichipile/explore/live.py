@@ -16,7 +16,7 @@ import html
 import numpy as np
 from bokeh.document import Document
 from bokeh.layouts import column, gridplot, row
-from bokeh.models import Button, ColumnDataSource, Div, Slider
+from bokeh.models import Button, ColumnDataSource, Div, Range1d, Slider
 from bokeh.plotting import figure
 
 from . import data
@@ -41,6 +41,25 @@ PHASE_WORDS = {
 }
 TITLE_WORDS = {"running": "growing", "pausing": "growing", "starting": "starting"}
 ENDED = ("finished", "stopped", "failed")
+
+
+def chart_range(values: np.ndarray, scale: str) -> tuple[float, float]:
+    """(start, end) of a chart's y axis: the finite values (positive ones on a log
+    axis) with a margin; (0, 1), or (1e-6, 1) on a log axis, while there are none.
+
+    >>> chart_range(np.array([1.0, np.nan, 3.0]), "linear")
+    (0.9, 3.1)
+    """
+    v = values[np.isfinite(values)]
+    if scale == "log":
+        v = v[v > 0]
+        if not len(v):
+            return (1e-6, 1.0)
+        return (float(v.min()) / 1.5, float(v.max()) * 1.5)
+    if not len(v):
+        return (0.0, 1.0)
+    pad = 0.05 * (float(v.max() - v.min()) or max(abs(float(v.max())), 1.0))
+    return (round(float(v.min()) - pad, 12), round(float(v.max()) + pad, 12))
 
 
 class LiveView:
@@ -68,9 +87,18 @@ class LiveView:
         self.title = Div(sizing_mode="stretch_width")
         self.panel = PilePanel(None, self._label(), doc)
         charts = []
+        n_total = runner.params.growth.n
         for name, label, scale in CHARTS:
+            # ranges set from here (chart_range), never NaN: an empty or all-NaN chart
+            # made BokehJS warn "could not set initial ranges" on every redraw
             fig = figure(
-                width=300, height=170, y_axis_type=scale, title=label, x_axis_label="grain"
+                width=300,
+                height=170,
+                y_axis_type=scale,
+                title=label,
+                x_axis_label="grain",
+                x_range=Range1d(0, max(n_total - 1, 1)),
+                y_range=Range1d(*chart_range(np.zeros(0), scale)),
             )
             fig.line("grain", name, source=self.tan_log if name == "tan_phi" else self.log)
             charts.append(fig)
@@ -116,6 +144,9 @@ class LiveView:
             ok = np.isfinite(new["tan_phi"])
             if ok.any():
                 self.tan_log.stream({"grain": new["grain"][ok], "tan_phi": new["tan_phi"][ok]})
+            for fig, (name, _, scale) in zip(self.charts, CHARTS):
+                low, high = chart_range(np.asarray(self.log.data[name], float), scale)
+                fig.y_range.update(start=low, end=high)
         self._show_title(state)
         words = PHASE_WORDS[state.phase]
         if state.phase == "failed":

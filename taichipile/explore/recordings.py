@@ -267,6 +267,9 @@ class PilePanel:
             self.show_pile(pile)
         else:  # a growth not yet started: show_positions or show_pile comes next
             self.live = True
+            # an invisible frame around the first grains, so that the plot's ranges are
+            # set before there is a grain (else BokehJS warns on every redraw)
+            self.pile_fig.scatter(x=[-8.0, 8.0], y=[0.0, 8.0], alpha=0, size=1)
 
     # ------------------------------------------------------------------ construction
 

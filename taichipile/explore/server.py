@@ -91,6 +91,7 @@ def serve(
     resume: bool = False,
     arch: str = "cpu",
     delay: float = 0.0,
+    start_paused: bool = False,
     watch: str | Path | None = None,
     port: int = DEFAULT_PORT,
     address: str = LOCAL,
@@ -101,7 +102,8 @@ def serve(
 
     * ``recordings``: paths of recordings, shown side by side;
     * ``grow=Params(...)``, ``out``: grow that pile beside the page into recording ``out``
-      (``resume=True`` continues it), ``delay`` seconds after each grain;
+      (``resume=True`` continues it), ``delay`` seconds after each grain,
+      ``start_paused`` to hold it after its first grain until the page resumes it;
     * ``watch``: a recording that another process replaces, followed as it changes.
 
     ``announce`` gets the line with the address (default: printed to stdout).
@@ -139,7 +141,7 @@ def serve(
         if resume and not out.exists():
             raise ExploreError(f"{out}: no such file to resume")
         check_recording(out, f"--out {out}")  # writable and not in use, as grow checks
-        runner = GrowthRunner(grow, out, resume=resume, arch=arch, delay=delay)
+        runner = GrowthRunner(grow, out, resume=resume, arch=arch, delay=delay, paused=start_paused)
 
         def make_document(doc: Document) -> None:
             live_document(doc, runner)
