@@ -2,6 +2,11 @@
 
     taichipile render recordings/pile.h5 --scene chains
     taichipile render runs/*.h5 --scene psi --out psi.svg --size 10 5 --dpi 200
+    taichipile render recordings/pile.h5 --scene chains --movie growth.mp4 [--fps 4]
+
+``--movie`` draws the scene (pile, chains or psi) at every snapshot of one recording
+and joins the frames with the system's ffmpeg; where there is no ffmpeg it writes the
+PNG frames to ``<movie>_frames/`` and says so in one line.
 
 Several recordings make an ensemble (averaged scenes average over them; single-pile scenes
 show the first). The default output is ``<first recording>_<scene>.png`` next to the first
@@ -46,6 +51,15 @@ def build_parser(scenes: tuple[str, ...], prog: str = PROG) -> cli.Parser:
     )
     p.add_argument("--force", action="store_true", help="replace an existing image")
     p.add_argument("--color", help="colouring: pile 'size'|'pressure', psi 'Y'|'P'")
+    p.add_argument(
+        "--movie", type=Path, metavar="OUT.mp4", help="the growth, one frame per snapshot"
+    )
+    p.add_argument(
+        "--fps",
+        type=cli.number(0, 120, lo_open=True),
+        default=4.0,
+        help="--movie: frames per second (default 4)",
+    )
     p.add_argument(
         "--option",
         action="append",
@@ -107,6 +121,8 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
                 f"--option {name!r}: scene {args.scene!r} takes {', '.join(allowed) or 'none'}"
             )
         options[name] = value
+    if args.movie is not None:
+        return _movie(parser, args, options)
     piles = []
     for path in args.recordings:
         if not path.is_file():
@@ -128,4 +144,39 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         where = ", ".join(str(p) for p in args.recordings)
         parser.error(f"scene {args.scene!r} of {where}: {' '.join(str(e).split())}")
     print(f"wrote {out}")
+    return 0
+
+
+def _movie(parser, args, options: dict) -> int:
+    """``--movie``: one recording's growth as an MP4, or PNG frames without ffmpeg."""
+    import taichipile
+    from taichipile.render.movie import render_movie
+
+    if len(args.recordings) != 1 or args.out is not None:
+        parser.error("--movie takes one recording and no --out")
+    path, movie = args.recordings[0], args.movie
+    if movie.suffix.lower() != ".mp4":
+        parser.error(f"--movie {movie}: give a .mp4 path")
+    try:
+        cli.output_file(movie, "--movie")
+    except cli.UserError as e:
+        parser.error(str(e))
+    if not path.is_file():
+        parser.error(f"{path}: no such file")
+    try:
+        pile = taichipile.load(path)
+    except LOAD_ERRORS as e:
+        parser.error(load_error_text(path, e))
+    movie.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        done = render_movie(args.scene, pile, movie, fps=args.fps, **options)
+    except (ValueError, OSError, KeyError) as e:
+        parser.error(f"--movie of {path}: {' '.join(str(e).split())}")
+    if done.ffmpeg:
+        print(f"wrote {movie} ({done.frames} frames)")
+    else:
+        print(
+            f"ffmpeg is not installed: wrote {done.frames} PNG frames to {done.folder}/ "
+            f"instead of {movie} (apt-get install ffmpeg, or join them with any tool)"
+        )
     return 0
