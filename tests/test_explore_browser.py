@@ -122,16 +122,22 @@ def serve(tmp_path):
         p.stop()
 
 
-def text_of(page, pattern: str) -> str:
-    """The text of the first element matching the regular expression (waits for it)."""
+def text_of(page, pattern: str, timeout_ms: int = WAIT_MS) -> str:
+    """The text of the first element matching the regular expression, read as soon as
+    one matches (polled: a live page changes its texts while they are read)."""
     loc = page.get_by_text(re.compile(pattern)).first
-    loc.wait_for()
-    return loc.inner_text()
+    end = time.monotonic() + timeout_ms / 1000
+    while True:
+        try:
+            loc.wait_for(timeout=max(1, int(1000 * min(2.0, end - time.monotonic()))))
+            return loc.inner_text(timeout=1000)
+        except sync_api.Error:
+            if time.monotonic() > end:
+                raise
 
 
 def wait_text(page, pattern: str, timeout_ms: int = WAIT_MS) -> str:
-    page.get_by_text(re.compile(pattern)).first.wait_for(timeout=timeout_ms)
-    return text_of(page, pattern)
+    return text_of(page, pattern, timeout_ms)
 
 
 def screen_point(page, x: float, y: float) -> tuple[float, float]:
@@ -154,13 +160,13 @@ def screen_point(page, x: float, y: float) -> tuple[float, float]:
     )
 
 
-def screenshot(page, name: str, tmp_path: Path) -> None:
+def screenshot(page, name: str, tmp_path: Path, full_page: bool = False) -> None:
     """The mode's picture: into docs/images where TAICHIPILE_SCREENSHOTS=1 (to refresh the
     README's), else into the test's temporary folder, so that a test run changes no file."""
     page.wait_for_timeout(300)  # for the canvas to paint what the text already shows
     folder = IMAGES if os.environ.get("TAICHIPILE_SCREENSHOTS") == "1" else tmp_path
     path = folder / f"explore_{name}.png"
-    page.screenshot(path=str(path))
+    page.screenshot(path=str(path), full_page=full_page)
     assert 10_000 < path.stat().st_size < 1_000_000
 
 
@@ -194,7 +200,8 @@ def pile_y_range(page) -> tuple[float, float]:
         page.evaluate(
             """() => {
               for (const doc of Bokeh.documents) for (const m of doc._all_models.values()) {
-                if (m.type === 'GlyphRenderer' && m.data_source.data.pressure_text) {
+                const d = m.data_source?.data;
+                if (m.type === 'GlyphRenderer' && d?.id && d?.size) {
                   for (const p of doc._all_models.values())
                     if (p.renderers && p.renderers.includes(m))
                       return [p.y_range.start, p.y_range.end];
@@ -303,7 +310,7 @@ def _grain_alphas(page) -> tuple[float, float]:
         page.evaluate(
             """() => {
               for (const doc of Bokeh.documents) for (const m of doc._all_models.values()) {
-                if (m.type === 'GlyphRenderer' && m.data_source.data.pressure_text)
+                if (m.type === 'GlyphRenderer' && m.data_source.data.id && m.data_source.data.size)
                   return [m.glyph.fill_alpha.value, m.nonselection_glyph.fill_alpha.value];
               }
             }"""
@@ -375,7 +382,7 @@ def test_snapshots_have_forces_and_side_by_side_shares_scales_and_sliders(
     assert strong["n"] == int(expected.sum()) > 0  # the chains of snapshot 1, from its forces
     overlay = [m for m in models(page, "ColumnDataSource", "tan") if m["n"] > 1]
     assert len(overlay) == 2
-    screenshot(page, "compare", tmp_path)
+    screenshot(page, "compare", tmp_path, full_page=True)  # the overlaid charts at the foot
 
 
 def test_live_growth_pause_holds_and_step_adds_one_grain(serve, page, tmp_path):
@@ -383,7 +390,7 @@ def test_live_growth_pause_holds_and_step_adds_one_grain(serve, page, tmp_path):
     plot, its title says so and the controls are off (bug 6); no console noise (bug 8)."""
     out = tmp_path / "live.h5"
     n = 60
-    args = ("--grow", "--n", str(n), "--mu", "0.1", "--delay", "0.3", "--out", str(out))
+    args = ("--grow", "--n", str(n), "--mu", "0.1", "--delay", "0.5", "--out", str(out))
     console = []
     page.on("console", lambda m: console.append(m.text))
     server = serve(*args, "--start-paused")  # held after grain 1 until the page resumes
@@ -404,7 +411,7 @@ def test_live_growth_pause_holds_and_step_adds_one_grain(serve, page, tmp_path):
     page.wait_for_timeout(1000)
     assert re.search(rf"done: {held + 1} of 60; paused", text_of(page, r"grains done"))
     page.get_by_role("button", name=re.compile("resume")).click()
-    wait_text(page, r"grains done: 60 of 60; finished", timeout_ms=120_000)
+    wait_text(page, r"grains done: 60 of 60; finished", timeout_ms=240_000)
     wait_text(page, r"finished at 60 grains")
     assert page.get_by_role("button", name=re.compile("pause")).is_disabled()
     assert page.get_by_role("button", name=re.compile("resume")).is_disabled()

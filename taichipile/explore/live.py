@@ -23,7 +23,7 @@ from . import data
 from .growth_runner import LOG_COLUMNS, GrowthRunner, LiveState
 from .recordings import PilePanel
 
-REFRESH_MS = 250
+REFRESH_MS = 500  # a refresh lays out part of the page again: twice a second is plenty
 CHARTS = (
     ("iterations", "iterations per relaxation", "linear"),
     ("residual", "residual max |F|/(m g)", "log"),
@@ -70,10 +70,11 @@ class LiveView:
         self.doc = doc
         self.seen_version = -1
         self.held_shown_at = -1
+        self._ranged: dict[str, bool] = {}  # charts whose y range has been set from data
         self.log = ColumnDataSource({k: [] for k in LOG_COLUMNS})
         # tan(phi) is NaN for the first grains: its chart gets the finite rows only
         self.tan_log = ColumnDataSource({"grain": [], "tan_phi": []})
-        self.status = Div(text="grains done: 0", sizing_mode="stretch_width")
+        self.status = Div(text="grains done: 0", width=700, height=20)
         self.pause = Button(label="\u275a\u275a pause", width=100)
         self.resume = Button(label="\u25b6 resume", width=100)
         self.step = Button(label="step one grain", width=130)
@@ -146,29 +147,47 @@ class LiveView:
                 self.tan_log.stream({"grain": new["grain"][ok], "tan_phi": new["tan_phi"][ok]})
             for fig, (name, _, scale) in zip(self.charts, CHARTS):
                 low, high = chart_range(np.asarray(self.log.data[name], float), scale)
-                fig.y_range.update(start=low, end=high)
+                r = fig.y_range
+                if low < r.start or high > r.end or not self._ranged.get(name):
+                    # with room ahead, so that a growing curve rarely moves its axis
+                    if scale == "log":
+                        f = max((high / low) ** 0.1, 1.2)
+                        r.update(start=low / f, end=high * f)
+                    else:
+                        pad = 0.1 * (high - low) or 1.0
+                        r.update(start=low - pad, end=high + pad)
+                    self._ranged[name] = True
         self._show_title(state)
         words = PHASE_WORDS[state.phase]
         if state.phase == "failed":
             words += f": {state.error}"
-        self.status.text = f"grains done: {state.n_done} of {state.n_total}; {words}"
+        status = f"grains done: {state.n_done} of {state.n_total}; {words}"
+        if self.status.text != status:
+            self.status.text = status
         ended = state.phase in ENDED
-        self.step.disabled = state.phase not in ("paused", "pausing")
-        self.pause.disabled = ended or state.phase in ("paused", "pausing")
-        self.resume.disabled = ended or state.phase not in ("paused", "pausing")
-        self.delay.disabled = ended
+        held = state.phase in ("paused", "pausing")
+        for widget, off in (
+            (self.step, not held),
+            (self.pause, ended or held),
+            (self.resume, ended or not held),
+            (self.delay, ended),
+        ):
+            if widget.disabled != off:
+                widget.disabled = off
         self._show_pile(state)
 
     def _show_title(self, state: LiveState) -> None:
         m = self.runner.params
         word = TITLE_WORDS.get(state.phase, state.phase)
         resumed = f", resumed at grain {state.resumed_at}" if state.resumed_at else ""
-        self.title.text = (
+        title = (
             f"<b>{word}</b> N = {m.growth.n}, \u03bc = {m.model.mu:g}, floor "
             f"{m.model.floor}, seed {m.growth.seed}{resumed}; recording <code>"
             f"{html.escape(str(self.runner.recording))}</code> (checkpointed every "
             f"{m.growth.checkpoint_every} grains and on pause)"
         )
+        if self.title.text != title:
+            self.title.text = title
 
     def _show_pile(self, state: LiveState) -> None:
         """The whole pile where the growth is held or finished; the grains otherwise."""
@@ -191,7 +210,7 @@ class LiveView:
                 state.x,
                 state.radius,
                 state.large,
-                f"<b>{html.escape(self._label())}</b>: {state.n_done} grains, growing",
+                f"<b>{html.escape(self._label())}</b>: growing",
             )
 
 

@@ -55,6 +55,7 @@ SMALL_COLOUR, LARGE_COLOUR = "#d9b370", "#8c592b"  # the scenes' SMALL/LARGE_COL
 BLUE_TO_RED = RdBu11  # diverging, Bokeh orders it dark blue to dark red: Y < 1 blue
 WEAK_COLOUR = "#8a8a8a"  # weak chain links: visible on the pale grains, below the strong
 PLAY_PERIOD_MS = 600
+LIVE_SIZE = (760, 380)  # px of a growing pile's plot
 ASPECT_RANGE = (1.4, 4.0)  # the pile plot's width / height: it fills the window's width
 SCENE_ALPHA = {CHAINS: 0.3, PSI: 0.12}  # grains fade where segments are drawn over them
 SCENE_NOTES = (
@@ -104,6 +105,12 @@ def pile_aspect(pile: Pile) -> float:
     width = float(np.ptp(pile.x[:, 0]) + 2 * pile.radius.max()) + 4.0
     top = float(np.max(pile.x[:, 1] + pile.radius)) + 3.0
     return float(np.clip(width / top, *ASPECT_RANGE))
+
+
+def _set_text(div: Div, text: str) -> None:
+    """Set a Div's text only when it changes (each change lays the page out again)."""
+    if div.text != text:
+        div.text = text
 
 
 @dataclass
@@ -243,7 +250,10 @@ class PilePanel:
             "\u2913 every grain (CSV)", self.per_grain, "grains.csv"
         )
         self.pile_fig = self._pile_figure(x_range or DataRange1d(), y_range or DataRange1d())
-        self.pile_fig.aspect_ratio = pile_aspect(pile) if pile is not None else 2.5
+        if pile is not None:
+            self.pile_fig.aspect_ratio = pile_aspect(pile)
+        else:  # a live pile: a fixed size (its changes then never lay the page out again)
+            self.pile_fig.update(sizing_mode="fixed", width=LIVE_SIZE[0], height=LIVE_SIZE[1])
         self.base_fig = self._base_figure()
         self.slider.on_change("value", lambda _a, _o, _n: self._on_slider())
         self.scene.on_change("active", lambda _a, _o, _n: self._show_scene())
@@ -399,6 +409,7 @@ class PilePanel:
     def show_pile(self, pile: Pile) -> None:
         """Show ``pile``; the scene, the threshold the user chose, the clicked grain and
         a slider the user moved off the end carry over (watch mode, live growth)."""
+        self._cleared = False
         old_frames = getattr(self, "frames", None)
         at_end = old_frames is None or self.live or int(self.slider.value) >= len(old_frames) - 1
         self.live = False
@@ -433,8 +444,9 @@ class PilePanel:
         self._show_frame()
 
     def show_positions(self, x: np.ndarray, radius: np.ndarray, large: np.ndarray, note: str):
-        """Grains only, no forces (a growing pile): the overlays wait for ``show_pile``."""
-        self.live = True
+        """Grains only, no forces (a growing pile): the overlays wait for ``show_pile``.
+        Called several times a second: it sends only what changed (a text or an empty
+        source sent again makes BokehJS lay the page out again)."""
         n = len(radius)
         self.grains.data = {
             "id": np.arange(n),
@@ -446,15 +458,19 @@ class PilePanel:
             "pressure_text": np.array(["known once the growth is held"] * n, dtype=object),
             "colour": np.where(large, LARGE_COLOUR, SMALL_COLOUR),
         }
-        for source in (self.strong, self.weak, self.strong_floor, self.psi, self.base):
-            source.data = _empty(*source.data)
-        for source in (self.partners, self.arrows, self.contacts):
-            source.data = _empty(*source.data)
-        self.selection.text = "a clicked grain's forces: pause the growth"
-        self.slider.visible = False
-        self.frame_label.text = f"{n} grains"
-        self.title.text = note
-        self.info.text = "pressure, chains, \u03a8 and a clicked grain's forces: pause the growth"
+        if not self.live or not getattr(self, "_cleared", False):
+            sources = (self.strong, self.weak, self.strong_floor, self.psi, self.base)
+            for source in (*sources, self.partners, self.arrows, self.contacts):
+                source.data = _empty(*source.data)
+            self.selection.text = "a clicked grain's forces: pause the growth"
+            self.slider.visible = False
+            self.info.text = (
+                "pressure, chains, \u03a8 and a clicked grain's forces: pause the growth"
+            )
+            self._cleared = True
+        self.live = True
+        _set_text(self.title, note)
+        _set_text(self.frame_label, f"{n} grains")
 
     def view_of(self, k: int) -> FrameView:
         if k not in self._views:
