@@ -155,33 +155,37 @@ def scales_for(piles: Sequence[Pile]) -> Scales:
 
 @dataclass
 class FrameView:
-    """What one slider position shows, computed once: its pile, grain columns, the
-    spanning threshold, Psi segments (on demand) and base pressure."""
+    """What one slider position shows, computed once: its pile, grain columns and base
+    pressure; the spanning threshold and the Psi segments when first asked for (the
+    costly ones: the page only computes what its scene shows)."""
 
     frame: data.Frame
     pile: Pile
     columns: dict
-    f_star: float | None
     base: dict | None
-    _psi: dict | None = None
-    _psi_done: bool = False
+    _lazy: dict = field(default_factory=dict)
+
+    @property
+    def f_star(self) -> float | None:
+        if "f_star" not in self._lazy:
+            forces = self.frame.forces
+            self._lazy["f_star"] = data.spanning_threshold_mg(self.pile) if forces else None
+        return self._lazy["f_star"]
 
     @property
     def psi(self) -> dict | None:
-        if not self._psi_done:
-            self._psi, self._psi_done = data.psi_segments(self.pile), True
-        return self._psi
+        if "psi" not in self._lazy:
+            self._lazy["psi"] = data.psi_segments(self.pile) if self.frame.forces else None
+        return self._lazy["psi"]
 
 
 def _frame_view(pile: Pile, frame: data.Frame) -> FrameView:
     fp = data.frame_pile(pile, frame)
-    forces = frame.forces
     return FrameView(
         frame=frame,
         pile=fp,
         columns=data.grain_columns(fp, frame),
-        f_star=data.spanning_threshold_mg(fp) if forces else None,
-        base=data.base_pressure_columns(fp) if forces else None,
+        base=data.base_pressure_columns(fp) if frame.forces else None,
     )
 
 
@@ -425,9 +429,7 @@ class PilePanel:
             finite = P[np.isfinite(P)]
             if len(finite):
                 self.scales.pressure.update(low=float(finite.min()), high=float(finite.max()))
-            psi = final.psi if final.frame.forces else None
-            half = data.y_scale_half_width(np.asarray(psi["Y"] if psi else [], dtype=float))
-            self.scales.y.update(low=1 - half, high=1 + half)
+            self._y_scaled = False  # set from the final state's Psi when first shown
         m, g = pile.params.model, pile.params.growth
         self._head = (
             f"<b>{self.label}</b>: N = {pile.n} of {g.n}, \u03bc = {m.mu:g}, "
@@ -521,11 +523,6 @@ class PilePanel:
             + f", height {top:.1f} \u03bb"
         )
         self.base.data = view.base if view.base else _empty("x", "p")
-        self._quiet += 1
-        try:
-            self._set_threshold_range(view)
-        finally:
-            self._quiet -= 1
         self._show_scene()
         self._reselect()
 
@@ -564,7 +561,19 @@ class PilePanel:
         self.y_bar.visible = scene == PSI
         self.threshold.visible = scene == CHAINS
         psi = view.psi if scene == PSI and forces else None
+        if scene == PSI and not self.scales.fixed and not getattr(self, "_y_scaled", True):
+            final = self.view_of(len(self.frames) - 1).psi
+            y = np.asarray(final["Y"] if final else [], dtype=float)
+            half = data.y_scale_half_width(y)
+            self.scales.y.update(low=1 - half, high=1 + half)
+            self._y_scaled = True
         self.psi.data = psi if psi is not None else _empty(*self.psi.data)
+        if scene == CHAINS:
+            self._quiet += 1
+            try:
+                self._set_threshold_range(view)
+            finally:
+                self._quiet -= 1
         self._show_chains()
         notes = [SCENE_NOTES[scene]]
         if not forces:
