@@ -94,3 +94,18 @@ def test_damaged_snapshot_forces_are_named(grown, tmp_path, damage, words):
     with pytest.raises(RecordingError, match=words):
         pile = tp.load(path)
         pile.snapshots.contacts(0)
+
+
+def test_the_grow_command_leaves_them_out_on_request(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "bare.h5"
+    cmd = [sys.executable, "-m", "taichipile.cli.main", "grow", "--n", "20", "--out", str(out)]
+    cmd += ["--snapshot-every", "10", "--no-snapshot-forces", "--quiet", "--no-render"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=root, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    pile = tp.load(out)
+    assert list(pile.snapshots.n) == [10, 20] and not pile.snapshots.has_contacts

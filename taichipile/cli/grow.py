@@ -57,6 +57,11 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "TAICHIPILE_AUTHOR, else 'unknown')",
     )
     p.add_argument(
+        "--no-snapshot-forces",
+        action="store_true",
+        help="keep positions only in the snapshots (smaller file; see docs/recording.md)",
+    )
+    p.add_argument(
         "--log-every",
         type=cli.number(1, 10**9, integer=True),
         default=DEFAULT_LOG_EVERY,
@@ -266,7 +271,13 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
     view = None if args.quiet else LiveView(params, console)
     thermo = ThermoLog(log_path(out), every=args.log_every, append=args.resume)
     grow = functools.partial(
-        tp.grow, params, recording=out, resume=args.resume, arch=args.arch, author=args.author
+        tp.grow,
+        params,
+        recording=out,
+        resume=args.resume,
+        arch=args.arch,
+        author=args.author,
+        snapshot_forces=not args.no_snapshot_forces,
     )
     t0 = time.perf_counter()
     try:
