@@ -484,14 +484,31 @@ def read_snapshot_contacts(path: str | Path, k: int) -> SnapshotContacts | None:
     ``path`` (negative ``k`` counts from the end), as a
     :class:`taichipile.pile.SnapshotContacts`; None when the recording kept positions
     only (recordings from before the forces were kept, or grown with
-    ``snapshot_forces=False``). IndexError for a snapshot it does not have;
+    ``snapshot_forces=False``). Reads only that snapshot's rows (and the counts that
+    check them), not the pile. IndexError for a snapshot it does not have;
     RecordingError for a file that is not a readable recording.
 
     >>> sc = read_snapshot_contacts("recordings/reference_n300_mu1.h5", 0)  # doctest: +SKIP
     >>> sc.pairs.shape, sc.force.shape  # doctest: +SKIP
     ((72, 2), (72, 2))
     """
-    return read_checkpoint(path).pile.snapshots.contacts(k)
+    path = Path(path)
+    h5, version = _open(path)
+    try:
+        if version < 2:  # schema 1 kept positions only
+            return None
+        reader = Reader(h5, path)
+        steps = reader.steps(_attr_count(h5, path, "n_done"))
+        loader = reader.snapshot_contacts_loader(steps)
+    except RecordingError:
+        raise
+    except (KeyError, ValueError, TypeError, OSError) as e:
+        raise RecordingError(f"{path}: truncated or malformed recording ({e})") from e
+    finally:
+        h5.close()
+    if not -len(steps) <= k < len(steps):
+        raise IndexError(f"snapshot {k} out of range: {path} has {len(steps)} snapshots")
+    return loader(k % len(steps)) if loader is not None else None
 
 
 def load_pile(path: str | Path) -> Pile:
