@@ -496,3 +496,18 @@ def test_a_snapshot_with_forces_shows_its_own_chains_and_clicked_grain(tmp_path)
     panel.slider.value = 2
     panel._on_slider()
     assert panel.selected_grain == 7 and "grain 7</b> (radius" in panel.selection.text
+
+
+def test_the_per_grain_table_counts_each_grains_contacts(panel, reference):
+    table = panel.per_grain.data  # what "every grain (CSV)" downloads
+    np.testing.assert_array_equal(table["x"], reference.x[:, 0])
+    np.testing.assert_array_equal(table["mass"], reference.mass)
+    degree = np.bincount(
+        np.concatenate([reference.contacts.i, reference.contacts.j, reference.floor.i]),
+        minlength=reference.n,
+    )
+    np.testing.assert_array_equal(table["contacts"], degree)
+    for grain in (0, 17, reference.n - 1):  # as many rows as the clicked grain's table
+        gf = data.grain_forces(reference, grain)
+        on_floor = int(grain in set(reference.floor.i.tolist()))
+        assert table["contacts"][grain] == len(gf.contacts["partner"]) + on_floor
