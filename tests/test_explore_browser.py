@@ -1,10 +1,15 @@
 """The explorer in a real browser: headless Chromium (Debian's /usr/bin/chromium, driven
 by Playwright from pip, no browser download) on pages served on 127.0.0.1 by the command
-itself. Recordings: the page loads, the slider scrubs the snapshots, a click on a grain
-shows its forces; live growth: pause holds the count, step adds exactly one grain, the
-growth finishes into its recording; watch: a replaced recording is followed, a bad one
-is named on the page and in the terminal. Each test takes its mode's screenshot; with
-TAICHIPILE_SCREENSHOTS=1 they replace the README's (docs/images/explore_*.png).
+itself. Recordings: the slider scrubs, a click shows a grain's forces, outlines its
+partners and draws its forces without fading the chains or Psi, the clicked grain's
+table downloads as CSV, the console stays quiet, no MathJax or WebGL bundle is loaded
+and the pile fills its plot; side by side: snapshots have their own forces, one colour
+scale, linked sliders, overlaid charts; live growth: pause holds the count and
+checkpoints, step adds exactly one grain, the finished pile is inspectable in place, a
+resumed growth shows its whole history; watch: a replaced recording is followed with the
+user's settings kept, a missing one is waited for, a bad one is named on the page and
+in the terminal. Screenshot tests write into the test's folder, or with
+TAICHIPILE_SCREENSHOTS=1 replace the README's (docs/images/explore_*.png).
 
 Bokeh renders into shadow DOM; Playwright's CSS and text locators pierce it. Every wait
 is bounded and polls for its condition (the machine may be loaded).
