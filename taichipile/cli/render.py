@@ -159,6 +159,8 @@ def _movie(parser, args, options: dict) -> int:
         parser.error(f"--movie {movie}: give a .mp4 path")
     try:
         cli.output_file(movie, "--movie")
+        if movie.exists() and not args.force:
+            raise cli.UserError(f"--movie {movie}: exists; pass --force to replace it")
     except cli.UserError as e:
         parser.error(str(e))
     if not path.is_file():
