@@ -229,6 +229,14 @@ def wait_until(condition, what: str, timeout: float = WAIT_MS / 1000) -> None:
         time.sleep(0.2)
 
 
+def press(page, label: str, timeout: float = 120.0) -> None:
+    """Click a button once it is enabled, by a DOM click event: a page redrawn twice a
+    second under load may never hold still long enough for a pointer click."""
+    button = page.get_by_role("button", name=re.compile(label))
+    wait_until(button.is_enabled, f"the {label!r} button to be enabled", timeout)
+    button.dispatch_event("click")
+
+
 def grow_small(path: Path, **kwargs) -> Path:
     tp.grow(**{"n": 80, "mu": 0.5, "snapshot_every": 20, **kwargs}, recording=path)
     return path
@@ -402,20 +410,23 @@ def test_live_growth_pause_holds_and_step_adds_one_grain(serve, page, tmp_path):
     page.goto(server.url)
     wait_text(page, r"grains done: 1 of 60; paused", timeout_ms=120_000)
     wait_until(lambda: out.exists() and tp.load(out).n == 1, "the pause's checkpoint", 60)
-    page.get_by_role("button", name=re.compile("resume")).click()
-    wait_text(page, r"grains done: [1-9]\d* of 60; running", timeout_ms=90_000)
-    page.get_by_role("button", name=re.compile("pause")).click()
-    held = int(re.search(r"done: (\d+)", wait_text(page, r"of 60; paused", 90_000)).group(1))
+    press(page, "resume")
+    # pause as soon as the page allows it (the button is on while running): a loaded
+    # browser may never show the transient "running" text; the growth holds at grain 2
+    # or later, since a resumed growth grows one grain before it looks again
+    press(page, "pause")
+    paused = wait_text(page, r"grains done: ([2-9]|\d\d+) of 60; paused", 120_000)
+    held = int(re.search(r"done: (\d+)", paused).group(1))
     assert tp.load(out).n == held  # "paused" means checkpointed
     wait_text(page, rf"held at {held} grains")
     page.wait_for_timeout(1500)  # the growth is held: the count must not move
     assert re.search(rf"done: {held} of 60; paused", text_of(page, r"grains done"))
-    page.get_by_role("button", name="step one grain").click()
+    press(page, "step one grain")
     wait_text(page, rf"grains done: {held + 1} of 60; paused", 90_000)
     wait_text(page, rf"held at {held + 1} grains")
     page.wait_for_timeout(1000)
     assert re.search(rf"done: {held + 1} of 60; paused", text_of(page, r"grains done"))
-    page.get_by_role("button", name=re.compile("resume")).click()
+    press(page, "resume")
     wait_text(page, r"grains done: 60 of 60; finished", timeout_ms=240_000)
     wait_text(page, r"finished at 60 grains")
     assert page.get_by_role("button", name=re.compile("pause")).is_disabled()

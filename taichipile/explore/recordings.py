@@ -228,7 +228,7 @@ class PilePanel:
         )
         self.per_grain = ColumnDataSource(_empty("id"))
         self.title = Div(sizing_mode="stretch_width")
-        self.frame_label = Div(text="snapshot", width=260)
+        self.frame_label = Div(text="snapshot", width=260, height=20)  # fixed: no relayout
         self.slider = Slider(
             start=0, end=1, value=0, step=1, title=None, show_value=False, width=360
         )
