@@ -12,6 +12,7 @@ stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +22,7 @@ from ..outputs import default_recording
 from ..params import Params, describe
 
 DEFAULT_PORT = 5006  # also server.DEFAULT_PORT; here so that --help needs no Bokeh
+MAX_DELAY = 3600.0  # also server.MAX_DELAY
 
 
 PROG = "taichipile explore"
@@ -34,6 +36,11 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="--grow: recording path (default recordings/...)")
     p.add_argument("--resume", action="store_true", help="--grow: continue the run in --out")
     p.add_argument("--delay", type=float, default=0.0, help="--grow: seconds after each grain")
+    p.add_argument(
+        "--start-paused",
+        action="store_true",
+        help="--grow: hold the growth after its first grain until the page resumes it",
+    )
     p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"default {DEFAULT_PORT}")
     p.add_argument(
@@ -67,12 +74,14 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         parser.error("give recordings, or --grow, or --watch RECORDING (exactly one)")
     if given and not args.grow:
         parser.error(f"growth parameters ({', '.join('--' + k for k in given)}) need --grow")
+    if args.start_paused and not args.grow:
+        parser.error("--start-paused needs --grow")
     if args.resume and (not args.grow or args.out is None):
         parser.error("--resume needs --grow and --out RECORDING, the run to continue")
     if not 0 < args.port < 65536:
         parser.error(f"--port {args.port}: must be in 1..65535")
-    if args.delay < 0:
-        parser.error(f"--delay {args.delay}: must be >= 0")
+    if not math.isfinite(args.delay) or not 0 <= args.delay <= MAX_DELAY:
+        parser.error(f"--delay {args.delay}: must be a number of seconds in 0..{MAX_DELAY:g}")
     try:
         from . import require_bokeh
 
@@ -93,6 +102,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
             resume=args.resume,
             arch=args.arch,
             delay=args.delay,
+            start_paused=args.start_paused,
             watch=args.watch,
             port=args.port,
             address=args.address,
