@@ -176,6 +176,25 @@ def _matrix_table(pts, readings: list[tuple[str, str]]) -> list[str]:
     return lines
 
 
+def _pade_table(pts) -> list[str]:
+    lines = [
+        "| reading | N | mu fitted | C1 (paper 2.5) | phi_max (paper 24°) | goodness of fit |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for p in lfl.pade_by_reading(pts):
+        c1 = f"{_fmt(p.fit.C1, p.fit.C1_err)}: {p.c1_verdict.text}"
+        deg, err = math.degrees(p.fit.phi_max), math.degrees(p.fit.phi_max_err)
+        pm = f"{_fmt(deg, err)}°: {p.phi_max_verdict.text}"
+        if p.quality.rejected:
+            c1, pm = _fmt(p.fit.C1, p.fit.C1_err), f"{_fmt(deg, err)}°"
+        mus = ", ".join(f"{m:g}" for m in p.mus)
+        lines.append(
+            f"| {lfl.reading_name(*p.reading)} | {p.n} | {mus} | {c1} | {pm} | "
+            f"{'**fit rejected**: ' if p.quality.rejected else ''}{p.quality.text()} |"
+        )
+    return lines
+
+
 def _exponent_table(pts) -> list[str]:
     lines = [
         "| reading | mu | sizes N | x in tan φ ~ N^-x | goodness of fit | against 0.12 |",
@@ -362,6 +381,12 @@ def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> i
         "## Flank fit (0.2-0.8 of the apex height on each flank: no toe, no apex)",
         "",
         *_matrix_table(flank, readings),
+        "",
+        "## Eq. (pade) per reading and N (triangle fit)",
+        "",
+        "A rejected fit (chi2 p < 1e-3) gives no verdict on C1 or phi_max.",
+        "",
+        *_pade_table(tri),
         "",
         "## The size exponent per reading (triangle fit)",
         "",

@@ -76,3 +76,19 @@ def test_the_exponent_per_reading_recovers_the_papers_law():
     assert e.exponent == pytest.approx(0.12, abs=1e-6)
     assert e.law.quality.dof == 1 and e.pull < 1e-3
     assert math.isclose(e.law.quality.chi2_dof, 0.0, abs_tol=1e-9)
+
+
+def test_the_pade_law_per_reading_and_its_verdicts():
+    rows = []
+    mus = (0.01, 0.1, 0.2, 1.0)
+    for k, mu in enumerate(mus):
+        t = paper.pade_tan(mu)  # the paper's law itself, N = 3000
+        rows += _rows("fire", "gripping", mu, 3000, [t * 0.995, t, t * 1.005], seed0=10 * k)
+        bent = 0.3 if mu < 0.5 else 0.6  # no Pade law: a step
+        rows += _rows("fire", "fixed", mu, 3000, [bent * 0.995, bent, bent * 1.005], seed0=10 * k)
+    (fixed, grip) = lfl.pade_by_reading(lfl.points(rows))
+    assert grip.reading == ("fire", "gripping") and grip.mus == mus
+    assert grip.fit.C1 == pytest.approx(2.5, rel=1e-3)
+    assert grip.quality.dof == 2 and not grip.quality.rejected
+    assert grip.c1_verdict.consistent and grip.phi_max_verdict.consistent
+    assert fixed.quality.rejected and fixed.c1_verdict.kind == "fit rejected"

@@ -22,6 +22,8 @@ import numpy as np
 
 from .. import paper
 from ..pile import Pile
+from ..theory.lengths import PadeFit, fit_pade
+from .fits import FitQuality, fit_quality
 from .repose import fit_flanks, fit_triangle
 from .roughness import SizeLaw, size_law
 from .smoothdip import PileDip, pile_dip
@@ -33,7 +35,7 @@ from .systematics import (
     judged,
     systematic,
 )
-from .verdict import Verdict
+from .verdict import Verdict, verdict
 
 #: the angle definitions, by the column that holds them
 DEFINITIONS = {"tan_triangle": "triangle fit", "tan_flank": "flank fit (0.2-0.8 H)"}
@@ -225,4 +227,51 @@ def exponents(
             min_sizes=2,
         )
         out.append(ReadingExponent(k, mu, law))
+    return out
+
+
+@dataclass(frozen=True)
+class ReadingPade:
+    """Eq. (pade) fitted to one reading's tan(phi) against mu at one N: the fit, its
+    chi^2 test, and the verdicts on C1 and phi_max against the paper's (none where the
+    fit is rejected)."""
+
+    reading: tuple[str, str]
+    n: int
+    mus: tuple[float, ...]
+    fit: PadeFit
+    quality: FitQuality
+
+    @property
+    def c1_verdict(self) -> Verdict:
+        return verdict(self.fit.C1, self.fit.C1_err, paper.C1, fit=self.quality)
+
+    @property
+    def phi_max_verdict(self) -> Verdict:
+        deg, err = math.degrees(self.fit.phi_max), math.degrees(self.fit.phi_max_err)
+        return verdict(deg, err, paper.PHI_MAX_DEG, fit=self.quality)
+
+
+def pade_by_reading(
+    pts: Mapping[tuple[float, int], Mapping[tuple[str, str], Reading]],
+) -> list[ReadingPade]:
+    """Eq. (pade) per reading and N, wherever three or more mu have an error bar."""
+    by: dict[tuple[tuple[str, str], int], list[tuple[float, Reading]]] = {}
+    for (mu, n), readings in pts.items():
+        for k, r in readings.items():
+            if math.isfinite(r.err) and r.err > 0:
+                by.setdefault((k, n), []).append((mu, r))
+    out = []
+    for (k, n), items in sorted(by.items()):
+        if len(items) < 3:
+            continue
+        items.sort(key=lambda t: t[0])
+        fit = fit_pade(
+            [m for m, _ in items], [r.value for _, r in items], [r.err for _, r in items]
+        )
+        out.append(
+            ReadingPade(
+                k, n, tuple(m for m, _ in items), fit, fit_quality(fit.chi2_dof, len(items) - 2)
+            )
+        )
     return out
