@@ -23,7 +23,7 @@ import numpy as np
 
 from ... import paper
 from ...analysis.robustness import MeanDifference, welch
-from ...params import Params
+from ...params import CG_ONLY, Params
 from ...render import style
 from .. import extract as ex
 from ..extract import Data, Point, Unavailable
@@ -71,6 +71,10 @@ def _split_rest(rest: dict, key: str) -> tuple[str, str]:
     value = rest.pop(key, None)
     if value is None:
         value = default_of(key)
+    if key == "solver":  # the CG-only settings are part of the solver's reading
+        cg = {k: rest.pop(k, None) for k in CG_ONLY}
+        if value == "cg" and cg.get("cg_slip_restart") == "never":
+            value = "cg-continued"
     return json.dumps(rest, sort_keys=True), str(value)
 
 
