@@ -176,6 +176,25 @@ def _matrix_table(pts, readings: list[tuple[str, str]]) -> list[str]:
     return lines
 
 
+def _cost_table(rows: list[dict]) -> list[str]:
+    by: dict = {}
+    for r in rows:
+        k = (r["solver"], r["floor"], int(r["n"]))
+        c = by.setdefault(k, [0, 0.0])
+        c[0] += 1
+        c[1] += r["seconds"]
+    lines = [
+        "| reading | N | piles | core-hours | core-s per pile |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for (solver, floor, n), (count, sec) in sorted(by.items()):
+        lines.append(
+            f"| {lfl.reading_name(solver, floor)} | {n} | {count} | {sec / 3600:.2f} | "
+            f"{sec / count:.0f} |"
+        )
+    return lines
+
+
 def _pade_table(pts) -> list[str]:
     lines = [
         "| reading | N | mu fitted | C1 (paper 2.5) | phi_max (paper 24°) | goodness of fit |",
@@ -358,11 +377,11 @@ def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> i
     text = [
         "# tan(phi) like for like with the paper: readings as a measured systematic (issue 22)",
         "",
-        f"Generated {when} by `python apps/likeforlike.py report` from `{piles.name}` "
-        f"({len(rows)} piles grown here, {hours:.2f} core-hours of relaxation)"
+        f"Generated {when} by `python apps/likeforlike.py report` from "
+        + (", ".join(f"`{s}`" for s in sources) or "its campaigns")
+        + f" (collected into `{piles.name}`: {len(rows)} piles grown here, {hours:.2f} "
+        "core-hours of relaxation)"
         + (f" and `{quoted.name}` (means printed by earlier reports)" if quoted else "")
-        + ". Campaigns: "
-        + ", ".join(f"`{s}`" for s in sources)
         + ".",
         "",
         "Each cell is the mean tan(phi) over piles ± its standard error (piles; pull against "
@@ -393,6 +412,13 @@ def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> i
         *_exponent_table(tri),
         "",
         f"![tan(phi) against N per reading]({fig.name})",
+        "",
+        "## Cost",
+        "",
+        "Each grain's relaxation seconds summed per pile (one thread per pile). The "
+        "campaigns shared two cores with other work, so these are upper bounds.",
+        "",
+        *_cost_table(rows),
         "",
         "## The base-pressure dip without cells",
         "",

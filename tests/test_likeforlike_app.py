@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import importlib.util
+import shutil
 from pathlib import Path
 
 import pytest
@@ -68,3 +69,17 @@ def test_the_report_compares_with_the_law_at_the_piles_n(campaign, tmp_path):
     assert f"| 0.5 | {n} | {law} |" in text
     assert "FIRE, fixed floor" in text and "FIRE, gripping floor" in text
     assert (tmp_path / "rep" / "tanphi_readings.png").stat().st_size > 10_000
+
+
+def test_the_committed_report_rebuilds_from_its_committed_rows(tmp_path):
+    app = _app()
+    folder = APP.parent.parent / "docs" / "figures" / "likeforlike"
+    committed = (folder / "report.md").read_text().splitlines()
+    sources = [s.strip("`") for s in committed[2].split(" from ", 1)[1].split(" (")[0].split(", ")]
+    shutil.copy(folder / "piles.csv", tmp_path / "piles.csv")
+    shutil.copy(folder / "piles.npz", tmp_path / "piles.npz")
+    app.report(tmp_path / "piles.csv", folder / "quoted.csv", tmp_path / "rep", sources)
+    rebuilt = (tmp_path / "rep" / "report.md").read_text().splitlines()
+    # every line but the date of the generation line
+    assert rebuilt[3:] == committed[3:]
+    assert rebuilt[2].split(" by ", 1)[1] == committed[2].split(" by ", 1)[1]
