@@ -22,6 +22,7 @@ import numpy as np
 
 import taichipile as tp
 from taichipile import paper
+from taichipile._io import atomic_output, write_atomically
 from taichipile.analysis import likeforlike as lfl
 from taichipile.analysis.smoothdip import KERNEL_SIGMA, UPPER_Z, pile_dip
 from taichipile.render import style
@@ -85,16 +86,13 @@ def collect(dirs: list[Path], out: Path) -> int:
             added += key not in rows
             rows[key] = row
             profiles[_key_text(key)] = lfl.pile_profile(dip)
-    tmp = out.with_name(f".{out.name}.tmp")
-    with tmp.open("w", newline="") as f:
+    with atomic_output(out) as tmp, tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
         w.writeheader()
         for k in sorted(rows, key=lambda k: (k[0], k[1], float(k[2]), int(k[3]), int(k[4]))):
             w.writerow(rows[k])
-    tmp.replace(out)
-    ptmp = prof_path.with_name(f".{prof_path.stem}.tmp.npz")
-    np.savez_compressed(ptmp, **profiles)
-    ptmp.replace(prof_path)
+    with atomic_output(prof_path) as ptmp, ptmp.open("wb") as f:
+        np.savez_compressed(f, **profiles)
     print(f"{out}: {len(rows)} piles ({added} new)")
     return 0
 
@@ -300,7 +298,8 @@ def _profile_figure(rows: list[dict], profiles: dict, out: Path) -> Path | None:
         ax.set_visible(False)
     axes[0].legend(loc="lower left")
     path = out / "basep_layoutfree.png"
-    fig.savefig(path, dpi=130)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=130, format="png")
     return path
 
 
@@ -355,7 +354,8 @@ def _figure(pts, out: Path) -> Path:
                 labels.append(lab)
     fig.legend(handles, labels, loc="outside lower center", ncol=len(labels))
     path = out / "tanphi_readings.png"
-    fig.savefig(path, dpi=130)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=130, format="png")
     return path
 
 
@@ -436,7 +436,7 @@ def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> i
             else []
         ),
     ]
-    (out / "report.md").write_text("\n".join(text))
+    write_atomically(out / "report.md", "\n".join(text))
     print(f"wrote {out / 'report.md'} and {fig}")
     return 0
 
