@@ -168,8 +168,17 @@ def _matrix_table(pts, readings: list[tuple[str, str]]) -> list[str]:
                 f"{s.error:.4f} ({s.largest.name}: {shift:+.4f}, {s.default.pull(s.largest):.1f}σ)"
             )
         cells.append(row.comparison.verdict)
-        v = row.verdict
-        cells.append(v.text if v is not None and s is not None and s.others else "-")
+        d = by.get(lfl.DEFAULT_READING)
+        if d is None or not math.isfinite(d.err):
+            cells.append("-")
+        else:
+            v, carried = lfl.default_verdict(pts, row.mu, row.n, d.value, d.err)
+            where = (
+                ""
+                if carried is None or carried.measured_at == row.n
+                else (f"; carried from N = {carried.measured_at} as {100 * carried.relative:+.0f}%")
+            )
+            cells.append(v.text + where if carried is not None else "-")
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 

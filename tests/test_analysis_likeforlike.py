@@ -148,3 +148,18 @@ def test_a_reading_of_one_pile_lends_no_systematic():
     (row,) = lfl.matrix(lfl.points(rows))
     assert row.systematic is not None and row.systematic.others == ()
     assert lfl.carried_systematic(lfl.points(rows), 1.0, 3000, 0.385) is None
+
+
+def test_the_default_verdict_differs_only_beyond_the_carried_systematic():
+    g, f = ("fire", "gripping"), ("fire", "fixed")
+    R = lfl.Reading
+    law = paper.tan_phi(0.1, 3000)
+    pts = {(0.1, 1000): {g: R("g", 0.20, 0.002, 16), f: R("f", 0.26, 0.002, 16)}}  # +30%
+    off = law * 1.25  # 25% above the law: many sigma, but within two carried systematics
+    bare, none = lfl.default_verdict({}, 0.1, 3000, off, 0.002)
+    assert none is None and not bare.consistent  # no other reading: the bare verdict
+    v, carried = lfl.default_verdict(pts, 0.1, 3000, off, 0.002)
+    assert carried.measured_at == 1000 and math.isclose(carried.error, 0.3 * off)
+    assert v.consistent and "over g, f" in v.text
+    far, _ = lfl.default_verdict(pts, 0.1, 3000, law * 3.0, 0.002)  # 2 law > 2 x 0.3 x 3 law
+    assert not far.consistent and "beyond 2 systematic errors" in far.text

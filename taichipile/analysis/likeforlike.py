@@ -317,6 +317,33 @@ def carried_systematic(
     return CarriedSystematic(mu, n, nn, error, rel, s.largest.name, s.readings)
 
 
+def default_verdict(
+    pts: Mapping[tuple[float, int], Mapping[tuple[str, str], Reading]],
+    mu: float,
+    n: int,
+    value: float,
+    err: float,
+) -> tuple[Verdict, CarriedSystematic | None]:
+    """The default reading's tan(phi) ``value`` +- ``err`` at (mu, N) against the paper's
+    law at N, with the readings' systematic measured at N or carried from the largest
+    smaller N (:func:`carried_systematic`): the one verdict of every tan(phi) row, in the
+    like-for-like matrix and in the paper report alike. Without another reading up to N
+    the verdict has no systematic (the second value is None).
+
+    >>> g, f = ("fire", "gripping"), ("fire", "fixed")
+    >>> pts = {(0.1, 500): {g: Reading("g", 0.20, 0.01, 16), f: Reading("f", 0.24, 0.01, 16)}}
+    >>> v, c = default_verdict(pts, 0.1, 3000, 0.20, 0.005)
+    >>> v.consistent, c.measured_at
+    (True, 500)
+    """
+    law, law_err = paper.tan_phi(mu, n), paper.tan_phi_precision(mu, n)
+    sysx = carried_systematic(pts, mu, n, value)
+    if sysx is None:
+        return verdict(value, err, law, law_err), None
+    v = verdict(value, err, law, law_err, systematic=sysx.error, readings=sysx.readings)
+    return v, sysx
+
+
 @dataclass(frozen=True)
 class ReadingExponent:
     """tan(phi) ~ N^-x for one reading at one mu (x = -law.x)."""

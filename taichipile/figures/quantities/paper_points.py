@@ -187,13 +187,13 @@ def _tan_status(st: PointStatus, readings: dict | None = None) -> None:
 
 def _with_systematic(row, mu: float, n: int, readings: dict | None) -> str:
     """The row's verdict judged again with the readings' systematic, naming them."""
-    from ...analysis.likeforlike import carried_systematic
+    from ...analysis.likeforlike import default_verdict
 
-    sysx = None if readings is None else carried_systematic(readings, mu, n, row.value)
+    if readings is None:
+        return row.verdict + "; one reading (FIRE, gripping floor): no systematic measured"
+    v, sysx = default_verdict(readings, mu, n, row.value, row.err)
     if sysx is None:
         return row.verdict + "; one reading (FIRE, gripping floor): no systematic measured"
-    v = an.verdict(row.value, row.err, row.paper_value, paper.tan_phi_precision(mu, n),
-                   systematic=sysx.error, readings=sysx.readings)  # fmt: skip
     return f"{v.text}; {sysx.text()}"
 
 
