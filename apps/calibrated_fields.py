@@ -162,8 +162,9 @@ def point_section(f: perpile.PileFields) -> tuple[list[str], list[str]]:
                     + ("quoted" if c.axis_means[comp].quotable else "no longer quoted")
                 )
         lines.append("")
-    lines += _s_m_lines(f) + _bottom_lines(f) + _split_lines(f)
-    return lines, moved
+    bottom, bottom_moved = _bottom_lines(f)
+    lines += _collapse_lines(f) + _s_m_lines(f) + bottom + _split_lines(f)
+    return lines, moved + bottom_moved
 
 
 def _s_m_lines(f: perpile.PileFields) -> list[str]:
@@ -183,19 +184,50 @@ def _s_m_lines(f: perpile.PileFields) -> list[str]:
     ]
 
 
-def _bottom_lines(f: perpile.PileFields) -> list[str]:
+def _bottom_lines(f: perpile.PileFields) -> tuple[list[str], list[str]]:
+    """The bottom function's lines, and its verdict where calibration moves it."""
     try:
         t = perpile.bottom_fit_test(f)
     except ValueError as e:
-        return [f"Bottom function (floor row): not tested ({e}).", ""]
-    word = "**fit rejected**" if t.full.rejected else "not rejected"
+        return [f"Bottom function (floor row): not tested ({e}).", ""], []
+    word = "**fit rejected**" if t.calibrated.p < REJECT_P else "fit not rejected"
+    moved = []
+    if t.diagonal.rejected != (t.calibrated.p < REJECT_P):
+        moved.append(
+            f"mu = {f.mu:g}, bottom function (floor row): {word.strip('*')} "
+            f"(calibrated p = {t.calibrated.p_text}; the chi2 law, diagonal: {t.diagonal.text()})"
+        )
     return [
         f"Bottom function (the floor row's Psi, {len(t.S)} cells; the quartic fitted as the "
-        f"report fits it, S_m = {t.S_m:.3f}): diagonal errors {t.diagonal.text()}; with the "
-        f"full covariance between the cells ({t.resamples} bootstrap ensembles) "
-        f"{t.full.text()}: {word}.",
+        f"report fits it, S_m = {t.S_m:.3f}): diagonal errors {t.diagonal.text()}. Tested "
+        f"over the {t.tested} cells every pile fills (a cell some pile leaves empty is "
+        "empty in some bootstrap ensembles): the diagonal chi2 calibrated by a pile "
+        f"bootstrap, {t.calibrated.text()}: {word}; with the full covariance between the "
+        f"cells ({t.resamples} bootstrap ensembles, condition number {t.condition:.2g}; a "
+        f"check, not the verdict's test) {t.full.text()}.",
         "",
+    ], moved
+
+
+def _collapse_lines(f: perpile.PileFields) -> list[str]:
+    if not len(f.collapse_cells):
+        return ["Collapse of Psi(S, z): fewer than two rows with cells, not tested.", ""]
+    t = perpile.collapse_test(f)
+    c = t.rows.observed
+    out = [
+        f"Collapse of Psi(S, z) across heights (the report's: {c.n_curves} rows of the "
+        f"unfolded field, Psi of the mean tensor; rms spread {c.rms:.3f} rad, chi2/dof "
+        f"{c.chi2_dof:.3g} with jackknife errors): {t.rows.text()}: "
+        + ("**rows differ**" if t.rows.test.p < REJECT_P else "collapse not rejected")
+        + "."
     ]
+    if t.bulk is not None:
+        out.append(
+            f"Without the floor row ({t.bulk.observed.n_curves} bulk rows): {t.bulk.text()}: "
+            + ("**rows differ**" if t.bulk.test.p < REJECT_P else "collapse not rejected")
+            + "."
+        )
+    return [" ".join(out), ""]
 
 
 def _split_lines(f: perpile.PileFields) -> list[str]:

@@ -9,11 +9,16 @@ import pytest
 
 from taichipile.analysis.calibrated import (
     bootstrap_chi2,
+    bootstrap_means,
+    bootstrap_residual_chi2,
+    collapse_chi2,
     constant_mean,
     covariance_chi2,
+    filled_in_every_pile,
     row_mean,
     shuffle_chi2,
 )
+from taichipile.analysis.stress import Curves
 
 CELLS = 24
 
@@ -122,3 +127,84 @@ def test_the_full_covariance_passes_a_right_model_the_diagonal_rejects():
     assert covariance_chi2(mean - 1.0 - tilt, reps).rejected
     with pytest.raises(ValueError, match="cannot estimate"):
         covariance_chi2(mean - 1.0, reps[:10])
+
+
+# ------------------------------------------------------------------ the collapse
+def _rows_of_curves(rng, piles, tilt=0.0, common=0.05, rows=6, cols=9):
+    """Per-pile curves on ``rows`` rows, each row its own S spacing (as rows at different
+    depths have), the truth one linear f(S) = 0.6 S for every row (it interpolates
+    exactly) plus ``tilt`` times the row index; each pile carries one offset per row
+    shared by the row's cells (a force chain along the row), besides its own noise: a
+    common offset of all rows would drop out of the scatter about the mean curve, one per
+    row does not, and makes the cells of a row move together."""
+    S = np.stack([np.linspace(0.0, 1.0 - 0.05 * k, cols) for k in range(rows)])
+    truth = 0.6 * S + tilt * np.arange(rows)[:, None]
+    shared = rng.normal(0, common, (piles, rows, 1)) * (0.5 + S)[None]
+    return S, truth[None] + shared + rng.normal(0, 0.02, (piles, rows, cols))
+
+
+def _curves_of(S, per_pile):
+    n = len(per_pile)
+    value = per_pile.mean(axis=0)
+    err = per_pile.std(axis=0, ddof=1) / np.sqrt(n)
+    # the rows' curves on both sides of the axis, as collapse() folds them (even here)
+    S2 = np.concatenate([-S[:, :0:-1], S], axis=1)
+    v2 = np.concatenate([value[:, :0:-1], value], axis=1)
+    e2 = np.concatenate([err[:, :0:-1], err], axis=1)
+    rows = len(S)
+    return Curves("s_zz", np.arange(1.0, rows + 1), np.arange(rows), S2, v2, e2, n), (
+        lambda reps: np.concatenate([reps[:, :, :0:-1], reps], axis=2)
+    )
+
+
+def test_the_collapse_chi2_is_calibrated_where_its_chi2_law_is_not():
+    """Rows that are one function of S, correlated through a per-pile offset: the chi2
+    law of the scatter about the mean curve rejects far too often, the pile bootstrap
+    about 5% of the time; rows that differ by a tilt are rejected, with their excess
+    spread about the tilt's spread across rows."""
+    rng = np.random.default_rng(4)
+    cal_p, naive = [], []
+    for k in range(40):
+        S, a = _rows_of_curves(rng, 60)
+        curves, mirror = _curves_of(S, a)
+        reps = mirror(bootstrap_means(a, resamples=200, seed=k))
+        t = collapse_chi2(curves, reps)
+        cal_p.append(t.test.p)
+        naive.append(t.test.p_naive)
+    cal_p, naive = np.array(cal_p), np.array(naive)
+    assert np.mean(naive < 0.05) > 0.12
+    assert np.mean(cal_p < 0.05) < 0.15
+    assert np.mean(cal_p < 0.5) == pytest.approx(0.5, abs=0.2)
+    S, a = _rows_of_curves(rng, 60, tilt=0.05)
+    curves, mirror = _curves_of(S, a)
+    t = collapse_chi2(curves, mirror(bootstrap_means(a, resamples=500)))
+    assert t.test.p < 0.01 and t.incomplete == 0
+    spread = np.std(0.05 * np.arange(6), ddof=1)  # the tilt's spread across rows
+    assert t.excess == pytest.approx(spread, rel=0.3)
+
+
+def test_the_fitted_residual_chi2_is_calibrated_and_its_null_is_the_deviations():
+    """A true model over correlated cells: the chi2 law rejects, the calibrated p does
+    not; the null is the sum over cells of the deviations' squares (checked by hand)."""
+    rng = np.random.default_rng(8)
+    piles, cells = 80, 20
+    b = rng.normal(0, 0.1, piles)
+    b = b - b.mean() + 2.0 * b.std(ddof=1) / np.sqrt(piles)
+    a = 1.0 + b[:, None] + rng.normal(0, 0.01, (piles, cells))
+    mean, sem = a.mean(0), a.std(0, ddof=1) / np.sqrt(piles)
+    reps = bootstrap_means(a, resamples=400, seed=1)
+    t = bootstrap_residual_chi2(mean - 1.0, sem, reps, mean)
+    assert t.p_naive < 1e-6 and t.p > 0.01
+    null = np.sum(((reps - mean) / sem) ** 2, axis=1)
+    assert t.p == pytest.approx((1 + np.sum(null >= t.chi2)) / 401)
+    off = bootstrap_residual_chi2(mean - 1.0 + np.linspace(-0.1, 0.1, cells), sem, reps, mean)
+    assert off.p < 0.01
+    with pytest.raises(ValueError, match="no value in some bootstrap"):
+        bootstrap_residual_chi2(mean - 1.0, sem, np.where(reps > 2, np.nan, reps) * np.nan, mean)
+
+
+def test_cells_filled_in_every_pile():
+    a = np.ones((4, 3, 2))
+    a[2, 1] = 0.0  # one pile leaves cell 1 empty
+    a[:, 2, 0] = 0.0  # cell 2 has one component zero everywhere, the other not
+    assert filled_in_every_pile(a).tolist() == [True, False, True]

@@ -20,7 +20,7 @@ from taichipile.analysis import synthetic as syn
 from taichipile.analysis.fits import REJECT_P
 from taichipile.ensemble.campaign import Campaign
 from taichipile.ensemble.index import Index
-from taichipile.ensemble.measures import pile_measures
+from taichipile.ensemble.measures import PLAQUETTE, pile_measures
 from taichipile.figures import extract as ex
 from taichipile.figures import perpile
 from taichipile.figures.quantities import closures as q
@@ -169,3 +169,113 @@ def test_the_committed_report_rebuilds_from_its_committed_fields(tmp_path):
     out = tmp_path / "calibrated.md"
     assert _app().report(fields, out, floors) == 0
     assert out.read_text() == (FOLDER / "calibrated.md").read_text()
+
+
+# ------------------------------------------------------------------ the collapse
+def test_the_collapse_cells_are_the_summarys_and_its_curves_the_fields(campaign):
+    """The per-pile collapse stress makes the report's curves: the cells and S of the
+    summary's unfolded Psi(S, z), Psi of the mean tensor cell by cell, and errors equal
+    to the jackknife of the ensemble field built from the same piles."""
+    root, piles = campaign
+    point = ex.load(root).largest(1.0)
+    fields = perpile.pile_fields_of(piles, point.name)
+    theirs = perpile.collapse_curves_of(ex.stress_field(point))
+    ok = np.isfinite(theirs.S) & np.isfinite(theirs.value)
+    k, cols = np.nonzero(ok)
+    np.testing.assert_array_equal(fields.collapse_cells, np.stack([theirs.row[k], cols], 1))
+    np.testing.assert_allclose(fields.collapse_S, theirs.S[k, cols], rtol=1e-12)
+    mine = perpile.collapse_curves(fields)
+    np.testing.assert_allclose(mine.value, theirs.value, rtol=1e-9, atol=1e-12, equal_nan=True)
+    field_ = perpile.unfolded_field([pile_measures(p) for p in piles], piles[0].params.model.g)
+    jack = perpile.collapse_curves_of(field_)
+    np.testing.assert_allclose(mine.err, jack.err, rtol=1e-9, atol=1e-15, equal_nan=True)
+    assert ex.psi_analysis(point).collapse.chi2_dof == pytest.approx(
+        q.an.collapse(jack).chi2_dof, rel=0.5
+    )  # the summary's delta-method errors against the jackknife: equal to first order
+
+
+def test_the_collapse_row_uses_the_calibrated_p_with_per_pile_fields(campaign, tmp_path):
+    from taichipile.figures.quantities import collapse
+
+    root, piles = campaign
+    data = ex.load(root)
+    row = {r.label: r for r in collapse.rows(data)}
+    label = "collapse of Psi(S, z) at mu = 1 (rms spread across heights)"
+    assert row[label].verdict == f"no verdict: {q.UNCALIBRATED}"
+    fields = perpile.pile_fields_of(piles, data.largest(1.0).name)
+    path = tmp_path / "fields.npz"
+    np.savez_compressed(path, **fields.arrays())
+    q.use_per_pile(data, path)
+    r = {r.label: r for r in collapse.rows(data)}[label]
+    t = collapse.calibrated(data, data.largest(1.0))
+    assert not isinstance(t, str) and "calibrated p" in r.measured
+    word = "**rows differ**" if t.rows.test.p < REJECT_P else "collapse not rejected"
+    assert r.verdict.startswith(word) and q.UNCALIBRATED not in r.verdict
+
+
+# ------------------------------------------------------------------ the bottom function
+def _floor_fields(rng, piles=40, cols=21, phi=0.46, sparse_col=None):
+    """Per-pile floor-row tensors whose Psi follows a bottom quartic, each pile with one
+    tilt of Psi shared by its cells (correlated cells); ``sparse_col`` filled in two
+    piles only (the toe of a flat pile), where bootstrap ensembles leave it empty."""
+    from taichipile.theory import BottomPsi
+
+    x = PLAQUETTE * np.arange(cols)
+    apex = 0.5 * PLAQUETTE + np.tan(phi) * x[-1] * 1.02
+    S = x * np.tan(phi) / (apex - 0.5 * PLAQUETTE)
+    psi = BottomPsi(phi, 0.5)(S)[None, :] * (1 + rng.normal(0, 0.1, (piles, 1)))
+    psi = psi + rng.normal(0, 0.01, (piles, cols))
+    P, R = 1.0 + rng.normal(0, 0.05, (piles, cols)), 0.3
+    sxx, szz = P - R * np.cos(2 * psi), P + R * np.cos(2 * psi)
+    sxz = R * np.sin(2 * psi)
+    floor = np.stack([sxx, sxz, sxz, szz], axis=-1)
+    if sparse_col is not None:
+        floor[2:, sparse_col, :] = 0.0
+    return perpile.PileFields(
+        point="p", mu=1.0, n=500, phi=phi, psi_S=np.zeros(0), psi=np.zeros((piles, 0)),
+        psi_of_mean=np.zeros(0), psi_err=np.zeros(0), base_S=np.zeros(0),
+        base=np.zeros((piles, 0)), axis_z={}, axis={}, floor_stress=floor,
+        pile_phi=np.full(piles, phi), pile_apex=np.full(piles, apex),
+        pile_density=np.full(piles, 0.9), floor_coverage=np.ones(cols), g=0.001,
+    )  # fmt: skip
+
+
+def test_the_bottom_test_leaves_out_a_cell_some_piles_leave_empty():
+    """A cell filled in two piles of forty is empty in about 13% of the bootstrap
+    ensembles (its mean tensor zero, its angle undefined): the test keeps the cells every
+    pile fills, and the true quartic is not rejected by the calibrated chi2."""
+    rng = np.random.default_rng(6)
+    sparse = 18
+    f = _floor_fields(rng, sparse_col=sparse)
+    t = perpile.bottom_fit_test(f, resamples=600)
+    assert t.tested == len(t.S) - 1 and not t.filled[sparse - 1]  # S > 0 drops x = 0
+    assert t.calibrated.p > REJECT_P and t.calibrated.cells == t.tested
+    assert np.isfinite(t.full.chi2_dof)  # the covariance over those cells is defined too
+    # the same ensemble without the sparse cell gives the same test on the same cells
+    full = perpile.bottom_fit_test(_floor_fields(np.random.default_rng(6)), resamples=600)
+    assert full.tested == len(full.S)
+
+
+def test_the_bottom_rows_use_the_calibrated_p_with_per_pile_fields(campaign, tmp_path):
+    from taichipile.figures.quantities import bottom_closure as bc
+
+    root, piles = campaign
+    data = ex.load(root)
+    fit_label = "bottom function from the floor row, mu = 1"
+    base_label = "base pressure from the bottom closure, mu = 1"
+    rows = {r.label: r for r in bc.rows(data)}
+    assert rows[fit_label].verdict.endswith(f"({q.UNCALIBRATED})")
+    assert rows[base_label].verdict.endswith(f"({q.UNCALIBRATED})")
+    fields = perpile.pile_fields_of(piles, data.largest(1.0).name)
+    path = tmp_path / "fields.npz"
+    np.savez_compressed(path, **fields.arrays())
+    q.use_per_pile(data, path)
+    rows = {r.label: r for r in bc.rows(data)}
+    c = bc.cases(data)[1.0]
+    t, b = c.fit_calibrated, c.base_calibrated
+    assert t is not None and b is not None
+    assert rows[fit_label].verdict == (
+        "**fit rejected**" if t.calibrated.p < REJECT_P else "fit not rejected"
+    )
+    assert rows[base_label].verdict == ("**rejected**" if b.p < REJECT_P else "not rejected")
+    assert all("calibrated p" in rows[k].measured for k in (fit_label, base_label))

@@ -155,7 +155,8 @@ def test_the_bottom_model_predicts_a_base_pressure_it_made():
     assert c.predicted_dips["bottom quartic"] == pytest.approx(c.measured_dip.depth, abs=0.05)
     rows = bq.rows(data)
     assert "consistent: bottom quartic" in _row(rows, "dip predicted by the closures").verdict
-    assert _row(rows, "base pressure from the bottom closure").verdict == "not rejected"
+    verdict = _row(rows, "base pressure from the bottom closure").verdict
+    assert verdict == f"not rejected ({q.UNCALIBRATED})"  # no per-pile fields here
 
 
 def test_the_bottom_figure_is_drawn(data, tmp_path):

@@ -9,6 +9,12 @@ mean) or a **label shuffle** (for two ensembles: the piles' labels permuted). Ev
 test reports an effect size beside its p-value: the rms difference over cells, and
 that relative to the rms of the reference field.
 
+The collapse of curves across heights (:func:`taichipile.analysis.stress.collapse`: the
+scatter of the rows about their weighted mean curve) is calibrated the same way
+(:func:`collapse_chi2`): its null is the same scatter of bootstrap ensembles' deviations
+from the measured curves. A covariance between cells needs every cell in every bootstrap
+ensemble: :func:`filled_in_every_pile` names the cells that guarantees it.
+
 It works on plain arrays ``(piles, cells)`` (NaN: a cell a pile does not cover).
 """
 
@@ -20,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fits import FitQuality, fit_quality
+from .stress import Collapse, Curves, collapse
 
 N_RESAMPLES = 2000
 
@@ -231,3 +238,129 @@ def covariance_chi2(residual, replicates, n_params: int = 0) -> FitQuality:
     chi2 = float(r @ np.linalg.pinv(cov) @ r)
     dof = len(r) - n_params
     return fit_quality(chi2 / dof if dof > 0 else math.nan, dof)
+
+
+def bootstrap_means(per_pile, resamples: int = N_RESAMPLES, seed: int = 0) -> np.ndarray:
+    """The means over piles of ``resamples`` bootstrap ensembles (piles drawn with
+    replacement) of ``per_pile`` (piles, ...): (resamples, ...).
+
+    >>> bootstrap_means(np.ones((5, 2)), resamples=3).shape
+    (3, 2)
+    """
+    a = np.asarray(per_pile, dtype=float)
+    n = a.shape[0]
+    rng = np.random.default_rng(seed)
+    weights = np.stack([np.bincount(rng.integers(0, n, n), minlength=n) for _ in range(resamples)])
+    return (weights @ a.reshape(n, -1) / n).reshape((resamples, *a.shape[1:]))
+
+
+def filled_in_every_pile(per_pile) -> np.ndarray:
+    """Cells (the axes after the first and before the last of ``per_pile`` (piles, ...,
+    components)) where every pile has a non-zero value: only there is a bootstrap
+    ensemble's mean defined in every resample (an angle of a zero tensor is not), so a
+    covariance between cells is estimated over these cells and no others.
+
+    >>> filled_in_every_pile(np.array([[[1.0], [0.0]], [[2.0], [3.0]]])).tolist()
+    [True, False]
+    """
+    a = np.asarray(per_pile, dtype=float)
+    return np.all(np.any(np.isfinite(a) & (a != 0), axis=-1), axis=0)
+
+
+@dataclass(frozen=True)
+class CalibratedCollapse:
+    """The collapse of curves across heights (``observed``) and its calibrated test:
+    ``test.chi2`` the scatter about the mean curve over ``test.cells`` degrees of
+    freedom, ``test.p`` its calibrated p; ``excess`` the spread across heights beyond
+    the error bars [the curves' unit], ``relative`` that over the rms of the mean curve;
+    ``incomplete`` the bootstrap ensembles with a cell left empty (their curves lose it)."""
+
+    observed: Collapse
+    test: CalibratedChi2
+    excess: float
+    relative: float
+    incomplete: int
+
+    def text(self) -> str:
+        return (
+            f"scatter about the mean curve chi2 = {self.test.chi2:.4g} over {self.test.cells:g} "
+            f"dof, calibrated p = {self.test.p_text} ({self.test.resamples} pile-bootstrap "
+            f"ensembles; the chi2 law would say {self.test.p_naive:.2g}); excess spread "
+            f"{self.excess:.3g} ({100 * self.relative:.0f}% of the mean curve's rms)"
+        )
+
+
+def collapse_chi2(curves: Curves, replicates, angle: bool | None = None) -> CalibratedCollapse:
+    """The collapse of ``curves`` (:func:`~taichipile.analysis.stress.collapse`; values
+    and errors from the whole ensemble) calibrated by ``replicates`` (resamples, rows,
+    columns): the same curves' values on bootstrap ensembles of piles.
+
+    Under the hypothesis that the rows are one function f(S), the measured curves are
+    f plus noise, and f drops out of the scatter about the weighted mean curve; the null
+    is that scatter of each ensemble's deviations from the measured curves, with the
+    measured errors (fixed: the statistic is the report's quadratic form), which keeps
+    every correlation between rows and cells. ``angle`` (default: Psi curves): the
+    deviations are wrapped to (-pi/2, pi/2]. Resampling the error bars is left out, so
+    the test is of the chi2 the report quotes; the interpolation of a curved f onto the
+    common S grid adds to the measured scatter what the null does not hold (small where
+    the rows' S spacing is fine).
+    """
+    reps = np.asarray(replicates, dtype=float)
+    if reps.ndim != 3 or reps.shape[1:] != curves.value.shape:
+        raise ValueError(f"replicates {reps.shape} do not match the curves {curves.value.shape}")
+    angle = curves.name == "psi" if angle is None else angle
+    obs = collapse(curves)
+    if not np.isfinite(obs.chi2_dof):
+        raise ValueError("the curves have no error bars: no collapse chi2 to calibrate")
+    dev = reps - curves.value
+    if angle:
+        dev = (dev + np.pi / 2) % np.pi - np.pi / 2
+    null = np.empty(len(reps))
+    incomplete = 0
+    for k, d in enumerate(dev):
+        incomplete += bool(np.any(np.isfinite(curves.value) & ~np.isfinite(d)))
+        c = collapse(Curves(curves.name, curves.z, curves.row, curves.S, d, curves.err, 0))
+        null[k] = c.chi2
+    chi2 = obs.chi2
+    excess = float(obs.rms * math.sqrt(max(0.0, 1.0 - 1.0 / obs.chi2_dof)))
+    mean = obs.mean if obs.mean is not None else np.full(1, np.nan)
+    ref = float(np.sqrt(np.nanmean(np.square(mean))))
+    test = CalibratedChi2(
+        chi2=chi2,
+        cells=int(obs.dof),
+        p=float((1 + np.sum(null >= chi2)) / (1 + len(null))),
+        p_naive=_naive_p(chi2, int(obs.dof)),
+        rms=excess,
+        relative=excess / ref if ref > 0 else math.nan,
+        resamples=len(null),
+    )
+    return CalibratedCollapse(obs, test, excess, test.relative, incomplete)
+
+
+def bootstrap_residual_chi2(
+    residual, err, replicates, observed, angle: bool = False, reference=None
+) -> CalibratedChi2:
+    """A fitted model's diagonal chi^2, sum over cells of (``residual`` / ``err``)^2 with
+    the measured errors, calibrated by a pile bootstrap: its null is the same sum of the
+    bootstrap ensembles' deviations from the measured values (``replicates`` (resamples,
+    cells) against ``observed`` (cells,)), errors held fixed, which keeps every
+    correlation between cells and needs no inverse of their covariance. The fitted
+    parameters absorb part of the residual and none of the deviations, so the test is
+    conservative by about their number of cells. ``angle``: deviations wrapped to
+    (-pi/2, pi/2]. Effect size: the rms residual, relative to the rms of ``reference``
+    (default ``observed``)."""
+    r, e = np.asarray(residual, dtype=float), np.asarray(err, dtype=float)
+    reps, obs = np.asarray(replicates, dtype=float), np.asarray(observed, dtype=float)
+    if reps.ndim != 2 or reps.shape[1] != r.shape[0] or obs.shape != r.shape or e.shape != r.shape:
+        raise ValueError(
+            f"residual {r.shape}, err {e.shape}, observed {obs.shape} and replicates "
+            f"{reps.shape} do not share their cells"
+        )
+    if not (np.all(np.isfinite(reps)) and np.all(np.isfinite(r)) and np.all(e > 0)):
+        raise ValueError("a cell has no value in some bootstrap ensembles, or no error bar")
+    dev = reps - obs
+    if angle:
+        dev = (dev + np.pi / 2) % np.pi - np.pi / 2
+    null = np.sum((dev / e) ** 2, axis=1)
+    ref = obs if reference is None else np.asarray(reference, dtype=float)
+    return _result(float(np.sum((r / e) ** 2)), null, r, ref)

@@ -595,7 +595,9 @@ class Collapse:
     ``spread`` (len(s),) is the standard deviation across heights at each S, ``rms`` the
     root mean square of the spread [units of the curves], ``chi2_dof`` the scatter about
     the weighted mean curve in units of the error bars (NaN without errors; about 1 for
-    curves that collapse within their errors), ``n_curves`` the curves used.
+    curves that collapse within their errors), ``n_curves`` the curves used, ``dof`` the
+    degrees of freedom of that scatter (the sum over S of the curves there, less one) and
+    ``mean`` the weighted mean curve at ``s``.
     """
 
     rms: float
@@ -603,6 +605,13 @@ class Collapse:
     s: np.ndarray
     spread: np.ndarray
     n_curves: int
+    dof: float = np.nan
+    mean: np.ndarray | None = None
+
+    @property
+    def chi2(self) -> float:
+        """The scatter about the weighted mean curve, in units of the error bars (summed)."""
+        return float(self.chi2_dof * self.dof)
 
 
 def _fold_rows(curves: Curves, odd: bool):
@@ -642,11 +651,11 @@ def collapse(curves: Curves, s: np.ndarray | None = None, odd: bool | None = Non
         r2 = (V - wm) ** 2 * w
     ok = count >= 2
     rms = float(np.sqrt(np.nanmean(spread[ok] ** 2))) if ok.any() else np.nan
-    chi2 = np.nan
+    chi2 = dof = np.nan
     if np.isfinite(E[np.isfinite(V)]).all() and ok.any():
         dof = float(np.sum(count[ok] - 1))
         chi2 = float(np.nansum(r2[:, ok]) / dof)
-    return Collapse(rms=rms, chi2_dof=chi2, s=s, spread=spread, n_curves=len(vals))
+    return Collapse(rms, chi2, s, spread, len(vals), dof, np.where(ok, wm, np.nan))
 
 
 # --------------------------------------------------------------------------- fits

@@ -32,7 +32,16 @@ the report's value exactly.
 ``floor_stress`` (piles, columns x >= 0, 4) and the per-pile ``phi``, ``apex_height``,
 ``density`` are kept too: the floor row's S_m (:func:`s_m_bootstrap`) is re-measured on
 bootstrap ensembles, and the report's quartic fit of the floor row's Psi is judged with the
-full covariance between its cells (:func:`bottom_fit_test`).
+full covariance between its cells (:func:`bottom_fit_test`), over the cells every pile
+fills (:func:`taichipile.analysis.calibrated.filled_in_every_pile`: a cell some pile leaves
+empty is empty in some bootstrap ensembles, and its angle undefined there).
+
+**The collapse** (:mod:`.quantities.collapse`: Psi(S, z) of the *unfolded* field, every
+row z >= 2 plaquettes, folded row by row) is kept as each pile's stress (s_xx, the
+symmetric s_xz, s_zz) on the cells its curves read, ``collapse_stress`` (piles, cells, 3)
+at ``collapse_cells`` (row, column) with their ``collapse_S``, and the rows' indices and z
+(``collapse_rows``, ``collapse_z``): :func:`collapse_test` rebuilds the report's curves
+(Psi of the mean tensor, jackknife errors) and the same curves on bootstrap ensembles.
 """
 
 from __future__ import annotations
@@ -88,6 +97,53 @@ def psi_of_samples(samples: np.ndarray) -> np.ndarray:
     return an.invariants(samples[..., 0], sym, samples[..., 3])[2]
 
 
+def unfolded_field(measured: Sequence[Mapping], g: float) -> an.StressField:
+    """The unfolded ensemble field of the piles' measures, as the summary builds it
+    (:func:`.extract.stress_field`): the mean of the per-pile ``stress``, coverage the
+    mean coverage, H, phi and the density the means over piles."""
+    full = _stack(measured, "stress")  # (piles, ny, ncol, 4)
+    return field_from_samples(
+        an.Grid(PLAQUETTE, (full.shape[2] - 1) // 2, full.shape[1]),
+        full,
+        apex_height=float(np.mean([m["apex_height"] for m in measured])),
+        phi=float(np.mean([m["phi"] for m in measured])),
+        density=float(np.mean([m["density"] for m in measured])),
+        g=float(g),
+        coverage=_stack(measured, "stress_coverage").mean(axis=0),
+    )
+
+
+def collapse_curves_of(field_: an.StressField) -> an.Curves:
+    """The Psi(S, z) curves the report's collapse reads (:mod:`.quantities.collapse`)."""
+    return an.psi_curves(field_)
+
+
+def _symmetric(samples: np.ndarray) -> np.ndarray:
+    """(..., 4) paper-frame stress -> (..., 3): s_xx, the symmetric s_xz, s_zz."""
+    return np.stack(
+        [samples[..., 0], 0.5 * (samples[..., 1] + samples[..., 2]), samples[..., 3]], axis=-1
+    )
+
+
+def collapse_fields(measured: Sequence[Mapping], g: float) -> dict[str, np.ndarray]:
+    """The per-pile stress on the collapse's cells (module docstring), or nothing where
+    fewer than two rows have two cells (no collapse to test)."""
+    full = unfolded_field(measured, g)
+    curves = collapse_curves_of(full)
+    ok = np.isfinite(curves.S) & np.isfinite(curves.value)
+    if np.sum(ok.sum(axis=1) >= 2) < 2:
+        return {}
+    k, cols = np.nonzero(ok)
+    rows = curves.row[k]
+    return {
+        "collapse_cells": np.stack([rows, cols], axis=1).astype(np.int64),
+        "collapse_S": curves.S[k, cols],
+        "collapse_rows": curves.row.astype(np.int64),
+        "collapse_z": curves.z,
+        "collapse_stress": _symmetric(full.samples[:, rows, cols, :]),
+    }
+
+
 def axis_points(folded: an.StressField) -> dict[str, tuple]:
     """The axis column's bulk rows the closures read, per 'zz' / 'xx': (z, s, err, rows,
     column) with s the scaled stress of the field, only rows with an error bar."""
@@ -133,6 +189,11 @@ class PileFields:
     floor: str = ""  # the floor model of the piles (params.model.floor)
     base_x: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the base cells' x
     psi_cells: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    collapse_cells: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    collapse_S: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    collapse_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    collapse_z: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    collapse_stress: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
 
     @property
     def n_piles(self) -> int:
@@ -159,6 +220,14 @@ class PileFields:
             "base_x": self.base_x,
             "psi_cells": self.psi_cells,  # (row, column) of each Psi cell in the field
         }
+        if len(self.collapse_cells):
+            a.update(
+                collapse_cells=self.collapse_cells,
+                collapse_S=self.collapse_S,
+                collapse_rows=self.collapse_rows,
+                collapse_z=self.collapse_z,
+                collapse_stress=self.collapse_stress.astype(f4),
+            )
         for comp in self.axis:
             a[f"axis_z_{comp}"] = self.axis_z[comp]
             a[f"axis_{comp}"] = self.axis[comp].astype(f4)
@@ -198,6 +267,17 @@ class PileFields:
             floor=str(a["floor"]) if "floor" in a else "",
             base_x=a["base_x"].astype(f8) if "base_x" in a else np.zeros(0),
             psi_cells=a["psi_cells"] if "psi_cells" in a else np.zeros((0, 2), np.int64),
+            **(
+                {
+                    "collapse_cells": a["collapse_cells"].astype(np.int64),
+                    "collapse_S": a["collapse_S"].astype(f8),
+                    "collapse_rows": a["collapse_rows"].astype(np.int64),
+                    "collapse_z": a["collapse_z"].astype(f8),
+                    "collapse_stress": a["collapse_stress"].astype(f8),
+                }
+                if "collapse_cells" in a
+                else {}
+            ),
         )
 
 
@@ -227,6 +307,7 @@ def pile_fields(
         axis_z[comp] = z
         axis[comp] = samples[:, arows, j, COMPONENT[comp]] * scale
     nx = folded.grid.nx
+    coll = collapse_fields(measured, g)
     return PileFields(
         point=point,
         mu=float(mu),
@@ -249,6 +330,7 @@ def pile_fields(
         floor=floor,
         base_x=x[keep],
         psi_cells=np.stack([rows, cols], axis=1),
+        **coll,
     )
 
 
@@ -334,8 +416,12 @@ def s_m_bootstrap(f: PileFields, resamples: int = S_M_RESAMPLES, seed: int = 0) 
 
 @dataclass(frozen=True)
 class BottomFitTest:
-    """The report's quartic fit of the floor row's Psi (diagonal errors) and the same
-    residuals judged with the full covariance between the row's cells (bootstrap)."""
+    """The report's quartic fit of the floor row's Psi (diagonal errors, all ``S``) and
+    its residuals tested over the ``tested`` cells every pile fills (``filled`` marks
+    them in ``S``): ``calibrated`` the report's diagonal chi^2 calibrated by a pile
+    bootstrap (the verdict's test, as the closures'), ``full`` the chi^2 with the full
+    bootstrap covariance between the cells, whose ``condition`` number says how far
+    its inverse can be trusted."""
 
     S: np.ndarray
     psi: np.ndarray
@@ -343,16 +429,29 @@ class BottomFitTest:
     full: an.FitQuality
     S_m: float
     resamples: int
+    filled: np.ndarray | None = None
+    calibrated: object | None = None  # analysis.calibrated.CalibratedChi2, the verdict's
+    condition: float = math.nan  # of the bootstrap covariance over the tested cells
+
+    @property
+    def tested(self) -> int:
+        return len(self.S) if self.filled is None else int(self.filled.sum())
 
 
-def bottom_fit_test(f: PileFields, resamples: int = S_M_RESAMPLES, seed: int = 0) -> BottomFitTest:
+def bottom_fit_test(f: PileFields, resamples: int | None = None, seed: int = 0) -> BottomFitTest:
     """The quartic bottom model fitted to the floor row's Psi as the report fits it
     (:func:`taichipile.analysis.closure_tests.fit_bottom_quartic`, Psi of the mean tensor,
     jackknife errors), then tested with the covariance of that Psi over bootstrap
-    ensembles of piles (S held at the ensemble's)."""
+    ensembles of piles (S held at the ensemble's), over the cells every pile fills
+    (:func:`taichipile.analysis.calibrated.filled_in_every_pile`, declared before the
+    residuals are seen; n - 3 dof). A cell some pile leaves empty is empty in a share of
+    the bootstrap ensembles, where its angle is undefined; keeping only the resamples
+    that fill it would bias its variance low, so such cells are left out of this test
+    (at the toe of a flat pile: few piles reach it, and Psi there is ill measured)."""
     from ..analysis import calibrated as cal
     from ..analysis import closure_tests as ct
 
+    resamples = cal.N_RESAMPLES if resamples is None else resamples
     n = len(f.pile_phi)
     field_ = _floor_field(f, np.arange(n))
     curves = an.psi_curves(field_).bottom(ex.BOTTOM_ROWS)
@@ -363,9 +462,80 @@ def bottom_fit_test(f: PileFields, resamples: int = S_M_RESAMPLES, seed: int = 0
     fit = ct.fit_bottom_quartic(S, v, e, f.phi)
     nx = field_.grid.nx
     half = f.floor_stress[:, cols - nx, :]  # the kept columns (x >= 0) of every pile
-    rng = np.random.default_rng(seed)
-    reps = np.array(
-        [psi_of_samples(half[rng.integers(0, n, n)].mean(axis=0)) for _ in range(resamples)]
+    filled = cal.filled_in_every_pile(half)
+    if filled.sum() <= 3:
+        raise ValueError(f"{int(filled.sum())} floor cells are filled in every pile")
+    reps = psi_of_samples(cal.bootstrap_means(half[:, filled], resamples, seed))
+    r = (v - fit.psi(S))[filled]
+    full = cal.covariance_chi2(r, reps, n_params=3)
+    calibrated = cal.bootstrap_residual_chi2(r, e[filled], reps, v[filled], angle=True)
+    condition = float(np.linalg.cond(np.cov(reps, rowvar=False)))
+    return BottomFitTest(
+        S, v, fit.test.quality, full, fit.S_m, resamples, filled, calibrated, condition
     )
-    full = cal.covariance_chi2(v - fit.psi(S), reps, n_params=3)
-    return BottomFitTest(S, v, fit.test.quality, full, fit.S_m, resamples)
+
+
+def _psi_of_mean(stress: np.ndarray) -> np.ndarray:
+    """Psi of (..., 3) tensors (s_xx, s_xz, s_zz)."""
+    return an.invariants(stress[..., 0], stress[..., 1], stress[..., 2])[2]
+
+
+def _on_rows(f: PileFields, cell_values: np.ndarray) -> np.ndarray:
+    """(..., cells) values onto the curves' (..., rows, ncol) layout, NaN elsewhere."""
+    ncol = 2 * (f.floor_stress.shape[1] - 1) + 1
+    where = {int(r): k for k, r in enumerate(f.collapse_rows)}
+    out = np.full((*cell_values.shape[:-1], len(f.collapse_rows), ncol), np.nan)
+    k = np.array([where[int(r)] for r in f.collapse_cells[:, 0]], dtype=np.int64)
+    out[..., k, f.collapse_cells[:, 1]] = cell_values
+    return out
+
+
+def collapse_curves(f: PileFields) -> an.Curves:
+    """The report's collapse curves from the per-pile stress: Psi of the mean tensor and
+    its jackknife error (as :func:`taichipile.analysis.stress.field_from_samples`)."""
+    if not len(f.collapse_cells):
+        raise ValueError(f"{f.point}: no collapse cells kept")
+    s = f.collapse_stress
+    n = len(s)
+    psi = _psi_of_mean(s.mean(axis=0))
+    loo = _psi_of_mean((s.sum(axis=0) - s) / (n - 1))  # (piles, cells), leave one out
+    d = (loo - psi + np.pi / 2) % np.pi - np.pi / 2
+    err = np.sqrt((n - 1) / n * np.sum(d**2, axis=0))
+    return an.Curves(
+        "psi",
+        f.collapse_z,
+        f.collapse_rows,
+        _on_rows(f, f.collapse_S),
+        _on_rows(f, psi),
+        _on_rows(f, err),
+        n,
+    )
+
+
+@dataclass(frozen=True)
+class CollapseTest:
+    """The collapse of every row (the report's) and of the bulk rows (the floor row,
+    which carries the bottom function, left out), each calibrated by a pile bootstrap."""
+
+    rows: object  # analysis.calibrated.CalibratedCollapse
+    bulk: object | None
+
+
+def collapse_test(f: PileFields, resamples: int | None = None, seed: int = 0) -> CollapseTest:
+    """:func:`taichipile.analysis.calibrated.collapse_chi2` of the report's collapse
+    curves, with the curves of bootstrap ensembles (Psi of each ensemble's mean tensor;
+    S held at the ensemble's)."""
+    from ..analysis import calibrated as cal
+
+    resamples = cal.N_RESAMPLES if resamples is None else resamples
+    curves = collapse_curves(f)
+    reps = _on_rows(f, _psi_of_mean(cal.bootstrap_means(f.collapse_stress, resamples, seed)))
+    full = cal.collapse_chi2(curves, reps)
+    keep = curves.row >= ex.BOTTOM_ROWS
+    bulk = None
+    if np.sum(keep) >= 2 and np.sum(keep) < len(keep):
+        try:
+            bulk = cal.collapse_chi2(curves.bulk(ex.BOTTOM_ROWS), reps[:, keep])
+        except ValueError:
+            bulk = None
+    return CollapseTest(full, bulk)

@@ -18,7 +18,16 @@ the bulk closures of :mod:`.closures` for comparison.
   (``an.basepressure.window_dip`` on the same cells), against the measured dip.
 
 Figure ``bottom_closure``; rows per mu: the bottom fit, the base pressure it predicts, the
-predicted dips.
+predicted dips. A mu without bulk Psi points (a pile a few plaquettes high) still has its
+bottom fit and the base pressure it predicts; the bulk closures' dips are left out there.
+
+Calibration (issue 22 section 5): where the campaign's per-pile fields sit beside the
+summary (:data:`.closures.PER_PILE_FILE`), the bottom fit's verdict is by its diagonal
+chi^2 calibrated by a pile bootstrap over the floor cells every pile fills
+(:func:`taichipile.figures.perpile.bottom_fit_test`, the full-covariance chi^2 beside it),
+and the base pressure it predicts by a pile bootstrap of the chi^2 over the base cells
+(:func:`taichipile.analysis.calibrated.bootstrap_chi2`), each with its effect size; without
+them the verdict says "uncalibrated (per-pile fields not kept)".
 """
 
 from __future__ import annotations
@@ -32,10 +41,13 @@ import numpy as np
 from ... import analysis as an
 from ... import paper
 from ... import theory as th
+from ...analysis import calibrated as cal
 from ...analysis import closure_tests as ct
 from ...analysis.basepressure import window_dip
+from ...analysis.fits import REJECT_P
 from ...theory import classic
 from .. import extract as ex
+from .. import perpile
 from ..extract import Data, Unavailable
 from . import closures as cq
 from . import dip
@@ -57,6 +69,10 @@ class BottomCase:
     predicted_dips: dict[str, float]
     measured_dip: an.Dip | None
     why: dict[str, str] = field(default_factory=dict)
+    base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # S, p, err (folded)
+    fit_calibrated: perpile.BottomFitTest | None = None
+    base_calibrated: cal.CalibratedChi2 | None = None
+    calibration: str = cq.UNCALIBRATED
 
     @property
     def mu(self) -> float:
@@ -69,11 +85,29 @@ def case(point: ex.Point) -> BottomCase:
     return point.cache["bottom_closure"]
 
 
+def _bulk(point: ex.Point, why: dict[str, str]):
+    """(phi, the bulk closures' solutions, the base pressure): from the closures where
+    the point has bulk Psi points, else phi from the Psi analysis and no closures."""
+    try:
+        bulk = cq.case(point)
+        return bulk.phi, bulk.solutions, bulk.base
+    except Unavailable as u:
+        why["bulk closures"] = str(u)
+    phi = ex.psi_analysis(point).phi
+    if not 0.0 < phi < np.pi / 4:
+        raise Unavailable(f"{point.label()}: phi = {phi:.3f} is outside the theory's (0, pi/4)")
+    try:
+        base = cq._base(point)
+    except KeyError as e:
+        why["base"] = f"no base pressure in the summary ({e})"
+        base = None
+    return phi, {}, base
+
+
 def _case(point: ex.Point) -> BottomCase:
-    bulk = cq.case(point)  # raises Unavailable when the point has no bulk Psi
-    pa = ex.psi_analysis(point)
-    phi = bulk.phi
     why: dict[str, str] = {}
+    phi, bulk_solutions, base = _bulk(point, why)
+    pa = ex.psi_analysis(point)
     floor = pa.bottom if pa.bottom is not None else (np.zeros(0),) * 3
     fit = None
     sols: dict[str, object] = {}
@@ -89,14 +123,14 @@ def _case(point: ex.Point) -> BottomCase:
     at_paper_s_m = th.solve_from_surface(phi, th.PowerBottomPsi(phi, PAPER_S_M))
     if at_paper_s_m.reaches_axis:
         sols[f"S_m = {PAPER_S_M:g}"] = at_paper_s_m
-    for name, s in bulk.solutions.items():
+    for name, s in bulk_solutions.items():
         if s is not None:
             sols[name] = s
     base_test = None
     dips: dict[str, float] = {}
     measured = None
-    if bulk.base is not None:
-        S, p, e = bulk.base
+    if base is not None:
+        S, p, e = base
         if "bottom quartic" in sols:
             pred = classic.floor_pressure(sols["bottom quartic"], S, cq.FLOOR_COMPONENT)
             base_test = ct.model_chi2(pred, p, e, "bottom quartic", 0)
@@ -108,7 +142,35 @@ def _case(point: ex.Point) -> BottomCase:
             measured = dip.dip(point)
         except Unavailable as u:
             why["dip"] = str(u)
-    return BottomCase(point, phi, floor, fit, sols, base_test, dips, measured, why)
+    return BottomCase(point, phi, floor, fit, sols, base_test, dips, measured, why, base)
+
+
+def _calibrate(data: Data, c: BottomCase) -> None:
+    """The calibrated tests of the case from the per-pile fields, where they exist and
+    are on the summary's cells."""
+    if c.fit_calibrated is not None or c.fit is None:
+        return
+    fields = cq.pile_fields_for(data, c.point)
+    if isinstance(fields, str):
+        c.calibration = fields
+        return
+    try:
+        t = perpile.bottom_fit_test(fields)
+    except ValueError as e:
+        c.calibration = f"{cq.UNCALIBRATED}: {e}"
+        return
+    if not cq.same_cells(t.S, c.floor[0]):
+        c.calibration = f"{cq.UNCALIBRATED}: {cq.OTHER_CELLS}"
+        return
+    c.fit_calibrated = t
+    c.calibration = (
+        f"calibrated by a pile bootstrap ({t.resamples} resamples of {fields.n_piles} piles) "
+        f"over the {t.tested} floor cells every pile fills"
+    )
+    sol = c.solutions.get("bottom quartic")
+    if sol is not None and c.base is not None and cq.same_cells(fields.base_S, c.base[0]):
+        pred = classic.floor_pressure(sol, fields.base_S, cq.FLOOR_COMPONENT)
+        c.base_calibrated = cal.bootstrap_chi2(fields.base, pred)
 
 
 def cases(data: Data) -> dict[float, BottomCase | str]:
@@ -116,6 +178,7 @@ def cases(data: Data) -> dict[float, BottomCase | str]:
     for mu in data.mus():
         try:
             out[mu] = case(data.largest(mu))
+            _calibrate(data, out[mu])  # type: ignore[arg-type]
         except Unavailable as u:
             out[mu] = str(u)
     if not any(isinstance(c, BottomCase) for c in out.values()):
@@ -136,6 +199,28 @@ def _dip_verdict(c: BottomCase) -> str:
     if agree:
         parts.append("consistent: " + ", ".join(agree))
     return "; ".join(parts)
+
+
+def _rejected(rejected: bool) -> str:
+    return "**rejected**" if rejected else "not rejected"
+
+
+def _fit_verdict(c: BottomCase) -> str:
+    t = c.fit_calibrated
+    if t is None:
+        word = "**fit rejected**" if c.fit.test.quality.rejected else "fit not rejected"  # type: ignore[union-attr]
+        return f"{word} ({c.calibration})"
+    return "**fit rejected**" if t.calibrated.p < REJECT_P else "fit not rejected"  # type: ignore[attr-defined]
+
+
+def _fit_calibrated_text(c: BottomCase) -> str:
+    t = c.fit_calibrated
+    if t is None:
+        return ""
+    return (
+        f"; over the {t.tested} cells every pile fills, calibrated: {t.calibrated.text()}; "  # type: ignore[attr-defined]
+        f"full covariance (a check): {t.full.text()} (condition number {t.condition:.2g})"
+    )
 
 
 def rows(data: Data) -> list:
@@ -165,25 +250,34 @@ def rows(data: Data) -> list:
                     f"bottom function from the floor row, mu = {mu:g}",
                     f"a quartic with one maximum at S_m ~ {PAPER_S_M:g} (N ~ 1000)",
                     f"S_m = {fmt(f.S_m, f.S_m_err)}, psi_max = {fmt(f.psi_max, f.psi_max_err)} "
-                    f"rad, Psi'(0) = {f.slope0:.3g}; {q.text()}",
+                    f"rad, Psi'(0) = {f.slope0:.3g}; {q.text()}" + _fit_calibrated_text(c),
                     f"{lab}: {len(c.floor[0])} plaquettes of the floor row (folded), quartic "
-                    "bottom model fitted (3 parameters)",
-                    "**fit rejected**" if q.rejected else "fit not rejected",
+                    f"bottom model fitted (3 parameters); {c.calibration}",
+                    _fit_verdict(c),
                     value=f.S_m,
                     err=f.S_m_err,
                     paper_value=PAPER_S_M,
                 )
             )
         if c.base_test is not None:
+            b = c.base_calibrated
             out.append(
                 Row(
                     f"base pressure from the bottom closure, mu = {mu:g}",
                     "the bottom function makes the dip (section 'Consequences of breaking of "
                     "scaling at the bottom')",
-                    c.base_test.quality.text(),
+                    c.base_test.quality.text() + ("" if b is None else f"; calibrated: {b.text()}"),
                     f"{lab}: floor traction 2(s_zz^2 + s_xz^2)^(1/2) of the fitted quartic at "
-                    f"phi = {c.phi:.3f}, no parameter left",
-                    "**rejected**" if c.base_test.rejected else "not rejected",
+                    f"phi = {c.phi:.3f}, no parameter left; "
+                    + (
+                        f"calibrated by a pile bootstrap ({b.resamples} resamples of "
+                        f"{c.point.n_piles} piles)"
+                        if b is not None
+                        else cq.UNCALIBRATED
+                    ),
+                    _rejected(b.p < REJECT_P)
+                    if b is not None
+                    else f"{_rejected(c.base_test.rejected)} ({cq.UNCALIBRATED})",
                 )
             )
         if c.measured_dip is not None and c.predicted_dips:
@@ -246,9 +340,8 @@ def fig_bottom(data: Data, path: Path, dpi: float) -> Path:
         top.grid(alpha=0.3)
         top.legend(fontsize=style.LEGEND_SIZE)
         style.title(top, f"\u03bc = {c.mu:g}, N = {c.point.n}, \u03c6 = {c.phi:.3f}")
-        bulk = cq.case(c.point)
-        if bulk.base is not None:
-            bS, bp, be = bulk.base
+        if c.base is not None:
+            bS, bp, be = c.base
             bot.errorbar(bS, bp, yerr=be, fmt="o", ms=3, color="0.3", capsize=1.5, label="data")
         for name in ("bottom quartic", f"S_m = {PAPER_S_M:g}", "tanh"):
             s = c.solutions.get(name)

@@ -75,6 +75,7 @@ PER_PILE_FILE = "per_pile_fields.npz"
 PAPER_LABEL = {"FPA": "FPA (the paper: not in full agreement)"}
 FLOOR_ROW_LABEL = "bottom boundary; the paper: a bulk closure need not describe it"
 UNCALIBRATED = "uncalibrated (per-pile fields not kept)"
+OTHER_CELLS = "the per-pile fields are on other cells than the summary's"
 
 
 @dataclass(eq=False)
@@ -248,22 +249,32 @@ def _per_pile(data: Data) -> dict[str, np.ndarray] | None:
     return data.cache["per_pile"]
 
 
-def _same_cells(a: np.ndarray, b: np.ndarray) -> bool:
+def pile_fields_for(data: Data, point: ex.Point) -> perpile.PileFields | str:
+    """The point's per-pile fields (PER_PILE_FILE beside the summary, or
+    :func:`use_per_pile`), or what the rows say about their absence."""
+    arrays = _per_pile(data)
+    if arrays is None:
+        return UNCALIBRATED
+    try:
+        return perpile.PileFields.from_arrays(point.name, arrays)
+    except KeyError:
+        return f"{UNCALIBRATED}: none for this point"
+
+
+def same_cells(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.allclose(a, b, rtol=1e-4, atol=1e-6))
 
 
 def _calibrate(data: Data, c: Case) -> None:
-    arrays = _per_pile(data)
-    if arrays is None or c.calibrated is not None:
+    if c.calibrated is not None:
         return
-    try:
-        fields = perpile.PileFields.from_arrays(c.point.name, arrays)
-    except KeyError:
-        c.calibration = f"{UNCALIBRATED}: none for this point"
+    fields = pile_fields_for(data, c.point)
+    if isinstance(fields, str):
+        c.calibration = fields
         return
-    base_ok = c.base is None or _same_cells(fields.base_S, c.base[0])
-    if not (_same_cells(fields.psi_S, c.psi_points[0]) and base_ok):
-        c.calibration = f"{UNCALIBRATED}: the per-pile fields are on other cells than the summary's"
+    base_ok = c.base is None or same_cells(fields.base_S, c.base[0])
+    if not (same_cells(fields.psi_S, c.psi_points[0]) and base_ok):
+        c.calibration = f"{UNCALIBRATED}: {OTHER_CELLS}"
         return
     c.calibrated = calibrated_tests(c.solutions, c.psi_of, fields)
     c.calibration = (

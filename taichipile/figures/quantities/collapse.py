@@ -4,6 +4,17 @@ mu = 1, broken at mu = 0.01 in the paper).
 Reads ``extract.psi_analysis`` of the largest N at the mu nearest 0.01, 0.1 and 1.
 Figure ``psilines`` (Psi(S, z) on up to six rows); one row per mu (the rms spread across
 heights); no discussion.
+
+Calibration (issue 22 section 5). The rows' scatter about their mean curve is a chi^2
+over correlated cells (a force chain crosses several rows), so its chi^2 law says
+nothing; where the campaign's per-pile fields sit beside the summary
+(:data:`.closures.PER_PILE_FILE`, with the collapse cells of
+:mod:`taichipile.figures.perpile`) it is calibrated by a pile bootstrap
+(:func:`taichipile.figures.perpile.collapse_test`), reported with the excess spread as its
+effect size, and the verdict is by the calibrated p: "rows differ" (not one function of
+S) where p < REJECT_P. Without them the row gives no verdict: "uncalibrated (per-pile
+fields not kept)". The same test without the floor row (the bottom function) is quoted
+beside it.
 """
 
 from __future__ import annotations
@@ -13,13 +24,52 @@ from pathlib import Path
 import numpy as np
 
 from ... import analysis as an
+from ...analysis.fits import REJECT_P
 from ...render import style
 from .. import extract as ex
+from .. import perpile
 from ..extract import Data
 from ..plots import _save, curves_against_s
 from ..rows import FAILURES, Row
+from . import closures as cq
 
 NAME = "collapse"
+
+
+def calibrated(data: Data, point: ex.Point) -> perpile.CollapseTest | str:
+    """The point's calibrated collapse test, or why there is none (not kept: per-pile
+    fields named later by :func:`.closures.use_per_pile` are read)."""
+    key = "collapse_calibrated"
+    if key not in point.cache:
+        t = _calibrated(data, point)
+        if isinstance(t, str):
+            return t
+        point.cache[key] = t
+    return point.cache[key]
+
+
+def _calibrated(data: Data, point: ex.Point) -> perpile.CollapseTest | str:
+    fields = cq.pile_fields_for(data, point)
+    if isinstance(fields, str):
+        return fields
+    if not len(fields.collapse_cells):
+        return f"{cq.UNCALIBRATED}: the per-pile fields keep no collapse cells"
+    curves = perpile.collapse_curves_of(ex.stress_field(point))
+    ok = np.isfinite(curves.S) & np.isfinite(curves.value)
+    k, cols = np.nonzero(ok)
+    cells = np.stack([curves.row[k], cols], axis=1)
+    if not (
+        np.array_equal(cells, fields.collapse_cells)
+        and cq.same_cells(curves.S[k, cols], fields.collapse_S)
+    ):
+        return f"{cq.UNCALIBRATED}: {cq.OTHER_CELLS}"
+    return perpile.collapse_test(fields)
+
+
+def _word(t) -> str:
+    if t.test.p < REJECT_P:
+        return f"**rows differ** (calibrated p = {t.test.p_text}): not one function of S"
+    return f"collapse not rejected (calibrated p = {t.test.p_text})"
 
 
 def rows(data: Data) -> list[Row]:
@@ -32,14 +82,29 @@ def rows(data: Data) -> list[Row]:
         if pam.collapse is None:
             continue
         c = pam.collapse
+        t = calibrated(data, pam.point)
+        if isinstance(t, str):
+            measured = f"{c.rms:.3f} rad"
+            extra = f"chi2/dof about the mean curve = {c.chi2_dof:.2g}; {t}"
+            verdict = f"no verdict: {t}"
+        else:
+            measured = f"{c.rms:.3f} rad; {t.rows.text()}"
+            if t.bulk is not None:
+                measured += f"; without the floor row ({t.bulk.observed.n_curves} rows): "
+                measured += f"{t.bulk.text()}, {_word(t.bulk)}"
+            extra = (
+                f"chi2/dof about the mean curve = {c.chi2_dof:.2g} (summary errors); "
+                f"calibrated by a pile bootstrap ({t.rows.test.resamples} resamples of "
+                f"{pam.point.n_piles} piles)"
+            )
+            verdict = _word(t.rows)
         out.append(
             Row(
                 f"collapse of Psi(S, z) at mu = {mu:g} (rms spread across heights)",
                 "close to scaling at mu = 1, broken at mu = 0.01",
-                f"{c.rms:.3f} rad",
-                f"{c.n_curves} rows, N = {pam.point.n}; "
-                f"chi2/dof about the mean curve = {c.chi2_dof:.2g}",
-                "-",
+                measured,
+                f"{c.n_curves} rows, N = {pam.point.n}; {extra}",
+                verdict,
                 c.rms,
             )
         )
