@@ -279,3 +279,21 @@ def test_the_bottom_rows_use_the_calibrated_p_with_per_pile_fields(campaign, tmp
     )
     assert rows[base_label].verdict == ("**rejected**" if b.p < REJECT_P else "not rejected")
     assert all("calibrated p" in rows[k].measured for k in (fit_label, base_label))
+
+
+def test_the_floor_s_m_row_uses_the_pile_bootstrap_error_with_per_pile_fields(campaign, tmp_path):
+    from taichipile.figures.quantities import s_m
+
+    root, piles = campaign
+    data = ex.load(root)
+    label = "S_m (maximum of Psi(S) along plaquette row 0 at the floor, mu = 1)"
+    before = {r.label: r for r in s_m.rows(data)}[label]
+    assert q.UNCALIBRATED in before.source and "pile bootstrap" not in before.measured
+    fields = perpile.pile_fields_of(piles, data.largest(1.0).name)
+    path = tmp_path / "fields.npz"
+    np.savez_compressed(path, **fields.arrays())
+    q.use_per_pile(data, path)
+    after = {r.label: r for r in s_m.rows(data)}[label]
+    b = perpile.s_m_bootstrap(fields)
+    assert after.value == pytest.approx(b.S_m, rel=1e-3) and after.err == pytest.approx(b.err)
+    assert "pile bootstrap" in after.measured and q.UNCALIBRATED not in after.source

@@ -301,7 +301,12 @@ def rows(data: Data) -> list:
 def discussion(data: Data) -> list[str]:
     cs = [c for c in cases(data).values() if isinstance(c, BottomCase)]
     fits = "; ".join(
-        f"mu = {c.mu:g}: S_m = {c.fit.S_m:.3f}, {c.fit.test.quality.text()}"
+        f"mu = {c.mu:g}: S_m = {c.fit.S_m:.3f}, {c.fit.test.quality.text()}, "
+        + (
+            f"calibrated p = {c.fit_calibrated.calibrated.p_text}: {_fit_verdict(c)}"  # type: ignore[attr-defined]
+            if c.fit_calibrated is not None
+            else _fit_verdict(c)
+        )
         for c in cs
         if c.fit is not None
     )

@@ -4,6 +4,12 @@ N and phi, and 1 - W/L from the measured roughness.
 
 Reads the stress field of the largest N at the mu nearest 1 (``extract.psi_analysis``).
 No figure of its own (``psilines`` shows the rows); three rows; one discussion paragraph.
+
+The floor row's S_m error: the parabola's propagated error is a fit's error over
+correlated cells (a resample of the piles can move the maximum to another local one).
+Where the campaign's per-pile fields sit beside the summary
+(:data:`.closures.PER_PILE_FILE`) the verdict uses the pile-bootstrap error of
+:func:`taichipile.figures.perpile.s_m_bootstrap` instead, and says so.
 """
 
 from __future__ import annotations
@@ -15,8 +21,10 @@ import numpy as np
 from ... import paper
 from ... import theory as th
 from .. import extract as ex
+from .. import perpile
 from ..extract import Data
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
+from . import closures as cq
 from . import roughness
 
 NAME = "s_m"
@@ -40,6 +48,26 @@ def _with_errors(pa: ex.PsiAnalysis) -> ex.PsiAnalysis:
     return dataclasses.replace(pa, s_m=s_m)
 
 
+def bootstrap_error(data: Data, pa: ex.PsiAnalysis) -> perpile.SmBootstrap | str:
+    """The floor row's S_m with its pile-bootstrap error, or why there is none (per-pile
+    fields absent, or their floor row's S_m not the summary's)."""
+    key = "s_m_bootstrap"
+    if key in pa.point.cache:
+        return pa.point.cache[key]
+    fields = cq.pile_fields_for(data, pa.point)
+    if isinstance(fields, str):
+        return fields
+    try:
+        b = perpile.s_m_bootstrap(fields)
+    except ValueError as e:
+        return f"{cq.UNCALIBRATED}: {e}"
+    m0 = pa.s_m.get(0)
+    if m0 is None or not np.isclose(b.S_m, m0.S_m, rtol=1e-3, atol=1e-4):
+        return f"{cq.UNCALIBRATED}: {cq.OTHER_CELLS}"
+    pa.point.cache[key] = b
+    return b
+
+
 def rows(data: Data) -> list[Row]:
     try:
         pa = field_analysis(data)
@@ -53,18 +81,31 @@ def rows(data: Data) -> list[Row]:
     m0 = pa.s_m.get(0) or next(iter(pa.s_m.values()))
     row0 = 0 if 0 in pa.s_m else next(iter(pa.s_m))
     sm_th = th.S_m(pt1.n, pa.phi)
+    b = bootstrap_error(data, pa) if row0 == 0 else "no floor row"
+    err = m0.err
+    if isinstance(b, str):
+        measured = fmt(m0.S_m, m0.err)
+        how = f"error: the parabola's propagated error, {b}"
+    else:
+        err = b.err
+        measured = f"{fmt(m0.S_m, b.err)} (pile bootstrap; the parabola's error {m0.err:.2g})"
+        how = (
+            f"error: the pile bootstrap of the floor row ({b.resamples} resamples; 68% "
+            f"interval {b.interval[0]:.3f}-{b.interval[1]:.3f})"
+        )
     out = [
         Row(
             f"S_m (maximum of Psi(S) along plaquette row {row0} at the floor, mu = {pt1.mu:g})",
             PAPER_TEXT,
-            fmt(m0.S_m, m0.err),
+            measured,
             f"{pt1.label()}, {pt1.n_piles} piles; row z = {m0.z:.3g}; "
             + "; ".join(
                 f"row {r}: {fmt(m.S_m, m.err)}" for r, m in sorted(pa.s_m.items()) if r != row0
-            ),
-            verdict(m0.S_m, m0.err, paper.S_M.value, paper.S_M.text),
+            )
+            + f"; {how}",
+            verdict(m0.S_m, err, paper.S_M.value, paper.S_M.text),
             m0.S_m,
-            m0.err,
+            err,
             paper.S_M.value,
         ),
         Row(
@@ -72,7 +113,7 @@ def rows(data: Data) -> list[Row]:
             "1 - (2N/sin 2phi)^(-1/4)",
             f"{sm_th:.3f}",
             "taichipile.theory.S_m (area lambda^2 per grain, alpha = 1/2)",
-            verdict(m0.S_m, m0.err, sm_th, None).replace("consistent", "measured consistent")
+            verdict(m0.S_m, err, sm_th, None).replace("consistent", "measured consistent")
             if np.isfinite(m0.S_m)
             else "-",
             sm_th,
