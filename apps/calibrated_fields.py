@@ -119,7 +119,7 @@ def point_section(f: perpile.PileFields) -> tuple[list[str], list[str]]:
                 if sol is not None
             }
         lines += [
-            "| quantity | closure | report's diagonal chi2 | chi2 (per-pile mean) | cells | "
+            "| quantity | closure | report's diagonal chi2 | calibrated chi2 | cells | "
             "chi2 law p | calibrated p | rms effect | relative | verdict, uncalibrated | "
             "verdict, calibrated |",
             "|---|---|---|---|---|---|---|---|---|---|---|",
@@ -142,9 +142,9 @@ def point_section(f: perpile.PileFields) -> tuple[list[str], list[str]]:
             f"{naive_psi['OSL'].param:.3f}"
             + (f", tanh beta = {naive_psi['tanh'].param:.3f}" if "tanh" in naive_psi else "")
             + (f" ({'; '.join(why.values())})" if why else "")
-            + ". The calibrated statistic uses the mean over piles of each pile's own Psi; it "
-            f"differs from the Psi of the mean tensor by {d_rms:.3g} rad rms over the cells "
-            f"({d_sig:.2g} standard errors rms).",
+            + f". The calibrated Psi statistic is {c.psi_statistic}; the mean over piles of each "
+            f"pile's own Psi differs from the Psi of the mean tensor by {d_rms:.3g} rad rms over "
+            f"the cells ({d_sig:.2g} standard errors rms).",
             "",
             "Mean over the axis rows (quoted only where their constancy passes; the "
             "calibrated error is the bootstrap spread of the weighted mean):",
@@ -163,7 +163,7 @@ def point_section(f: perpile.PileFields) -> tuple[list[str], list[str]]:
                 )
         lines.append("")
     bottom, bottom_moved = _bottom_lines(f)
-    lines += _collapse_lines(f) + _s_m_lines(f) + bottom + _split_lines(f)
+    lines += _series_lines(f) + _collapse_lines(f) + _s_m_lines(f) + bottom + _split_lines(f)
     return lines, moved + bottom_moved
 
 
@@ -207,6 +207,31 @@ def _bottom_lines(f: perpile.PileFields) -> tuple[list[str], list[str]]:
         f"check, not the verdict's test) {t.full.text()}.",
         "",
     ], moved
+
+
+def _series_lines(f: perpile.PileFields) -> list[str]:
+    """The centre series of eq. (psiex), as the report's psi_centre rows judge it."""
+    if not f.psi_stress.size or np.sum((f.psi_S > 0) & (f.psi_S <= 0.6)) < 4:
+        return []
+    t = perpile.series_test(f)
+    s = t.fit
+    coef = ", ".join(
+        f"{n} = {v:.3f} +- {e:.3f} (fit's {fe:.3f})"
+        for n, v, e, fe in zip(
+            ("alpha", "beta", "gamma"),
+            (s.alpha, s.beta, s.gamma),
+            t.errors,
+            (s.alpha_err, s.beta_err, s.gamma_err),
+        )
+    )
+    word = "**fit rejected**" if t.quality.rejected else "fit not rejected"
+    return [
+        f"Centre series of eq. (psiex) (0 < S <= {s.s_max:g}, {s.n_points} cells, fitted to "
+        f"the report's Psi with its errors): diagonal chi2/dof = {s.chi2_dof:.2g}; calibrated "
+        f"by a pile bootstrap, {t.test.text()}: {word}. {coef}; the errors are the "
+        "bootstrap spread of refits.",
+        "",
+    ]
 
 
 def _collapse_lines(f: perpile.PileFields) -> list[str]:
@@ -312,7 +337,9 @@ def report(fields: Path, out: Path, floors: Path | None = None) -> int:
         f"From {sources} ({fields.name}: per-pile fields on the closures' cells, "
         "`taichipile.figures.perpile`). Every chi2 is the diagonal one over the cells of the "
         "mean over piles, calibrated by a pile bootstrap "
-        f"({cal.N_RESAMPLES} resamples, `analysis.calibrated.bootstrap_chi2`); a closure is "
+        f"({cal.N_RESAMPLES} resamples, `analysis.calibrated.bootstrap_chi2`); on Psi the "
+        "report's own (Psi of the mean tensor, its errors fixed), its null the bootstrap "
+        "ensembles' deviations (`analysis.calibrated.bootstrap_residual_chi2`); a closure is "
         f"rejected where p < {REJECT_P:g} (`analysis.fits.REJECT_P`). 'chi2 law p' is what the "
         "chi2 law of the cell count would say of the same statistic; 'report's diagonal chi2' is "
         "the report's test (Psi of the mean tensor, jackknife errors; parameters fitted to it). "

@@ -297,3 +297,30 @@ def test_the_floor_s_m_row_uses_the_pile_bootstrap_error_with_per_pile_fields(ca
     b = perpile.s_m_bootstrap(fields)
     assert after.value == pytest.approx(b.S_m, rel=1e-3) and after.err == pytest.approx(b.err)
     assert "pile bootstrap" in after.measured and q.UNCALIBRATED not in after.source
+
+
+def test_fits_to_the_reports_psi_are_calibrated_on_the_reports_psi(campaign, tmp_path):
+    """With the per-pile stress on the Psi cells the closures' Psi test is the report's
+    statistic, sum ((Psi of the mean - model) / err)^2 (checked by hand), and the centre
+    series rows carry the calibrated p and the refits' bootstrap errors."""
+    from taichipile.figures.quantities import psi_centre
+
+    root, piles = campaign
+    data = ex.load(root)
+    fields = perpile.pile_fields_of(piles, data.largest(1.0).name)
+    assert fields.psi_stress.shape == (3, len(fields.psi_S), 3)
+    path = tmp_path / "fields.npz"
+    np.savez_compressed(path, **fields.arrays())
+    q.use_per_pile(data, path)
+    c = q.cases(data)[1.0]
+    assert c.calibrated.psi_statistic.startswith("the report's Psi")
+    model = c.psi_of["FPA"](fields.psi_S)
+    by_hand = np.sum(((fields.psi_of_mean - model) / fields.psi_err) ** 2)
+    assert c.calibrated.psi["FPA"].chi2 == pytest.approx(by_hand, rel=1e-9)
+    pa = ex.psi_analysis(data.largest(1.0))
+    t = psi_centre.calibrated_series(data, pa)
+    assert not isinstance(t, str)
+    rows = {r.label: r for r in psi_centre.rows(data)}
+    alpha = rows["alpha of Psi near the centre"]
+    assert alpha.err == pytest.approx(t.errors[0]) and "calibrated" in alpha.source
+    assert ("fit rejected" in alpha.verdict) == t.quality.rejected

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fits import FitQuality, fit_quality
+from .fits import REJECT_P, FitQuality, fit_quality
 from .stress import Collapse, Curves, collapse
 
 N_RESAMPLES = 2000
@@ -48,9 +48,25 @@ class CalibratedChi2:
 
     @property
     def p_text(self) -> str:
-        """The calibrated p, or its bound where no resample reached the statistic."""
+        """The calibrated p, or its bound where no resample reached the statistic (two
+        digits, more where two would round it up to the rejection threshold).
+
+        >>> CalibratedChi2(9.0, 3, 2 / 2001, 0.03, 0.1, 0.1, 2000).p_text
+        '0.0009995'
+        """
         floor = 1 / (1 + self.resamples)
-        return f"< {2 * floor:.1g}" if self.p <= floor * (1 + 1e-9) else f"{self.p:.2g}"
+        if self.p <= floor * (1 + 1e-9):
+            return f"< {2 * floor:.1g}"
+        digits = 2
+        while self.p < REJECT_P <= float(f"{self.p:.{digits}g}") and digits < 6:
+            digits += 1
+        return f"{self.p:.{digits}g}"
+
+    def quality(self, n_params: int = 0) -> CalibratedQuality:
+        """This test as a fit quality over cells - ``n_params`` dof, its p the calibrated
+        one (what a verdict reads)."""
+        dof = self.cells - n_params
+        return CalibratedQuality(self.chi2 / dof if dof > 0 else math.nan, dof, self.p, self.p_text)
 
     def text(self) -> str:
         return (
@@ -58,6 +74,19 @@ class CalibratedChi2:
             f"({self.resamples} resamples; the chi2 law would say {self.p_naive:.2g}); "
             f"rms difference {self.rms:.3g} ({100 * self.relative:.1f}% of the field)"
         )
+
+
+@dataclass(frozen=True)
+class CalibratedQuality(FitQuality):
+    """A fit quality whose p is a calibrated one (``p_text``: its value or its bound)."""
+
+    p_text: str = ""
+
+    def text(self) -> str:
+        if not self.known:
+            return super().text()
+        p = self.p_text if self.p_text.startswith("<") else f"= {self.p_text}"
+        return f"chi2/dof = {self.chi2_dof:.2g} over {self.dof} dof, calibrated p {p}"
 
 
 def _mean_sem(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -36,6 +36,10 @@ full covariance between its cells (:func:`bottom_fit_test`), over the cells ever
 fills (:func:`taichipile.analysis.calibrated.filled_in_every_pile`: a cell some pile leaves
 empty is empty in some bootstrap ensembles, and its angle undefined there).
 
+``psi_stress`` (piles, cells, 3) keeps each pile's folded stress (s_xx, the symmetric
+s_xz, s_zz) on the bulk Psi cells: the report's Psi (of the mean tensor) of bootstrap
+ensembles, :func:`psi_replicates`, calibrates the fits to it without the per-pile angle.
+
 **The collapse** (:mod:`.quantities.collapse`: Psi(S, z) of the *unfolded* field, every
 row z >= 2 plaquettes, folded row by row) is kept as each pile's stress (s_xx, the
 symmetric s_xz, s_zz) on the cells its curves read, ``collapse_stress`` (piles, cells, 3)
@@ -194,6 +198,7 @@ class PileFields:
     collapse_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     collapse_z: np.ndarray = field(default_factory=lambda: np.zeros(0))
     collapse_stress: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    psi_stress: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
 
     @property
     def n_piles(self) -> int:
@@ -220,6 +225,8 @@ class PileFields:
             "base_x": self.base_x,
             "psi_cells": self.psi_cells,  # (row, column) of each Psi cell in the field
         }
+        if self.psi_stress.size:
+            a["psi_stress"] = self.psi_stress.astype(f4)
         if len(self.collapse_cells):
             a.update(
                 collapse_cells=self.collapse_cells,
@@ -267,6 +274,7 @@ class PileFields:
             floor=str(a["floor"]) if "floor" in a else "",
             base_x=a["base_x"].astype(f8) if "base_x" in a else np.zeros(0),
             psi_cells=a["psi_cells"] if "psi_cells" in a else np.zeros((0, 2), np.int64),
+            psi_stress=a["psi_stress"].astype(f8) if "psi_stress" in a else np.zeros((0, 0, 3)),
             **(
                 {
                     "collapse_cells": a["collapse_cells"].astype(np.int64),
@@ -330,6 +338,7 @@ def pile_fields(
         floor=floor,
         base_x=x[keep],
         psi_cells=np.stack([rows, cols], axis=1),
+        psi_stress=_symmetric(samples[:, rows, cols, :]),
         **coll,
     )
 
@@ -539,3 +548,48 @@ def collapse_test(f: PileFields, resamples: int | None = None, seed: int = 0) ->
         except ValueError:
             bulk = None
     return CollapseTest(full, bulk)
+
+
+def psi_replicates(f: PileFields, resamples: int | None = None, seed: int = 0) -> np.ndarray:
+    """The report's Psi on the bulk cells (the angle of the mean folded tensor) of
+    bootstrap ensembles of the piles, (resamples, cells); S held at the ensemble's."""
+    from ..analysis import calibrated as cal
+
+    if not f.psi_stress.size:
+        raise ValueError(f"{f.point}: no per-pile stress on the Psi cells kept")
+    resamples = cal.N_RESAMPLES if resamples is None else resamples
+    return _psi_of_mean(cal.bootstrap_means(f.psi_stress, resamples, seed))
+
+
+@dataclass(frozen=True)
+class SeriesTest:
+    """The centre series of eq. (psiex) fitted to the report's bulk Psi at 0 < S <= s_max
+    (:func:`taichipile.analysis.fit_psi_series`) and judged by a pile bootstrap: ``test``
+    the diagonal chi^2 calibrated, ``quality`` the same as a fit quality (n - 3 dof, the
+    calibrated p), ``errors`` the bootstrap spread of alpha, beta, gamma (each ensemble's
+    Psi refitted; the fit's own errors take the cells as independent)."""
+
+    fit: an.SeriesFit
+    test: object  # analysis.calibrated.CalibratedChi2
+    quality: an.FitQuality
+    errors: tuple[float, float, float]
+    resamples: int
+
+
+def series_test(
+    f: PileFields, s_max: float = 0.6, resamples: int | None = None, seed: int = 0
+) -> SeriesTest:
+    """:class:`SeriesTest` of the per-pile fields' bulk Psi cells."""
+    from ..analysis import calibrated as cal
+
+    S, v, e = f.psi_S, f.psi_of_mean, f.psi_err
+    keep = (S > 0) & (S <= s_max)
+    S, v, e = S[keep], v[keep], e[keep]
+    fit = an.fit_psi_series((S, v, e), s_max=s_max)
+    basis = np.column_stack([S, -(S**3), S**5])
+    model = basis @ np.array([fit.alpha, fit.beta, fit.gamma])
+    reps = psi_replicates(f, resamples, seed)[:, keep]
+    test = cal.bootstrap_residual_chi2(v - model, e, reps, v, angle=True, reference=model)
+    coef, *_ = np.linalg.lstsq(basis / e[:, None], (reps / e).T, rcond=None)  # (3, resamples)
+    errors = tuple(float(x) for x in np.std(coef, axis=1, ddof=1))
+    return SeriesTest(fit, test, test.quality(3), errors, test.resamples)

@@ -196,6 +196,7 @@ class Calibrated:
     axis: dict[str, dict[str, cal.CalibratedChi2]]
     axis_means: dict[str, cal.RowMean]
     n_piles: int
+    psi_statistic: str = "the mean over piles of each pile's own Psi"
 
 
 def calibrated_tests(
@@ -206,11 +207,28 @@ def calibrated_tests(
     seed: int = 0,
 ) -> Calibrated:
     """Each closure (its parameters fitted as the report fits them) against the per-pile
-    fields, calibrated by a pile bootstrap."""
-    psi = {
-        name: cal.bootstrap_chi2(fields.psi, f(fields.psi_S), resamples, seed)
-        for name, f in psi_of.items()
-    }
+    fields, calibrated by a pile bootstrap. On Psi: the report's own statistic (Psi of
+    the mean tensor, its jackknife errors) where the fields keep the per-pile stress on
+    the Psi cells, its null from the bootstrap ensembles' mean tensors
+    (:func:`taichipile.analysis.calibrated.bootstrap_residual_chi2`); else the mean over
+    piles of each pile's own Psi (:func:`~taichipile.analysis.calibrated.bootstrap_chi2`),
+    which differs from the report's Psi where a cell's tensors turn from pile to pile."""
+    statistic = Calibrated.psi_statistic
+    if fields.psi_stress.size:
+        reps = perpile.psi_replicates(fields, resamples, seed)
+        v, e = fields.psi_of_mean, fields.psi_err
+        psi = {
+            name: cal.bootstrap_residual_chi2(
+                v - f(fields.psi_S), e, reps, v, angle=True, reference=f(fields.psi_S)
+            )
+            for name, f in psi_of.items()
+        }
+        statistic = "the report's Psi (of the mean tensor)"
+    else:
+        psi = {
+            name: cal.bootstrap_chi2(fields.psi, f(fields.psi_S), resamples, seed)
+            for name, f in psi_of.items()
+        }
     base = {
         name: cal.bootstrap_chi2(
             fields.base,
@@ -232,7 +250,7 @@ def calibrated_tests(
             if sol is not None
         }
         means[comp] = cal.row_mean(a, resamples, seed)[0]
-    return Calibrated(psi, base, axis, means, len(fields.pile_phi))
+    return Calibrated(psi, base, axis, means, len(fields.pile_phi), statistic)
 
 
 def use_per_pile(data: Data, path: str | Path) -> None:
@@ -354,10 +372,12 @@ def _verdict(
     return text
 
 
-def _calibrated_text(tests: dict[str, cal.CalibratedChi2] | None) -> str:
+def _calibrated_text(
+    tests: dict[str, cal.CalibratedChi2] | None, statistic: str = "per-pile values"
+) -> str:
     if not tests:
         return ""
-    return "; calibrated (pile bootstrap of per-pile values): " + "; ".join(
+    return f"; calibrated (pile bootstrap of {statistic}): " + "; ".join(
         f"{n}: calibrated p = {t.p_text} (chi2 law {t.p_naive:.2g}), rms {t.rms:.3g} "
         f"({100 * t.relative:.1f}%)"
         for n, t in tests.items()
@@ -390,7 +410,7 @@ def rows(data: Data) -> list:
                 f"closures against Psi(S), mu = {mu:g}",
                 "FPA 'quite plausible' (text; not in full agreement); tanh closure eq. (psifit)",
                 "; ".join(_test_text(t, c.phi) for t in c.psi_tests.values())
-                + _calibrated_text(cb.psi if cb else None),
+                + _calibrated_text(cb.psi if cb else None, cb.psi_statistic if cb else ""),
                 f"{lab}: {len(S)} bulk plaquettes (folded, rows z >= 4.8 without the floor row), "
                 f"phi = {c.phi:.3f} measured; {c.calibration}",
                 _verdict(c.psi_tests, cb.psi if cb else None),

@@ -7,6 +7,14 @@ and at the mu nearest 0.1, 0.35 and 1 for alpha against mu (the paper's mechanis
 the dip: alpha past alpha_c). Figures ``fit`` and ``psifit2``; rows alpha against mu,
 alpha, beta, gamma, beta of the tanh, Psi near the surface; discussion: how correlated
 the three coefficients are, and alpha against alpha_c.
+
+Calibration (issue 22 section 5): where the campaign's per-pile fields sit beside the
+summary (:data:`.closures.PER_PILE_FILE`, with the per-pile stress on the Psi cells), the
+series fit is judged by its diagonal chi^2 calibrated by a pile bootstrap and its
+coefficients carry the bootstrap spread of refits as their errors
+(:func:`taichipile.figures.perpile.series_test`); the tanh row quotes the closures'
+calibrated test of the same fit (:mod:`.closures`). Without them the rows say
+"uncalibrated (per-pile fields not kept)".
 """
 
 from __future__ import annotations
@@ -21,9 +29,11 @@ from ... import paper
 from ... import theory as th
 from ...render import style
 from .. import extract as ex
+from .. import perpile
 from ..extract import Data
 from ..plots import _save
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
+from . import closures as cq
 from .s_m import field_analysis
 
 NAME = "psi_centre"
@@ -40,6 +50,40 @@ def _side(v: float, e: float, ref: float) -> str:
     return "above" if v > ref else "below"
 
 
+def calibrated_series(data: Data, pa: ex.PsiAnalysis) -> perpile.SeriesTest | str:
+    """The point's series fit judged by a pile bootstrap, or why there is none."""
+    key = "series_calibrated"
+    if key in pa.point.cache:
+        return pa.point.cache[key]
+    fields = cq.pile_fields_for(data, pa.point)
+    if isinstance(fields, str):
+        return fields
+    if not fields.psi_stress.size:
+        return f"{cq.UNCALIBRATED}: the per-pile fields keep no stress on the Psi cells"
+    S, _, e = pa.points
+    good = np.isfinite(e) & (e > 0)
+    if not cq.same_cells(fields.psi_S, S[good]):
+        return f"{cq.UNCALIBRATED}: {cq.OTHER_CELLS}"
+    s_max = pa.series.s_max if pa.series is not None else 0.6
+    t = perpile.series_test(fields, s_max=s_max)
+    pa.point.cache[key] = t
+    return t
+
+
+def _series_quality(data: Data, pa: ex.PsiAnalysis) -> tuple[an.FitQuality, str, object]:
+    """(the fit quality a verdict uses, what the source says about it, the test or None)."""
+    s = pa.series
+    t = calibrated_series(data, pa)
+    if isinstance(t, str):
+        q = an.fit_quality(s.chi2_dof, s.n_points - 3)
+        return q, f"{q.text()}; {t}", None
+    return (
+        t.quality,
+        f"diagonal chi2/dof = {s.chi2_dof:.2g}; calibrated by a pile bootstrap: {t.test.text()}",
+        t,
+    )
+
+
 def _alpha_rows(data: Data) -> list[Row]:
     out = []
     for mu in sorted({data.nearest_mu(m) for m in ALPHA_MUS} if data.standard else []):
@@ -50,24 +94,25 @@ def _alpha_rows(data: Data) -> list[Row]:
         if pam.series is None:
             continue
         s = pam.series
-        q = an.fit_quality(s.chi2_dof, s.n_points - 3)
+        q, how, t = _series_quality(data, pam)
+        err = s.alpha_err if t is None else t.errors[0]  # type: ignore[attr-defined]
         out.append(
             Row(
                 f"alpha of Psi near the centre against mu: mu = {mu:g}",
                 "alpha grows with mu; a dip needs alpha past alpha_c",
-                fmt(s.alpha, s.alpha_err),
+                fmt(s.alpha, err),
                 f"{pam.point.label()}, {pam.point.n_piles} piles, {s.n_points} plaquettes; "
                 f"alpha_c = {th.alpha_c(paper.PSI_CENTRE[1].value):.3f} at the paper's beta; "
-                + q.text(),
+                + how,
                 "**fit rejected**" if q.rejected else "-",
                 s.alpha,
-                s.alpha_err,
+                err,
             )
         )
     return out
 
 
-def _series_rows(pa: ex.PsiAnalysis | None, why_failed: str | None) -> list[Row]:
+def _series_rows(data: Data, pa: ex.PsiAnalysis | None, why_failed: str | None) -> list[Row]:
     paper_fit = tuple(
         (k, q.value, f"{q.value:.2f}") for k, q in zip(COEFFICIENTS, paper.PSI_CENTRE)
     )
@@ -77,21 +122,24 @@ def _series_rows(pa: ex.PsiAnalysis | None, why_failed: str | None) -> list[Row]
             unavailable(f"{name} of Psi near the centre", ptxt, why) for name, _, ptxt in paper_fit
         ]
     s = pa.series
+    q, how, t = _series_quality(data, pa)
     src = (
         f"{pa.point.label()}, {pa.point.n_piles} piles: eq. (psiex) on the folded Psi, "
-        f"rows z >= 4.8, 0 < S <= {s.s_max:g}, {s.n_points} plaquettes, "
-        f"chi2/dof = {s.chi2_dof:.2g}"
+        f"rows z >= 4.8, 0 < S <= {s.s_max:g}, {s.n_points} plaquettes, {how}"
+        + ("" if t is None else "; errors: the bootstrap spread of refits")
     )
     out = []
-    for name, pv, ptxt in paper_fit:
+    for k, (name, pv, ptxt) in enumerate(paper_fit):
         v, e = getattr(s, name), getattr(s, name + "_err")
+        if t is not None:
+            e = t.errors[k]  # type: ignore[attr-defined]
         out.append(
             Row(
                 f"{name} of Psi near the centre",
                 ptxt,
                 fmt(v, e),
                 src,
-                verdict(v, e, pv, ptxt, an.fit_quality(s.chi2_dof, s.n_points - 3)),
+                verdict(v, e, pv, ptxt, q),
                 v,
                 e,
                 pv,
@@ -100,14 +148,35 @@ def _series_rows(pa: ex.PsiAnalysis | None, why_failed: str | None) -> list[Row]
     return out
 
 
-def _tanh_row(pa: ex.PsiAnalysis) -> Row:
+def _tanh_quality(data: Data, pa: ex.PsiAnalysis) -> tuple[an.FitQuality, str]:
+    """The tanh fit's quality for its verdict: the closures' calibrated test of the same
+    fit on the same cells where there is one, else the chi2 law (and said so)."""
+    t = pa.tanh
+    diag = an.fit_quality(t.chi2_dof, t.n_points - 1)
+    try:
+        c = cq.case(pa.point)
+        cq._calibrate(data, c)
+    except ex.Unavailable:
+        return diag, f"chi2/dof = {t.chi2_dof:.2g} ({cq.UNCALIBRATED})"
+    cb = c.calibrated.psi.get("tanh") if c.calibrated is not None else None
+    if cb is None:
+        return diag, f"chi2/dof = {t.chi2_dof:.2g} ({c.calibration})"
+    return (
+        cb.quality(1),
+        f"chi2/dof = {t.chi2_dof:.2g}; calibrated by a pile bootstrap (the closures' tanh "
+        f"test): p = {cb.p_text}, rms {cb.rms:.3g}",
+    )
+
+
+def _tanh_row(data: Data, pa: ex.PsiAnalysis) -> Row:
     t, q = pa.tanh, paper.TANH_BETA
+    quality, how = _tanh_quality(data, pa)
     return Row(
         "beta of eq. (psifit), tanh closure",
         q.text,
         fmt(t.beta, t.err),
-        f"phi = {t.phi:.3f} fixed, {t.n_points} plaquettes, chi2/dof = {t.chi2_dof:.2g}",
-        verdict(t.beta, t.err, q.value, q.text, an.fit_quality(t.chi2_dof, t.n_points - 1)),
+        f"phi = {t.phi:.3f} fixed, {t.n_points} plaquettes, {how}",
+        verdict(t.beta, t.err, q.value, q.text, quality),
         t.beta,
         t.err,
         q.value,
@@ -136,9 +205,9 @@ def rows(data: Data) -> list[Row]:
         pa = field_analysis(data)
     except FAILURES as e:
         why = str(e)
-    out = _alpha_rows(data) + _series_rows(pa, why)
+    out = _alpha_rows(data) + _series_rows(data, pa, why)
     if pa is not None and pa.tanh is not None:
-        out.append(_tanh_row(pa))
+        out.append(_tanh_row(data, pa))
     if pa is not None and pa.surface is not None:
         out.append(_surface_row(pa))
     return out
