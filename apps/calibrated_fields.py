@@ -204,9 +204,23 @@ def _bottom_lines(f: perpile.PileFields) -> tuple[list[str], list[str]]:
         "empty in some bootstrap ensembles): the diagonal chi2 calibrated by a pile "
         f"bootstrap, {t.calibrated.text()}: {word}; with the full covariance between the "
         f"cells ({t.resamples} bootstrap ensembles, condition number {t.condition:.2g}; a "
-        f"check, not the verdict's test) {t.full.text()}.",
+        f"check, not the verdict's test) {t.full.text()}." + _bottom_base_text(f, t),
         "",
     ], moved
+
+
+def _bottom_base_text(f: perpile.PileFields, t: perpile.BottomFitTest) -> str:
+    """The base pressure the fitted quartic predicts, against the per-pile profiles."""
+    from taichipile import theory as th
+
+    if t.closure is None or not f.base.shape[1]:
+        return ""
+    sol = th.solve_from_surface(f.phi, t.closure)
+    if not sol.reaches_axis:
+        return f" Its base pressure: not solved ({sol.message})."
+    b = cal.bootstrap_chi2(f.base, classic.floor_pressure(sol, f.base_S, cq.FLOOR_COMPONENT))
+    word = "**rejected**" if b.p < REJECT_P else "not rejected"
+    return f" The base pressure it predicts (no parameter left): {b.text()}: {word}."
 
 
 def _series_lines(f: perpile.PileFields) -> list[str]:

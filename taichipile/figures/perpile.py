@@ -441,6 +441,7 @@ class BottomFitTest:
     filled: np.ndarray | None = None
     calibrated: object | None = None  # analysis.calibrated.CalibratedChi2, the verdict's
     condition: float = math.nan  # of the bootstrap covariance over the tested cells
+    closure: object | None = None  # the fitted quartic (theory.BottomPsi)
 
     @property
     def tested(self) -> int:
@@ -480,7 +481,7 @@ def bottom_fit_test(f: PileFields, resamples: int | None = None, seed: int = 0) 
     calibrated = cal.bootstrap_residual_chi2(r, e[filled], reps, v[filled], angle=True)
     condition = float(np.linalg.cond(np.cov(reps, rowvar=False)))
     return BottomFitTest(
-        S, v, fit.test.quality, full, fit.S_m, resamples, filled, calibrated, condition
+        S, v, fit.test.quality, full, fit.S_m, resamples, filled, calibrated, condition, fit.psi
     )
 
 
