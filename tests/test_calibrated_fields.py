@@ -294,7 +294,7 @@ def test_the_floor_s_m_row_uses_the_pile_bootstrap_error_with_per_pile_fields(ca
     np.savez_compressed(path, **fields.arrays())
     q.use_per_pile(data, path)
     after = {r.label: r for r in s_m.rows(data)}[label]
-    b = perpile.s_m_bootstrap(fields)
+    b = perpile.s_m_bootstrap(perpile.PileFields.from_arrays(fields.point, dict(np.load(path))))
     assert after.value == pytest.approx(b.S_m, rel=1e-3) and after.err == pytest.approx(b.err)
     assert "pile bootstrap" in after.measured and q.UNCALIBRATED not in after.source
 
@@ -324,3 +324,24 @@ def test_fits_to_the_reports_psi_are_calibrated_on_the_reports_psi(campaign, tmp
     alpha = rows["alpha of Psi near the centre"]
     assert alpha.err == pytest.approx(t.errors[0]) and "calibrated" in alpha.source
     assert ("fit rejected" in alpha.verdict) == t.quality.rejected
+
+
+def test_psi_near_the_surface_carries_its_pile_bootstrap_error(campaign, tmp_path):
+    from taichipile.figures.quantities import psi_centre
+
+    root, piles = campaign
+    data = ex.load(root)
+    label = "Psi near the surface (0.8 < S <= 1) against (pi - 2 phi)/4"
+    before = {r.label: r for r in psi_centre.rows(data)}[label]
+    assert q.UNCALIBRATED in before.source
+    fields = perpile.pile_fields_of(piles, data.largest(1.0).name)
+    path = tmp_path / "fields.npz"
+    np.savez_compressed(path, **fields.arrays())
+    q.use_per_pile(data, path)
+    after = {r.label: r for r in psi_centre.rows(data)}[label]
+    S, _, e = ex.psi_analysis(data.largest(1.0)).points
+    good = np.isfinite(e) & (e > 0)
+    saved = perpile.PileFields.from_arrays(fields.point, dict(np.load(path)))  # float32
+    mean, err, _ = perpile.window_mean_bootstrap(saved, e[good])
+    assert after.value == pytest.approx(mean) == pytest.approx(before.value)
+    assert after.err == pytest.approx(err) and "pile bootstrap" in after.source

@@ -594,3 +594,25 @@ def series_test(
     coef, *_ = np.linalg.lstsq(basis / e[:, None], (reps / e).T, rcond=None)  # (3, resamples)
     errors = tuple(float(x) for x in np.std(coef, axis=1, ddof=1))
     return SeriesTest(fit, test, test.quality(3), errors, test.resamples)
+
+
+def window_mean_bootstrap(
+    f: PileFields,
+    err: np.ndarray | None = None,
+    window: tuple[float, float] = (0.8, 1.0),
+    resamples: int | None = None,
+    seed: int = 0,
+) -> tuple[float, float, int]:
+    """The weighted mean of the report's Psi over the bulk cells lo < S <= hi of
+    ``window`` (weights 1/err^2, ``err`` aligned with ``psi_S``; default the fields' own
+    errors) and its pile-bootstrap error (the spread of the same mean over bootstrap
+    ensembles, weights held), with the cell count."""
+    lo, hi = window
+    keep = (f.psi_S > lo) & (f.psi_S <= hi)
+    if keep.sum() < 2:
+        raise ValueError(f"{int(keep.sum())} Psi cells with {lo} < S <= {hi}")
+    e = (f.psi_err if err is None else np.asarray(err, dtype=float))[keep]
+    w = 1.0 / e**2
+    reps = psi_replicates(f, resamples, seed)[:, keep]
+    mean = float(np.sum(w * f.psi_of_mean[keep]) / w.sum())
+    return mean, float(np.std(reps @ w / w.sum(), ddof=1)), int(keep.sum())

@@ -183,19 +183,44 @@ def _tanh_row(data: Data, pa: ex.PsiAnalysis) -> Row:
     )
 
 
-def _surface_row(pa: ex.PsiAnalysis) -> Row:
+def _surface_error(data: Data, pa: ex.PsiAnalysis) -> tuple[float, str]:
+    """The error of the mean Psi near the surface: its pile bootstrap where per-pile
+    fields exist (the plaquettes' scatter-widened error takes them as independent)."""
+    sv = pa.surface
+    fields = cq.pile_fields_for(data, pa.point)
+    if isinstance(fields, str) or not fields.psi_stress.size:
+        why = fields if isinstance(fields, str) else cq.UNCALIBRATED
+        return sv.err, f"error: the plaquettes' scatter ({why})"
+    S, _, e = pa.points
+    good = np.isfinite(e) & (e > 0)
+    if not cq.same_cells(fields.psi_S, S[good]):
+        return sv.err, f"error: the plaquettes' scatter ({cq.UNCALIBRATED}: {cq.OTHER_CELLS})"
+    try:
+        mean, err, cells = perpile.window_mean_bootstrap(fields, e[good])
+    except ValueError as e:
+        return sv.err, f"error: the plaquettes' scatter ({cq.UNCALIBRATED}: {e})"
+    if not np.isclose(mean, sv.value, rtol=1e-6, atol=1e-9):
+        return sv.err, f"error: the plaquettes' scatter ({cq.UNCALIBRATED}: {cq.OTHER_CELLS})"
+    return err, (
+        f"error: the pile bootstrap of the same mean over {cells} plaquettes (the "
+        f"plaquettes' scatter would say {sv.err:.2g})"
+    )
+
+
+def _surface_row(data: Data, pa: ex.PsiAnalysis) -> Row:
     sv = pa.surface
     a = (math.pi - 2 * pa.phi) / 4
     phi_p = paper.PHI_STRESS_MU1
+    err, how = _surface_error(data, pa)
     return Row(
         "Psi near the surface (0.8 < S <= 1) against (pi - 2 phi)/4",
         f"above (pi - 2phi)/4 = {(math.pi - 2 * phi_p.value) / 4:.2f} (mu = 1, phi = {phi_p.text})",
-        fmt(sv.value, sv.err, " rad"),
+        fmt(sv.value, err, " rad"),
         f"(pi - 2 phi)/4 = {a:.3f} at the measured phi = {pa.phi:.3f}; weighted mean "
-        "of the folded Psi of rows z >= 4.8",
-        _side(sv.value, sv.err, a),
+        f"of the folded Psi of rows z >= 4.8; {how}",
+        _side(sv.value, err, a),
         sv.value,
-        sv.err,
+        err,
     )
 
 
@@ -209,7 +234,7 @@ def rows(data: Data) -> list[Row]:
     if pa is not None and pa.tanh is not None:
         out.append(_tanh_row(data, pa))
     if pa is not None and pa.surface is not None:
-        out.append(_surface_row(pa))
+        out.append(_surface_row(data, pa))
     return out
 
 
