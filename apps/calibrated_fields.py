@@ -119,7 +119,7 @@ def point_section(f: perpile.PileFields) -> tuple[list[str], list[str]]:
                 if sol is not None
             }
         lines += [
-            "| quantity | closure | report's diagonal chi2 | chi2 (per-pile mean) | cells | "
+            "| quantity | closure | report's diagonal chi2 | calibrated chi2 | cells | "
             "chi2 law p | calibrated p | rms effect | relative | verdict, uncalibrated | "
             "verdict, calibrated |",
             "|---|---|---|---|---|---|---|---|---|---|---|",
@@ -142,9 +142,9 @@ def point_section(f: perpile.PileFields) -> tuple[list[str], list[str]]:
             f"{naive_psi['OSL'].param:.3f}"
             + (f", tanh beta = {naive_psi['tanh'].param:.3f}" if "tanh" in naive_psi else "")
             + (f" ({'; '.join(why.values())})" if why else "")
-            + ". The calibrated statistic uses the mean over piles of each pile's own Psi; it "
-            f"differs from the Psi of the mean tensor by {d_rms:.3g} rad rms over the cells "
-            f"({d_sig:.2g} standard errors rms).",
+            + f". The calibrated Psi statistic is {c.psi_statistic}; the mean over piles of each "
+            f"pile's own Psi differs from the Psi of the mean tensor by {d_rms:.3g} rad rms over "
+            f"the cells ({d_sig:.2g} standard errors rms).",
             "",
             "Mean over the axis rows (quoted only where their constancy passes; the "
             "calibrated error is the bootstrap spread of the weighted mean):",
@@ -162,8 +162,9 @@ def point_section(f: perpile.PileFields) -> tuple[list[str], list[str]]:
                     + ("quoted" if c.axis_means[comp].quotable else "no longer quoted")
                 )
         lines.append("")
-    lines += _s_m_lines(f) + _bottom_lines(f) + _split_lines(f)
-    return lines, moved
+    bottom, bottom_moved = _bottom_lines(f)
+    lines += _series_lines(f) + _collapse_lines(f) + _s_m_lines(f) + bottom + _split_lines(f)
+    return lines, moved + bottom_moved
 
 
 def _s_m_lines(f: perpile.PileFields) -> list[str]:
@@ -183,19 +184,89 @@ def _s_m_lines(f: perpile.PileFields) -> list[str]:
     ]
 
 
-def _bottom_lines(f: perpile.PileFields) -> list[str]:
+def _bottom_lines(f: perpile.PileFields) -> tuple[list[str], list[str]]:
+    """The bottom function's lines, and its verdict where calibration moves it."""
     try:
         t = perpile.bottom_fit_test(f)
     except ValueError as e:
-        return [f"Bottom function (floor row): not tested ({e}).", ""]
-    word = "**fit rejected**" if t.full.rejected else "not rejected"
+        return [f"Bottom function (floor row): not tested ({e}).", ""], []
+    word = "**fit rejected**" if t.calibrated.p < REJECT_P else "fit not rejected"
+    moved = []
+    if t.diagonal.rejected != (t.calibrated.p < REJECT_P):
+        moved.append(
+            f"mu = {f.mu:g}, bottom function (floor row): {word.strip('*')} "
+            f"(calibrated p = {t.calibrated.p_text}; the chi2 law, diagonal: {t.diagonal.text()})"
+        )
     return [
         f"Bottom function (the floor row's Psi, {len(t.S)} cells; the quartic fitted as the "
-        f"report fits it, S_m = {t.S_m:.3f}): diagonal errors {t.diagonal.text()}; with the "
-        f"full covariance between the cells ({t.resamples} bootstrap ensembles) "
-        f"{t.full.text()}: {word}.",
+        f"report fits it, S_m = {t.S_m:.3f}): diagonal errors {t.diagonal.text()}. Tested "
+        f"over the {t.tested} cells every pile fills (a cell some pile leaves empty is "
+        "empty in some bootstrap ensembles): the diagonal chi2 calibrated by a pile "
+        f"bootstrap, {t.calibrated.text()}: {word}; with the full covariance between the "
+        f"cells ({t.resamples} bootstrap ensembles, condition number {t.condition:.2g}; a "
+        f"check, not the verdict's test) {t.full.text()}." + _bottom_base_text(f, t),
+        "",
+    ], moved
+
+
+def _bottom_base_text(f: perpile.PileFields, t: perpile.BottomFitTest) -> str:
+    """The base pressure the fitted quartic predicts, against the per-pile profiles."""
+    from taichipile import theory as th
+
+    if t.closure is None or not f.base.shape[1]:
+        return ""
+    sol = th.solve_from_surface(f.phi, t.closure)
+    if not sol.reaches_axis:
+        return f" Its base pressure: not solved ({sol.message})."
+    b = cal.bootstrap_chi2(f.base, classic.floor_pressure(sol, f.base_S, cq.FLOOR_COMPONENT))
+    word = "**rejected**" if b.p < REJECT_P else "not rejected"
+    return f" The base pressure it predicts (no parameter left): {b.text()}: {word}."
+
+
+def _series_lines(f: perpile.PileFields) -> list[str]:
+    """The centre series of eq. (psiex), as the report's psi_centre rows judge it."""
+    if not f.psi_stress.size or np.sum((f.psi_S > 0) & (f.psi_S <= 0.6)) < 4:
+        return []
+    t = perpile.series_test(f)
+    s = t.fit
+    coef = ", ".join(
+        f"{n} = {v:.3f} +- {e:.3f} (fit's {fe:.3f})"
+        for n, v, e, fe in zip(
+            ("alpha", "beta", "gamma"),
+            (s.alpha, s.beta, s.gamma),
+            t.errors,
+            (s.alpha_err, s.beta_err, s.gamma_err),
+        )
+    )
+    word = "**fit rejected**" if t.quality.rejected else "fit not rejected"
+    return [
+        f"Centre series of eq. (psiex) (0 < S <= {s.s_max:g}, {s.n_points} cells, fitted to "
+        f"the report's Psi with its errors): diagonal chi2/dof = {s.chi2_dof:.2g}; calibrated "
+        f"by a pile bootstrap, {t.test.text()}: {word}. {coef}; the errors are the "
+        "bootstrap spread of refits.",
         "",
     ]
+
+
+def _collapse_lines(f: perpile.PileFields) -> list[str]:
+    if not len(f.collapse_cells):
+        return ["Collapse of Psi(S, z): fewer than two rows with cells, not tested.", ""]
+    t = perpile.collapse_test(f)
+    c = t.rows.observed
+    out = [
+        f"Collapse of Psi(S, z) across heights (the report's: {c.n_curves} rows of the "
+        f"unfolded field, Psi of the mean tensor; rms spread {c.rms:.3f} rad, chi2/dof "
+        f"{c.chi2_dof:.3g} with jackknife errors): {t.rows.text()}: "
+        + ("**rows differ**" if t.rows.test.p < REJECT_P else "collapse not rejected")
+        + "."
+    ]
+    if t.bulk is not None:
+        out.append(
+            f"Without the floor row ({t.bulk.observed.n_curves} bulk rows): {t.bulk.text()}: "
+            + ("**rows differ**" if t.bulk.test.p < REJECT_P else "collapse not rejected")
+            + "."
+        )
+    return [" ".join(out), ""]
 
 
 def _split_lines(f: perpile.PileFields) -> list[str]:
@@ -280,7 +351,9 @@ def report(fields: Path, out: Path, floors: Path | None = None) -> int:
         f"From {sources} ({fields.name}: per-pile fields on the closures' cells, "
         "`taichipile.figures.perpile`). Every chi2 is the diagonal one over the cells of the "
         "mean over piles, calibrated by a pile bootstrap "
-        f"({cal.N_RESAMPLES} resamples, `analysis.calibrated.bootstrap_chi2`); a closure is "
+        f"({cal.N_RESAMPLES} resamples, `analysis.calibrated.bootstrap_chi2`); on Psi the "
+        "report's own (Psi of the mean tensor, its errors fixed), its null the bootstrap "
+        "ensembles' deviations (`analysis.calibrated.bootstrap_residual_chi2`); a closure is "
         f"rejected where p < {REJECT_P:g} (`analysis.fits.REJECT_P`). 'chi2 law p' is what the "
         "chi2 law of the cell count would say of the same statistic; 'report's diagonal chi2' is "
         "the report's test (Psi of the mean tensor, jackknife errors; parameters fitted to it). "

@@ -75,6 +75,7 @@ PER_PILE_FILE = "per_pile_fields.npz"
 PAPER_LABEL = {"FPA": "FPA (the paper: not in full agreement)"}
 FLOOR_ROW_LABEL = "bottom boundary; the paper: a bulk closure need not describe it"
 UNCALIBRATED = "uncalibrated (per-pile fields not kept)"
+OTHER_CELLS = "the per-pile fields are on other cells than the summary's"
 
 
 @dataclass(eq=False)
@@ -195,6 +196,7 @@ class Calibrated:
     axis: dict[str, dict[str, cal.CalibratedChi2]]
     axis_means: dict[str, cal.RowMean]
     n_piles: int
+    psi_statistic: str = "the mean over piles of each pile's own Psi"
 
 
 def calibrated_tests(
@@ -205,11 +207,28 @@ def calibrated_tests(
     seed: int = 0,
 ) -> Calibrated:
     """Each closure (its parameters fitted as the report fits them) against the per-pile
-    fields, calibrated by a pile bootstrap."""
-    psi = {
-        name: cal.bootstrap_chi2(fields.psi, f(fields.psi_S), resamples, seed)
-        for name, f in psi_of.items()
-    }
+    fields, calibrated by a pile bootstrap. On Psi: the report's own statistic (Psi of
+    the mean tensor, its jackknife errors) where the fields keep the per-pile stress on
+    the Psi cells, its null from the bootstrap ensembles' mean tensors
+    (:func:`taichipile.analysis.calibrated.bootstrap_residual_chi2`); else the mean over
+    piles of each pile's own Psi (:func:`~taichipile.analysis.calibrated.bootstrap_chi2`),
+    which differs from the report's Psi where a cell's tensors turn from pile to pile."""
+    statistic = Calibrated.psi_statistic
+    if fields.psi_stress.size:
+        reps = perpile.psi_replicates(fields, resamples, seed)
+        v, e = fields.psi_of_mean, fields.psi_err
+        psi = {
+            name: cal.bootstrap_residual_chi2(
+                v - f(fields.psi_S), e, reps, v, angle=True, reference=f(fields.psi_S)
+            )
+            for name, f in psi_of.items()
+        }
+        statistic = "the report's Psi (of the mean tensor)"
+    else:
+        psi = {
+            name: cal.bootstrap_chi2(fields.psi, f(fields.psi_S), resamples, seed)
+            for name, f in psi_of.items()
+        }
     base = {
         name: cal.bootstrap_chi2(
             fields.base,
@@ -231,7 +250,7 @@ def calibrated_tests(
             if sol is not None
         }
         means[comp] = cal.row_mean(a, resamples, seed)[0]
-    return Calibrated(psi, base, axis, means, len(fields.pile_phi))
+    return Calibrated(psi, base, axis, means, len(fields.pile_phi), statistic)
 
 
 def use_per_pile(data: Data, path: str | Path) -> None:
@@ -248,22 +267,32 @@ def _per_pile(data: Data) -> dict[str, np.ndarray] | None:
     return data.cache["per_pile"]
 
 
-def _same_cells(a: np.ndarray, b: np.ndarray) -> bool:
+def pile_fields_for(data: Data, point: ex.Point) -> perpile.PileFields | str:
+    """The point's per-pile fields (PER_PILE_FILE beside the summary, or
+    :func:`use_per_pile`), or what the rows say about their absence."""
+    arrays = _per_pile(data)
+    if arrays is None:
+        return UNCALIBRATED
+    try:
+        return perpile.PileFields.from_arrays(point.name, arrays)
+    except KeyError:
+        return f"{UNCALIBRATED}: none for this point"
+
+
+def same_cells(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.allclose(a, b, rtol=1e-4, atol=1e-6))
 
 
 def _calibrate(data: Data, c: Case) -> None:
-    arrays = _per_pile(data)
-    if arrays is None or c.calibrated is not None:
+    if c.calibrated is not None:
         return
-    try:
-        fields = perpile.PileFields.from_arrays(c.point.name, arrays)
-    except KeyError:
-        c.calibration = f"{UNCALIBRATED}: none for this point"
+    fields = pile_fields_for(data, c.point)
+    if isinstance(fields, str):
+        c.calibration = fields
         return
-    base_ok = c.base is None or _same_cells(fields.base_S, c.base[0])
-    if not (_same_cells(fields.psi_S, c.psi_points[0]) and base_ok):
-        c.calibration = f"{UNCALIBRATED}: the per-pile fields are on other cells than the summary's"
+    base_ok = c.base is None or same_cells(fields.base_S, c.base[0])
+    if not (same_cells(fields.psi_S, c.psi_points[0]) and base_ok):
+        c.calibration = f"{UNCALIBRATED}: {OTHER_CELLS}"
         return
     c.calibrated = calibrated_tests(c.solutions, c.psi_of, fields)
     c.calibration = (
@@ -343,10 +372,12 @@ def _verdict(
     return text
 
 
-def _calibrated_text(tests: dict[str, cal.CalibratedChi2] | None) -> str:
+def _calibrated_text(
+    tests: dict[str, cal.CalibratedChi2] | None, statistic: str = "per-pile values"
+) -> str:
     if not tests:
         return ""
-    return "; calibrated (pile bootstrap of per-pile values): " + "; ".join(
+    return f"; calibrated (pile bootstrap of {statistic}): " + "; ".join(
         f"{n}: calibrated p = {t.p_text} (chi2 law {t.p_naive:.2g}), rms {t.rms:.3g} "
         f"({100 * t.relative:.1f}%)"
         for n, t in tests.items()
@@ -379,7 +410,7 @@ def rows(data: Data) -> list:
                 f"closures against Psi(S), mu = {mu:g}",
                 "FPA 'quite plausible' (text; not in full agreement); tanh closure eq. (psifit)",
                 "; ".join(_test_text(t, c.phi) for t in c.psi_tests.values())
-                + _calibrated_text(cb.psi if cb else None),
+                + _calibrated_text(cb.psi if cb else None, cb.psi_statistic if cb else ""),
                 f"{lab}: {len(S)} bulk plaquettes (folded, rows z >= 4.8 without the floor row), "
                 f"phi = {c.phi:.3f} measured; {c.calibration}",
                 _verdict(c.psi_tests, cb.psi if cb else None),
