@@ -1,8 +1,11 @@
 """``python apps/likeforlike.py``: tan(phi) like for like with the paper (issue 22).
 
     collect CAMPAIGN_DIR ... --out piles.csv   one row per finished pile (merged, by seed),
-                                               its folded base-pressure profile in piles.npz
-    report --piles piles.csv [--quoted quoted.csv] --out DIR   report.md and its figures
+                                               its folded base-pressure profile and its
+                                               growth W(L) table in piles.npz
+    report --piles piles.csv [--quoted quoted.csv] [--plan CAMPAIGN.toml] --out DIR
+                                               report.md and its figures (--plan: the
+                                               piles a campaign asks for at N = 4000)
 
 The tables come from :mod:`taichipile.analysis.likeforlike`; this script only reads
 recordings, writes the CSV and formats the report. (To be folded into the one report
@@ -24,13 +27,17 @@ import taichipile as tp
 from taichipile import paper
 from taichipile._io import atomic_output, write_atomically
 from taichipile.analysis import likeforlike as lfl
-from taichipile.analysis.smoothdip import KERNEL_SIGMA, UPPER_Z, pile_dip
+from taichipile.analysis.roughness import growth_table
+from taichipile.analysis.smoothdip import KERNEL_SIGMA, pile_dip
+from taichipile.figures import likeforlike as sections
 from taichipile.render import style
 
 COLUMNS = (
     "solver",
     "floor",
+    "size_order",
     "mu",
+    "mu_floor",
     "n",
     "seed",
     "tan_triangle",
@@ -40,25 +47,59 @@ COLUMNS = (
     "seconds",
 )
 FLOATS = ("mu", "tan_triangle", "tan_flank", "apex_height", "dip_smooth", "seconds")
+#: columns an older piles.csv lacks, with the value every pile of it had
+DEFAULTS = {"size_order": lfl.DEFAULT_SIZE_ORDER, "mu_floor": ""}
+GROWTH = "growth/"  # the prefix of a pile's growth table in piles.npz (then its pile id)
 
 
 def _read_rows(path: Path) -> list[dict]:
     if not path.exists():
         return []
     with path.open() as f:
-        return list(csv.DictReader(f))
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for k, v in DEFAULTS.items():
+            if r.get(k) is None:
+                r[k] = v
+    return rows
 
 
 def _profiles_path(piles: Path) -> Path:
     return piles.with_suffix(".npz")
 
 
-def _key_text(key) -> str:
-    return "/".join(key)
+def _csv_value(k: str, v) -> str:
+    return "" if v is None else str(v)
+
+
+def _sort_key(r: dict) -> tuple:
+    mf = lfl.row_mu_floor(r)
+    return (
+        r["solver"],
+        r["floor"],
+        float(r["mu"]),
+        int(r["n"]),
+        int(r["seed"]),
+        -1.0 if mf is None else mf,
+        lfl.row_size_order(r),
+    )
+
+
+def _pile_ident(pile) -> dict:
+    m, g = pile.params.model, pile.params.growth
+    return {
+        "solver": lfl.relaxation(pile),
+        "floor": m.floor,
+        "size_order": g.size_order,
+        "mu": float(m.mu),
+        "mu_floor": lfl.model_mu_floor(m.mu, m.mu_floor),
+        "n": pile.n,
+        "seed": g.seed,
+    }
 
 
 def collect(dirs: list[Path], out: Path) -> int:
-    rows = {(r["solver"], r["floor"], r["mu"], r["n"], r["seed"]): r for r in _read_rows(out)}
+    rows = {lfl.pile_id(r): r for r in _read_rows(out)}
     prof_path = _profiles_path(out)
     profiles = dict(np.load(prof_path)) if prof_path.exists() else {}
     added = 0
@@ -71,26 +112,21 @@ def collect(dirs: list[Path], out: Path) -> int:
                 continue
             if not pile.complete:
                 continue
-            key0 = (
-                lfl.relaxation(pile),
-                pile.params.model.floor,
-                str(float(pile.params.model.mu)),
-                str(pile.n),
-                str(pile.params.growth.seed),
-            )
-            if key0 in rows and _key_text(key0) in profiles:
+            key = lfl.pile_id(_pile_ident(pile))
+            if key in rows and key in profiles and GROWTH + key in profiles:
                 continue  # measured before: recordings do not change
             dip = pile_dip(pile)
-            row = {k: str(v) for k, v in lfl.pile_row(pile, dip).items()}
-            key = (row["solver"], row["floor"], row["mu"], row["n"], row["seed"])
+            row = {k: _csv_value(k, v) for k, v in lfl.pile_row(pile, dip).items()}
+            assert lfl.pile_id(row) == key
             added += key not in rows
             rows[key] = row
-            profiles[_key_text(key)] = lfl.pile_profile(dip)
+            profiles[key] = lfl.pile_profile(dip)
+            profiles[GROWTH + key] = growth_table(pile)
     with atomic_output(out) as tmp, tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
         w.writeheader()
-        for k in sorted(rows, key=lambda k: (k[0], k[1], float(k[2]), int(k[3]), int(k[4]))):
-            w.writerow(rows[k])
+        for r in sorted(rows.values(), key=_sort_key):
+            w.writerow(r)
     with atomic_output(prof_path) as ptmp, ptmp.open("wb") as f:
         np.savez_compressed(f, **profiles)
     print(f"{out}: {len(rows)} piles ({added} new)")
@@ -104,6 +140,8 @@ def _num_rows(rows: list[dict]) -> list[dict]:
         for k in FLOATS:
             d[k] = float(r[k])
         d["n"], d["seed"] = int(r["n"]), int(r["seed"])
+        d["mu_floor"] = lfl.row_mu_floor(r)
+        d["size_order"] = lfl.row_size_order(r)
         out.append(d)
     return out
 
@@ -131,11 +169,7 @@ def _quoted(path: Path | None) -> list[lfl.PointRow]:
     return out
 
 
-def _fmt(v: float, e: float) -> str:
-    if not math.isfinite(e) or e <= 0:
-        return f"{v:.4f}"
-    digits = max(0, 1 - int(math.floor(math.log10(e))))
-    return f"{v:.{digits}f} ± {e:.{digits}f}"
+_fmt = sections.fmt
 
 
 def _matrix_table(pts, readings: list[tuple[str, str]]) -> list[str]:
@@ -184,9 +218,13 @@ def _matrix_table(pts, readings: list[tuple[str, str]]) -> list[str]:
 
 
 def _cost_table(rows: list[dict]) -> list[str]:
+    """Piles and core-hours per reading and N (at N = 4000 per point too: mu, mu_f)."""
     by: dict = {}
     for r in rows:
-        k = (r["solver"], r["floor"], int(r["n"]))
+        mf = lfl.row_mu_floor(r)
+        n = int(r["n"])
+        mu = float(r["mu"]) if n >= sections.BIG_N else -1.0
+        k = (r["solver"], r["floor"], lfl.row_size_order(r), n, mu, -1.0 if mf is None else mf)
         c = by.setdefault(k, [0, 0.0])
         c[0] += 1
         c[1] += r["seconds"]
@@ -194,10 +232,15 @@ def _cost_table(rows: list[dict]) -> list[str]:
         "| reading | N | piles | core-hours | core-s per pile |",
         "| --- | --- | --- | --- | --- |",
     ]
-    for (solver, floor, n), (count, sec) in sorted(by.items()):
+    for (solver, floor, order, n, mu, mf), (count, sec) in sorted(by.items()):
+        where = str(n)
+        if mu >= 0:
+            where += f", {lfl.model_name(mu, None if mf < 0 else mf)}"
+        elif mf >= 0:
+            where += f", μ_f = {mf:g}"
         lines.append(
-            f"| {lfl.reading_name(solver, floor)} | {n} | {count} | {sec / 3600:.2f} | "
-            f"{sec / count:.0f} |"
+            f"| {lfl.reading_name(solver, floor, order)} | {where} | {count} | "
+            f"{sec / 3600:.2f} | {sec / count:.0f} |"
         )
     return lines
 
@@ -253,36 +296,32 @@ N_TICKS = (300, 500, 1000, 3000, 5000)
 
 
 def _dip_table(dips) -> list[str]:
+    """The dip per (mu, N) and reading below the paper's base-pressure size (N = 4000
+    has its own section)."""
     lines = [
         "| mu | N | reading | piles | layout-free dip | verdict |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for (mu, n), by in dips.items():
+        if n >= sections.BIG_N:
+            continue
         for k in sorted(by):
             r = by[k]
-            sig = r.value / r.err if r.err > 0 else math.nan
-            if not math.isfinite(sig):
-                verdict = "one pile: no error bar"
-            elif sig > 2:
-                verdict = f"dip seen ({sig:.1f}σ)"
-            elif sig < -2:
-                verdict = f"no dip: the pressure peaks at the axis ({sig:.1f}σ)"
-            else:
-                bound = max(r.value, 0) + UPPER_Z * r.err
-                verdict = f"no dip seen ({sig:+.1f}σ): depth < {bound:.3f} (95%)"
             lines.append(
-                f"| {mu:g} | {n} | {r.name} | {r.count} | {_fmt(r.value, r.err)} | {verdict} |"
+                f"| {mu:g} | {n} | {r.name} | {r.count} | {_fmt(r.value, r.err)} | "
+                f"{sections.dip_text(r)} |"
             )
     return lines
 
 
 def _profile_figure(rows: list[dict], profiles: dict, out: Path) -> Path | None:
+    """The folded profiles below N = 4000, the paper's model (mu_f = 2 mu) only."""
     groups: dict = {}
     for r in rows:
-        key = _key_text((r["solver"], r["floor"], str(float(r["mu"])), str(r["n"]), str(r["seed"])))
-        if key in profiles:
+        key = lfl.pile_id(r)
+        if key in profiles and int(r["n"]) < sections.BIG_N and lfl.row_mu_floor(r) is None:
             groups.setdefault((float(r["mu"]), int(r["n"])), {}).setdefault(
-                (r["solver"], r["floor"]), []
+                lfl.row_reading(r), []
             ).append(profiles[key])
     if not groups:
         return None
@@ -396,12 +435,38 @@ def _check_table(all_rows: list[dict]) -> list[str]:
     return lines
 
 
-def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> int:
+def _plan(paths: list[Path]) -> dict:
+    """(model point, reading key) -> piles the campaigns ask for."""
+    from taichipile.ensemble.campaign import Campaign
+
+    plan: dict = {}
+    for path in paths:
+        if not path.is_file():
+            raise SystemExit(f"--plan {path}: no such file")
+        for t in Campaign.from_toml(path).tasks():
+            p = t.params
+            ident = {
+                "solver": lfl.relaxation_of(p),
+                "floor": p.model.floor,
+                "size_order": p.growth.size_order,
+                "mu": p.model.mu,
+                "mu_floor": lfl.model_mu_floor(p.model.mu, p.model.mu_floor),
+                "n": p.growth.n,
+            }
+            key = (lfl.model_point(ident), lfl.row_reading(ident))
+            plan[key] = plan.get(key, 0) + 1
+    return plan
+
+
+def report(
+    piles: Path, quoted: Path | None, out: Path, sources: list[str], plans: list[Path] = ()
+) -> int:
     all_rows = _num_rows(_read_rows(piles))
+    plan = _plan(list(plans))
     rows = lfl.readings_only(all_rows)
     q = _quoted(quoted)
     out.mkdir(parents=True, exist_ok=True)
-    tri = lfl.points(rows, q, "tan_triangle")
+    tri = lfl.points(rows, q, "tan_triangle")  # the paper's model: mu_f = 2 mu
     flank = lfl.points(rows, q, "tan_flank")
     readings = sorted({k for by in tri.values() for k in by})
     hours = sum(r["seconds"] for r in all_rows) / 3600
@@ -411,6 +476,10 @@ def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> i
     prof_path = _profiles_path(piles)
     profiles = dict(np.load(prof_path)) if prof_path.exists() else {}
     pfig = _profile_figure(rows, profiles, out)
+    big = sections.profile_figure(rows, profiles, out / f"basep_layoutfree_{sections.BIG_N}.png")
+    tables = {k[len(GROWTH) :]: v for k, v in profiles.items() if k.startswith(GROWTH)}
+    growth = lfl.growth_points(rows, tables)
+    gfig = sections.roughness_figure(growth, out / "growth_roughness.png")
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M")
     text = [
         "# tan(phi) like for like with the paper: readings as a measured systematic (issue 22)",
@@ -484,6 +553,9 @@ def report(piles: Path, quoted: Path | None, out: Path, sources: list[str]) -> i
             if pfig
             else []
         ),
+        *sections.dip_lines(rows, plan, [p.name for p in plans], big),
+        *sections.cost_lines(rows, plan),
+        *sections.roughness_lines(growth, gfig),
     ]
     write_atomically(out / "report.md", "\n".join(text))
     print(f"wrote {out / 'report.md'} and {fig}")
@@ -501,10 +573,13 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--quoted", type=Path)
     r.add_argument("--out", type=Path, required=True)
     r.add_argument("--source", action="append", default=[], help="campaign argument to name")
+    r.add_argument(
+        "--plan", action="append", default=[], type=Path, help="campaign TOML: piles asked for"
+    )
     a = ap.parse_args(argv)
     if a.cmd == "collect":
         return collect(a.dirs, a.out)
-    return report(a.piles, a.quoted, a.out, a.source)
+    return report(a.piles, a.quoted, a.out, a.source, a.plan)
 
 
 if __name__ == "__main__":

@@ -78,7 +78,8 @@ def test_the_committed_report_rebuilds_from_its_committed_rows(tmp_path):
     sources = [s.strip("`") for s in committed[2].split(" from ", 1)[1].split(" (")[0].split(", ")]
     shutil.copy(folder / "piles.csv", tmp_path / "piles.csv")
     shutil.copy(folder / "piles.npz", tmp_path / "piles.npz")
-    app.report(tmp_path / "piles.csv", folder / "quoted.csv", tmp_path / "rep", sources)
+    plans = sorted(folder.glob("campaign_dip_*.toml"))  # the README's --plan
+    app.report(tmp_path / "piles.csv", folder / "quoted.csv", tmp_path / "rep", sources, plans)
     rebuilt = (tmp_path / "rep" / "report.md").read_text().splitlines()
     # every line but the date of the generation line
     assert rebuilt[3:] == committed[3:]

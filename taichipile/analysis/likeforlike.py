@@ -1,7 +1,10 @@
 """tan(phi) like for like with the paper (issue 22 section 2): the matrix of readings.
 
-A *reading* is a choice the paper leaves open: the relaxation (``fire``, ``cg``) and the
-floor (``gripping``, ``fixed``). For every (mu, N) this module gathers each reading's
+A *reading* is a choice the paper leaves open: the relaxation (``fire``, ``cg``), the
+floor (``gripping``, ``fixed``) and the size order (``alternate``, ``alternate-large``).
+A floor friction mu_f other than the paper's 2 mu is a different model, not a reading:
+it makes its own *point* (:func:`points` takes one model at a time). For every (mu, N)
+this module gathers each reading's
 tan(phi) under two angle definitions (the triangle fit and the flank fit of
 :mod:`taichipile.analysis.repose`), compares every reading with the paper's law carried
 to that N (:func:`taichipile.paper.tan_phi`, its printed precision as its error), takes
@@ -25,7 +28,7 @@ from ..pile import Pile
 from ..theory.lengths import PadeFit, fit_pade
 from .fits import FitQuality, fit_quality
 from .repose import fit_flanks, fit_triangle
-from .roughness import SizeLaw, size_law
+from .roughness import GrowthExponent, SizeLaw, growth_exponent, size_law
 from .smoothdip import PileDip, pile_dip
 from .systematics import (
     LawComparison,
@@ -40,6 +43,7 @@ from .verdict import Verdict, verdict
 #: the angle definitions, by the column that holds them
 DEFINITIONS = {"tan_triangle": "triangle fit", "tan_flank": "flank fit (0.2-0.8 H)"}
 DEFAULT_READING = ("fire", "gripping")
+DEFAULT_SIZE_ORDER = "alternate"  # the paper's: small first, then alternating
 
 
 #: the folded layout-free profile of every pile is kept on this grid of x / x_max
@@ -47,8 +51,8 @@ PROFILE_U = np.linspace(0.0, 1.0, 101)
 
 
 def pile_row(pile: Pile, dip: PileDip | None = None) -> dict[str, float | int | str]:
-    """One pile's row: its reading, point, seed, both angles, its layout-free dip
-    (``dip_smooth``, :mod:`.smoothdip`) and its cost."""
+    """One pile's row: its reading, point (``mu_floor`` None for the paper's 2 mu), seed,
+    both angles, its layout-free dip (``dip_smooth``, :mod:`.smoothdip`) and its cost."""
     m, g = pile.params.model, pile.params.growth
     tri = fit_triangle(pile.x, pile.radius)
     try:
@@ -60,7 +64,9 @@ def pile_row(pile: Pile, dip: PileDip | None = None) -> dict[str, float | int | 
     return {
         "solver": relaxation(pile),
         "floor": m.floor,
+        "size_order": g.size_order,
         "mu": float(m.mu),
+        "mu_floor": model_mu_floor(m.mu, m.mu_floor),
         "n": int(pile.n),
         "seed": int(g.seed),
         "tan_triangle": float(tri.tan),
@@ -105,13 +111,60 @@ RELAXATION_NAMES = {
 PROTOCOL_CHECKS: dict[str, str] = {"cg-regula": "cg"}
 
 
+def model_mu_floor(mu: float, mu_floor: float | str | None) -> float | None:
+    """The floor friction as a point's key: None for the paper's mu_f = 2 mu (given or
+    not), else mu_f. Rows read from a CSV give '' (or no column) for None.
+
+    >>> model_mu_floor(1.0, None), model_mu_floor(1.0, 2.0), model_mu_floor(1.0, "4.0")
+    (None, None, 4.0)
+    """
+    if mu_floor is None or mu_floor == "":
+        return None
+    mf = float(mu_floor)
+    if math.isnan(mf) or mf == 2.0 * float(mu):
+        return None
+    return mf
+
+
+def row_mu_floor(r: Mapping) -> float | None:
+    """A row's mu_f key (None: the paper's 2 mu; rows without the column are 2 mu)."""
+    return model_mu_floor(r["mu"], r.get("mu_floor"))
+
+
+def row_size_order(r: Mapping) -> str:
+    """A row's size order (rows without the column: the paper's alternate order)."""
+    return r.get("size_order") or DEFAULT_SIZE_ORDER
+
+
+def reading_key(solver: str, floor: str, size_order: str = DEFAULT_SIZE_ORDER) -> tuple:
+    """A reading's key: (solver, floor), with the size order third only where it is not
+    the paper's, so every key of the paper's order is what it was before size order was
+    a reading.
+
+    >>> reading_key("fire", "gripping"), reading_key("fire", "gripping", "alternate-large")
+    (('fire', 'gripping'), ('fire', 'gripping', 'alternate-large'))
+    """
+    if size_order == DEFAULT_SIZE_ORDER:
+        return (solver, floor)
+    return (solver, floor, size_order)
+
+
+def row_reading(r: Mapping) -> tuple:
+    return reading_key(r["solver"], r["floor"], row_size_order(r))
+
+
 def relaxation(pile: Pile) -> str:
     """'fire', 'cg' (steepest descent after every slip: the CG of every recording, with
     the Wolfe commit of issue 23), 'cg-continued' (the conjugate direction kept across
     slips, issue 23) or 'cg-regula' (that CG with the line search of every recording
     before issue 23: regula falsi and a commit evaluation); either CG with '-jacobi'
     when Jacobi-preconditioned."""
-    r = pile.params.relax
+    return relaxation_of(pile.params)
+
+
+def relaxation_of(params) -> str:
+    """:func:`relaxation` from a pile's parameters (a campaign's planned piles too)."""
+    r = params.relax
     if r.solver != "cg":
         return r.solver
     if r.cg_slip_restart == "never":
@@ -157,6 +210,8 @@ def protocol_checks(
 
     groups: dict[tuple, dict[str, list[float]]] = {}
     for r in rows:
+        if row_mu_floor(r) is not None or row_size_order(r) != DEFAULT_SIZE_ORDER:
+            continue  # the checks were grown in the paper's model and size order only
         key = (r["solver"], r["floor"], float(r["mu"]), int(r["n"]))
         for s in statistics:
             v = float(r[s])
@@ -180,34 +235,52 @@ def protocol_checks(
     return out
 
 
-def reading_name(solver: str, floor: str) -> str:
-    return f"{RELAXATION_NAMES.get(solver, solver.upper())}, {floor} floor"
+SIZE_ORDER_NAMES = {"alternate-large": "large first"}
 
 
-def _key(solver: str, floor: str) -> tuple[str, str]:
-    return (solver, floor)
+def reading_name(solver: str, floor: str, size_order: str = DEFAULT_SIZE_ORDER) -> str:
+    """'FIRE, gripping floor'; a size order other than the paper's is named after it
+    ('FIRE, gripping floor, large first')."""
+    name = f"{RELAXATION_NAMES.get(solver, solver.upper())}, {floor} floor"
+    if size_order != DEFAULT_SIZE_ORDER:
+        name += f", {SIZE_ORDER_NAMES.get(size_order, size_order + ' size order')}"
+    return name
+
+
+def model_name(mu: float, mu_floor: float | None) -> str:
+    """'μ = 1' for the paper's mu_f = 2 mu, 'μ = 1, μ_f = 4' otherwise."""
+    base = f"\u03bc = {mu:g}"
+    return base if mu_floor is None else f"{base}, \u03bc_f = {mu_floor:g}"
 
 
 def points(
-    rows: Iterable[Mapping], quoted: Sequence[PointRow] = (), definition: str = "tan_triangle"
-) -> dict[tuple[float, int], dict[tuple[str, str], Reading]]:
-    """Each (mu, N)'s readings of ``definition``: mean and standard error over piles.
+    rows: Iterable[Mapping],
+    quoted: Sequence[PointRow] = (),
+    definition: str = "tan_triangle",
+    mu_floor: float | None = None,
+) -> dict[tuple[float, int], dict[tuple, Reading]]:
+    """Each (mu, N)'s readings (:func:`reading_key`) of ``definition``: mean and standard
+    error over piles, for the piles of one model: floor friction ``mu_floor`` (None: the
+    paper's 2 mu; the rows of other models are left out).
 
     ``quoted`` adds means printed elsewhere, for readings the rows do not hold (rows
-    win: a reading measured here replaces a quoted one). Duplicate seeds of one reading
-    at one point are an error: they would count one pile twice.
+    win: a reading measured here replaces a quoted one; quoted means are of the paper's
+    model). Duplicate seeds of one reading at one point are an error: they would count
+    one pile twice.
     """
-    groups: dict[tuple[float, int], dict[tuple[str, str], list[float]]] = {}
+    groups: dict[tuple[float, int], dict[tuple, list[float]]] = {}
     seen: set[tuple] = set()
     for r in rows:
-        ident = (r["solver"], r["floor"], float(r["mu"]), int(r["n"]), int(r["seed"]))
+        if row_mu_floor(r) != mu_floor:
+            continue
+        ident = (*row_reading(r), float(r["mu"]), int(r["n"]), int(r["seed"]))
         if ident in seen:
             raise ValueError(f"pile {ident} appears twice in the rows")
         seen.add(ident)
         v = float(r[definition])
         if math.isfinite(v):
             pt = groups.setdefault((float(r["mu"]), int(r["n"])), {})
-            pt.setdefault(_key(r["solver"], r["floor"]), []).append(v)
+            pt.setdefault(row_reading(r), []).append(v)
     out: dict[tuple[float, int], dict[tuple[str, str], Reading]] = {}
     for (mu, n), by in groups.items():
         out[(mu, n)] = {}
@@ -216,11 +289,11 @@ def points(
             err = float(a.std(ddof=1) / math.sqrt(len(a))) if len(a) >= 2 else math.nan
             out[(mu, n)][k] = Reading(reading_name(*k), float(a.mean()), err, len(a))
     for q in quoted:
-        if q.definition != definition:
+        if q.definition != definition or mu_floor is not None:
             continue
         pt = out.setdefault((float(q.mu), int(q.n)), {})
         pt.setdefault(
-            _key(q.solver, q.floor),
+            reading_key(q.solver, q.floor),
             Reading(reading_name(q.solver, q.floor), q.mean, q.err, q.count),
         )
     return dict(sorted(out.items()))
@@ -434,3 +507,78 @@ def pade_by_reading(
             )
         )
     return out
+
+
+# ------------------------------------------------ the model's points beyond the readings
+
+
+def pile_id(r: Mapping) -> str:
+    """A pile's name in the per-pile arrays (``piles.npz``): solver/floor/mu/n/seed, with
+    mu_f and the size order appended only where they are not the paper's, so the names
+    of every pile of the paper's model and order are what they were before.
+
+    >>> pile_id({"solver": "fire", "floor": "gripping", "mu": 1.0, "n": 500, "seed": 3})
+    'fire/gripping/1.0/500/3'
+    >>> r = {"solver": "fire", "floor": "gripping", "mu": 1, "n": 500, "seed": 3, "mu_floor": 4}
+    >>> pile_id(r)
+    'fire/gripping/1.0/500/3/mu_floor=4.0'
+    """
+    parts = [r["solver"], r["floor"], str(float(r["mu"])), str(int(r["n"])), str(int(r["seed"]))]
+    mf = row_mu_floor(r)
+    if mf is not None:
+        parts.append(f"mu_floor={mf!r}")
+    if row_size_order(r) != DEFAULT_SIZE_ORDER:
+        parts.append(f"size_order={row_size_order(r)}")
+    return "/".join(parts)
+
+
+#: a model point: (mu, mu_f or None for 2 mu, N)
+ModelPoint = tuple[float, float | None, int]
+
+
+def model_point(r: Mapping) -> ModelPoint:
+    return (float(r["mu"]), row_mu_floor(r), int(r["n"]))
+
+
+def point_order(p: ModelPoint) -> tuple:
+    """Sort key of model points: N, mu, then the paper's mu_f before the others."""
+    mu, mf, n = p
+    return (n, mu, -1.0 if mf is None else mf)
+
+
+def model_points(
+    rows: Iterable[Mapping], definition: str, n: int | None = None
+) -> dict[ModelPoint, dict[tuple, Reading]]:
+    """:func:`points` of every model (each mu_f its own point), keyed (mu, mu_f, N);
+    only size ``n`` where given."""
+    rows = list(rows)
+    out: dict[ModelPoint, dict[tuple, Reading]] = {}
+    for mf in sorted({row_mu_floor(r) for r in rows}, key=lambda m: -1.0 if m is None else m):
+        for (mu, nn), by in points(rows, (), definition, mu_floor=mf).items():
+            if n is None or nn == n:
+                out[(mu, mf, nn)] = by
+    return dict(sorted(out.items(), key=lambda kv: point_order(kv[0])))
+
+
+def growth_points(
+    rows: Iterable[Mapping], tables: Mapping[str, np.ndarray]
+) -> dict[ModelPoint, dict[tuple, GrowthExponent]]:
+    """The growth roughness (:func:`.roughness.growth_exponent`) of every model point and
+    reading whose piles have a growth table in ``tables`` (by :func:`pile_id`)."""
+    groups: dict[ModelPoint, dict[tuple, list[np.ndarray]]] = {}
+    for r in rows:
+        t = tables.get(pile_id(r))
+        if t is not None and len(t):
+            groups.setdefault(model_point(r), {}).setdefault(row_reading(r), []).append(t)
+    out = {}
+    for pt in sorted(groups, key=point_order):
+        out[pt] = {k: growth_exponent(v) for k, v in sorted(groups[pt].items())}
+    return out
+
+
+def growth_verdict(g: GrowthExponent, mu: float) -> Verdict | None:
+    """alpha against the paper's (:func:`taichipile.paper.roughness_alpha`) where the
+    growth fit spans a decade of L; None where it does not (not measurable)."""
+    if not g.measurable:
+        return None
+    return verdict(g.alpha, g.err, paper.roughness_alpha(mu))

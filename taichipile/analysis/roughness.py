@@ -22,6 +22,7 @@ Definitions
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -120,34 +121,85 @@ def alpha_of_states(n: np.ndarray, L: np.ndarray, W: np.ndarray, min_n: int = AL
     return float(np.polyfit(np.log(L[ok]), np.log(W[ok]), 1)[0])
 
 
+def growth_widths(pile: Pile, min_n: int = 0) -> tuple[list[SurfaceWidth], int]:
+    """One pile's surface width at every growth state (its snapshots, and the final state
+    when it is not the last snapshot) with at least ``min_n`` grains, in growth order, and
+    the number of states too small for a triangle fit (skipped)."""
+    out, skipped = [], 0
+    for n, pos in _states(pile):
+        if n < max(min_n, 1):
+            continue
+        positions = pos()  # a corrupt snapshot raises here: an error, never a skip
+        try:
+            out.append(surface_width(positions, pile.radius[:n]))
+        except ValueError:  # a surface too small for a triangle fit
+            skipped += 1
+    return out, skipped
+
+
+#: columns of a pile's growth table (:func:`growth_table`)
+GROWTH_COLUMNS = ("n", "L", "W")
+
+
+def growth_table(pile: Pile, min_n: int = 0) -> np.ndarray:
+    """One pile's W(L) over growth as plain numbers: a (k, 3) array of the columns
+    GROWTH_COLUMNS (grains, flank length, width), one row per state of
+    :func:`growth_widths`."""
+    widths, _ = growth_widths(pile, min_n)
+    return np.array([(w.n, w.L, w.W) for w in widths], dtype=float).reshape(-1, 3)
+
+
+@dataclass(frozen=True, eq=False)
+class PooledGrowth:
+    """W(L) pooled over piles by grain count: ``n`` (k,), mean ``L``, mean ``W`` with its
+    standard error ``W_err`` (NaN where one pile has the state) and ``count`` piles."""
+
+    n: np.ndarray
+    L: np.ndarray
+    W: np.ndarray
+    W_err: np.ndarray
+    count: np.ndarray
+
+
+def pooled_growth(tables: Iterable[np.ndarray]) -> PooledGrowth:
+    """Mean and standard error over piles of the growth tables (:func:`growth_table`),
+    state by state (snapshots are taken at the same n in every pile).
+
+    >>> a = np.array([[100, 10.0, 1.0], [200, 14.0, 1.2]])
+    >>> b = np.array([[100, 12.0, 1.4], [200, 16.0, 1.6]])
+    >>> p = pooled_growth([a, b])
+    >>> p.L.tolist(), p.W.tolist(), p.count.tolist()
+    ([11.0, 15.0], [1.2, 1.4], [2, 2])
+    """
+    by_n: dict[int, list[tuple[float, float]]] = {}
+    for t in tables:
+        for n, L, W in np.asarray(t, dtype=float).reshape(-1, 3):
+            by_n.setdefault(int(n), []).append((L, W))
+    ns = np.array(sorted(by_n), dtype=int)
+    L = np.array([np.mean([v[0] for v in by_n[n]]) for n in ns])
+    W = np.array([np.mean([v[1] for v in by_n[n]]) for n in ns])
+    W_err = np.array([float(sem(np.array([v[1] for v in by_n[n]]))) for n in ns])
+    count = np.array([len(by_n[n]) for n in ns], dtype=int)
+    return PooledGrowth(ns, L, W, W_err, count)
+
+
 def roughness(piles: Pile | Iterable[Pile], min_n: int = 0) -> Roughness:
     """W(L) over the growth snapshots (and final states) of one pile or a list of piles,
     and the exponent alpha of W ~ L^alpha (eq. kpz). States with fewer than ``min_n``
     grains are left out."""
     plist = as_piles(piles)
-    by_n: dict[int, list[SurfaceWidth]] = {}
-    skipped = 0
+    tables, skipped = [], 0
     for p in plist:
-        for n, pos in _states(p):
-            if n < max(min_n, 1):
-                continue
-            positions = pos()  # a corrupt snapshot raises here: an error, never a skip
-            try:
-                w = surface_width(positions, p.radius[:n])
-            except ValueError:  # a surface too small for a triangle fit
-                skipped += 1
-                continue
-            by_n.setdefault(n, []).append(w)
-    if len(by_n) < MIN_SIZES:
+        widths, s = growth_widths(p, min_n)
+        skipped += s
+        tables.append(np.array([(w.n, w.L, w.W) for w in widths], dtype=float).reshape(-1, 3))
+    pooled = pooled_growth(tables)
+    if len(pooled.n) < MIN_SIZES:
         raise ValueError(
             f"a roughness exponent needs surfaces of at least {MIN_SIZES} sizes, got "
-            f"{len(by_n)} ({skipped} states too small for a triangle fit)"
+            f"{len(pooled.n)} ({skipped} states too small for a triangle fit)"
         )
-    ns = np.array(sorted(by_n))
-    L = np.array([np.mean([w.L for w in by_n[n]]) for n in ns])
-    W = np.array([np.mean([w.W for w in by_n[n]]) for n in ns])
-    W_err = np.array([float(sem(np.array([w.W for w in by_n[n]]))) for n in ns])
-    count = np.array([len(by_n[n]) for n in ns])
+    ns, L, W, W_err, count = pooled.n, pooled.L, pooled.W, pooled.W_err, pooled.count
     lerr = W_err / W if np.all(np.isfinite(W_err) & (W_err > 0)) else None
     basis = np.column_stack([np.ones(len(ns)), np.log(L)])
     c, cov, _ = weighted_linear_fit(basis, np.log(W), lerr)
@@ -273,6 +325,135 @@ def local_slopes(L, W) -> tuple[np.ndarray, np.ndarray]:
     order = np.argsort(L)
     lL, lW = np.log(L[order]), np.log(W[order])
     return np.exp(0.5 * (lL[1:] + lL[:-1])), np.diff(lW) / np.diff(lL)
+
+
+#: the local slopes of the growth W(L) are taken between bins of this width in log10 L
+#: (fixed in advance, like the fit range, from GROWTH_FIT_FROM of the final L upwards)
+LOCAL_SLOPE_STEP = 0.1
+MIN_GROWTH_PILES = 3  # a jackknife over piles needs three
+
+
+@dataclass(frozen=True, eq=False)
+class GrowthExponent:
+    """alpha of the growth W(L) of one ensemble with the grain-scale floor fitted.
+
+    ``pooled`` the W(L) table over piles; ``fit`` the floored fit of it over the states
+    with L >= ``from_fraction`` of the final L (None where fewer than 4 states there have
+    error bars); ``err`` alpha's error by a jackknife over piles (the states of one pile
+    grow from each other, so the fit's own error and chi^2, which treat them as
+    independent, are not used); ``span`` decades of L of the states in the range (the
+    whole table's where none is); ``piles``; the local slopes d ln W / d ln L between
+    bins of LOCAL_SLOPE_STEP decades (``slope_L`` their geometric mid-points, ``slope``
+    the mean over piles, ``slope_err`` its standard error)."""
+
+    pooled: PooledGrowth
+    fit: FlooredFit | None
+    err: float
+    span: float
+    piles: int
+    from_fraction: float
+    slope_L: np.ndarray
+    slope: np.ndarray
+    slope_err: np.ndarray
+
+    @property
+    def alpha(self) -> float:
+        return self.fit.alpha if self.fit is not None else float("nan")
+
+    @property
+    def measurable(self) -> bool:
+        """A fit over at least MIN_DECADES of L with an error over independent piles."""
+        return (
+            self.fit is not None
+            and self.span >= MIN_DECADES - 1e-12
+            and self.piles >= MIN_GROWTH_PILES
+            and bool(np.isfinite(self.err))
+        )
+
+    def model_slope(self, L) -> np.ndarray:
+        """d ln W / d ln L of the fitted floored law at L."""
+        f = self.fit
+        L = np.asarray(L, dtype=float)
+        rise = f.amplitude**2 * L ** (2 * f.alpha)
+        return f.alpha * rise / (f.sigma0**2 + rise)
+
+
+def _try_fit(pooled: PooledGrowth, from_fraction: float) -> FlooredFit | None:
+    try:
+        return fit_floored_width(pooled.L, pooled.W, pooled.W_err, from_fraction)
+    except (ValueError, RuntimeError):  # too few states with error bars; no convergence
+        return None
+
+
+def binned_slopes(
+    tables: list[np.ndarray], L_from: float, step: float = LOCAL_SLOPE_STEP
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each pile's local slope d ln W / d ln L between neighbouring bins of ``step``
+    decades of L from ``L_from`` up (its states' mean ln L and ln W per bin), then the
+    mean and standard error over piles per pair of bins: (mid-points of L, mean, s.e.).
+
+    >>> L = np.geomspace(10, 1000, 41)
+    >>> t = np.column_stack([np.arange(41), L, 2 * L**0.4])
+    >>> Lm, s, e = binned_slopes([t, t], 10.0, 0.5)
+    >>> np.round(s, 6).tolist()
+    [0.4, 0.4, 0.4, 0.4]
+    """
+    per_pile = []
+    nbins = 0
+    for t in tables:
+        t = np.asarray(t, dtype=float).reshape(-1, 3)
+        ok = (t[:, 1] >= L_from) & (t[:, 1] > 0) & (t[:, 2] > 0)
+        b = np.floor(np.log10(t[ok, 1] / L_from) / step + 1e-9).astype(int)
+        nbins = max(nbins, int(b.max()) + 1 if len(b) else 0)
+        per_pile.append((b, np.log(t[ok, 1]), np.log(t[ok, 2])))
+    mids = np.full((len(tables), max(nbins - 1, 0)), np.nan)
+    slopes = np.full_like(mids, np.nan)
+    for i, (b, lL, lW) in enumerate(per_pile):
+        mL = np.array([lL[b == k].mean() if (b == k).any() else np.nan for k in range(nbins)])
+        mW = np.array([lW[b == k].mean() if (b == k).any() else np.nan for k in range(nbins)])
+        with np.errstate(invalid="ignore"):
+            slopes[i] = np.diff(mW) / np.diff(mL)
+        mids[i] = 0.5 * (mL[1:] + mL[:-1])
+    keep = np.sum(np.isfinite(slopes), axis=0) >= 1
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        Lm = np.exp(np.nanmean(mids[:, keep], axis=0))
+        s = np.nanmean(slopes[:, keep], axis=0)
+    return Lm, s, sem(slopes[:, keep], axis=0)
+
+
+def growth_exponent(
+    tables: Iterable[np.ndarray], from_fraction: float = GROWTH_FIT_FROM
+) -> GrowthExponent:
+    """The floored fit of the pooled growth W(L) of several piles (their
+    :func:`growth_table`), over the range fixed in advance (L >= ``from_fraction`` x the
+    final L), with alpha's error by a jackknife over piles, the span in decades and the
+    local slopes. Never raises for a short table: ``measurable`` says whether it gives a
+    verdict."""
+    tables = [np.asarray(t, dtype=float).reshape(-1, 3) for t in tables]
+    tables = [t for t in tables if len(t)]
+    pooled = pooled_growth(tables)
+    fit = _try_fit(pooled, from_fraction) if len(tables) >= 2 else None
+    if fit is not None:
+        span = fit.decades
+    else:
+        ok = (pooled.L > 0) & np.isfinite(pooled.L)
+        L = pooled.L[ok]
+        L = L[L >= from_fraction * L.max()] if len(L) else L
+        span = float(np.log10(L.max() / L.min())) if len(L) else float("nan")
+    err = float("nan")
+    if fit is not None and len(tables) >= MIN_GROWTH_PILES:
+        loo = []
+        for i in range(len(tables)):
+            f = _try_fit(pooled_growth(tables[:i] + tables[i + 1 :]), from_fraction)
+            loo.append(f.alpha if f is not None else np.nan)
+        loo = np.array(loo)
+        if np.all(np.isfinite(loo)):
+            m = len(loo)
+            err = float(np.sqrt((m - 1) / m * np.sum((loo - loo.mean()) ** 2)))
+    L_top = pooled.L.max() if len(pooled.L) else float("nan")
+    Lm, s, e = binned_slopes(tables, from_fraction * L_top) if len(tables) else (np.array([]),) * 3
+    return GrowthExponent(pooled, fit, err, span, len(tables), from_fraction, Lm, s, e)
 
 
 # --------------------------------------------------------------------------- lengths
