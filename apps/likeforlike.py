@@ -52,6 +52,12 @@ DEFAULTS = {"size_order": lfl.DEFAULT_SIZE_ORDER, "mu_floor": ""}
 GROWTH = "growth/"  # the prefix of a pile's growth table in piles.npz (then its pile id)
 
 
+def _bad(message: str):
+    """A bad argument: one line on stderr, exit status 2, nothing written."""
+    print(message, file=sys.stderr)
+    raise SystemExit(2)
+
+
 def _read_rows(path: Path) -> list[dict]:
     if not path.exists():
         return []
@@ -150,7 +156,7 @@ def _quoted(path: Path | None) -> list[lfl.PointRow]:
     if path is None:
         return []
     if not path.is_file():
-        raise SystemExit(f"--quoted {path}: no such file")
+        _bad(f"--quoted {path}: no such file")
     out = []
     for r in _read_rows(path):
         out.append(
@@ -437,13 +443,17 @@ def _check_table(all_rows: list[dict]) -> list[str]:
 
 def _plan(paths: list[Path]) -> dict:
     """(model point, reading key) -> piles the campaigns ask for."""
-    from taichipile.ensemble.campaign import Campaign
+    from taichipile.ensemble.campaign import Campaign, CampaignError
 
     plan: dict = {}
     for path in paths:
         if not path.is_file():
-            raise SystemExit(f"--plan {path}: no such file")
-        for t in Campaign.from_toml(path).tasks():
+            _bad(f"--plan {path}: no such file")
+        try:
+            tasks = Campaign.from_toml(path).tasks()
+        except CampaignError as e:
+            _bad(f"--plan {path}: {e}")
+        for t in tasks:
             p = t.params
             ident = {
                 "solver": lfl.relaxation_of(p),

@@ -256,3 +256,25 @@ def test_the_4000_section_lists_asked_piles_and_judges_with_the_readings_systema
     assert "seen under FIRE, gripping floor; not under FIRE, fixed floor" in line
     cost = next(s for s in sec if s.startswith("| μ = 1 | FIRE, gripping floor | 4 (6) | 0.67 |"))
     assert cost.endswith("| 600 | 1.0 |")  # 6 piles asked at 600 core-s each
+
+
+def test_a_bad_plan_is_one_line_exit_2_and_writes_nothing(collected, tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[[grid]]\nmu = [1.0]\nbogus = [3]\n")
+    for plan in (bad, tmp_path / "missing.toml"):
+        with pytest.raises(SystemExit) as e:
+            _app().main(
+                [
+                    "report",
+                    "--piles",
+                    str(collected),
+                    "--plan",
+                    str(plan),
+                    "--out",
+                    str(tmp_path / "rep"),
+                ]
+            )
+        assert e.value.code == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith(f"--plan {plan}:") and "\n" not in err
+    assert not (tmp_path / "rep").exists()
