@@ -278,3 +278,26 @@ def test_a_bad_plan_is_one_line_exit_2_and_writes_nothing(collected, tmp_path, c
         err = capsys.readouterr().err.strip()
         assert err.startswith(f"--plan {plan}:") and "\n" not in err
     assert not (tmp_path / "rep").exists()
+
+
+def test_a_points_alpha_verdict_carries_the_readings_systematic():
+    from taichipile.figures import likeforlike as sections
+
+    rng = np.random.default_rng(5)
+    g, f = ("fire", "gripping"), ("fire", "fixed")
+    steep = rough.growth_exponent(_tables(rng, 0.55, noise=0.01))
+    v, s = lfl.growth_point_verdict({g: steep}, 1.0)
+    assert v.differs and not s.others
+    # a second reading at the paper's alpha: the systematic now holds the difference
+    by = {g: steep, f: rough.growth_exponent(_tables(rng, 0.39, noise=0.01))}
+    v, s = lfl.growth_point_verdict(by, 1.0)
+    assert v.consistent and s.error == pytest.approx(abs(by[f].alpha - steep.alpha))
+    text = sections.growth_point_text(by, 1.0)
+    assert "within 2 systematic errors over FIRE, gripping floor, FIRE, fixed floor" in text
+    # the default reading under a decade: no verdict, whatever the other readings give
+    short = rough.growth_exponent([t[t[:, 1] > 40] for t in _tables(rng, 0.39)])
+    assert lfl.growth_point_verdict({g: short, f: by[f]}, 1.0) is None
+    L = np.geomspace(4, 300, 60)  # the tables' L
+    span = math.log10(300 / L[L > 40].min())
+    text = sections.growth_point_text({g: short}, 1.0)
+    assert f"**not measurable at this N** (L spans {span:.2f} decades over 8 piles)" in text

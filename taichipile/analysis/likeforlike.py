@@ -582,3 +582,25 @@ def growth_verdict(g: GrowthExponent, mu: float) -> Verdict | None:
     if not g.measurable:
         return None
     return verdict(g.alpha, g.err, paper.roughness_alpha(mu))
+
+
+def growth_point_verdict(
+    by: Mapping[tuple, GrowthExponent], mu: float
+) -> tuple[Verdict, Systematic] | None:
+    """One point's verdict on alpha: the default reading's against the paper's, with the
+    systematic over the point's other readings whose fits span a decade (the one verdict
+    rule: 'differs' only beyond both errors). None where the default reading's fit does
+    not span a decade (not measurable)."""
+    d = by.get(DEFAULT_READING)
+    if d is None or not d.measurable:
+        return None
+    others = [
+        Reading(reading_name(*k), g.alpha, g.err, g.piles)
+        for k, g in sorted(by.items())
+        if k != DEFAULT_READING and g.measurable
+    ]
+    s = systematic(Reading(reading_name(*DEFAULT_READING), d.alpha, d.err, d.piles), others)
+    ref = paper.roughness_alpha(mu)
+    if ref is None:
+        return verdict(d.alpha, d.err, None), s
+    return judged(s, ref.value, ref.precision), s

@@ -275,6 +275,25 @@ def roughness_cells(g: GrowthExponent, mu: float) -> tuple[str, str, str, str]:
     return (rng, f"{f.sigma0:.2f}", alpha, text)
 
 
+def growth_point_text(by, mu: float) -> str:
+    """A point's roughness verdict in words (:func:`lfl.growth_point_verdict`)."""
+    d = by.get(lfl.DEFAULT_READING)
+    got = lfl.growth_point_verdict(by, mu)
+    if got is None:
+        if d is None:
+            return "no verdict: FIRE on the gripping floor has no growth states"
+        return f"**not measurable at this N** (L spans {d.span:.2f} decades over {d.piles} piles)"
+    v, s = got
+    ref = paper.roughness_alpha(mu)
+    alpha = fmt(d.alpha, d.err)
+    if ref is None:
+        return f"α = {alpha}; the paper prints no α at this μ"
+    sysx = "no other reading spans a decade: no systematic"
+    if s.others:
+        sysx = f"systematic ± {s.error:.3f} ({s.largest.name}: {s.largest.value - d.alpha:+.3f})"
+    return f"α = {alpha} against {ref.text}: {v.text}; {sysx}"
+
+
 def roughness_lines(growth, figure: Path | None) -> list[str]:
     """The growth roughness section: one row per point and reading with growth states."""
     out = [
@@ -306,7 +325,17 @@ def roughness_lines(growth, figure: Path | None) -> list[str]:
                 f"| {_point_cell(pt)}, N = {pt[2]} | {lfl.reading_name(*k)} | {g.piles} | {rng} | "
                 f"{s0} | {alpha} | {_alpha_ref(pt[0])} | {text} |"
             )
-    out.append("")
+    out += [
+        "",
+        "Verdicts, one per point: FIRE on the gripping floor against the paper's α, with "
+        "the systematic over the point's other readings whose fits span a decade:",
+        "",
+        *(
+            f"- {_point_cell(pt)}, N = {pt[2]}: {growth_point_text(by, pt[0])}."
+            for pt, by in growth.items()
+        ),
+        "",
+    ]
     if figure is not None:
         out += [
             f"![growth W(L) with the floored fit, and the local slopes d ln W / d ln L between "
