@@ -281,7 +281,12 @@ def growth_point_text(by, mu: float) -> str:
     got = lfl.growth_point_verdict(by, mu)
     if got is None:
         if d is None:
-            return "no verdict: FIRE on the gripping floor has no growth states"
+            return "no verdict: no pile of FIRE on the gripping floor here"
+        if d.span >= MIN_DECADES and d.piles < MIN_GROWTH_PILES:
+            return (
+                f"no verdict yet: L spans {d.span:.2f} decades, but {d.piles} of FIRE on the "
+                f"gripping floor give no error over piles ({MIN_GROWTH_PILES} needed)"
+            )
         return f"**not measurable at this N** (L spans {d.span:.2f} decades over {d.piles} piles)"
     v, s = got
     ref = paper.roughness_alpha(mu)
