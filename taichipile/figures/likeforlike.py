@@ -250,26 +250,33 @@ def _alpha_ref(mu: float) -> str:
 
 
 def roughness_cells(g: GrowthExponent, mu: float) -> tuple[str, str, str, str]:
-    """(L range and decades, sigma_0, alpha, verdict) of one point's growth fit."""
+    """(L range and decades, sigma_0, alpha, verdict) of one point's growth fit. Under a
+    decade of L: 'not measurable at this N'; a decade but too few piles for an error over
+    them: 'no verdict yet'."""
     span = f"{g.span:.2f}" if math.isfinite(g.span) else "-"
+    short = not g.span >= MIN_DECADES - 1e-12
+    few = f"{g.piles} pile{'s' if g.piles != 1 else ''}: no error over piles"
     if g.fit is None:
-        why = "one pile: no error bar" if g.piles < 2 else "fewer than 4 states with error bars"
-        return (
-            f"{span} decades",
-            "-",
-            "-",
-            f"not measurable at this N ({why}; L spans {span} decades)",
-        )
+        if short:
+            text = f"not measurable at this N (L spans {span} decades)"
+        elif g.piles < MIN_GROWTH_PILES:
+            text = f"no verdict yet ({few}; L spans {span} decades)"
+        else:
+            text = f"not measurable at this N (fewer than 4 states with error bars; {span} decades)"
+        return (f"{span} decades", "-", "-", text)
     f = g.fit
     rng = f"{f.L_range[0]:.1f}-{f.L_range[1]:.1f} ({span} decades)"
     alpha = fmt(f.alpha, g.err) if math.isfinite(g.err) else f"{f.alpha:.3f}"
     if not g.measurable:
         alpha = f"({alpha})"  # a fit, but no measurement: kept to show how loose it is
-        if g.span < MIN_DECADES:
-            why = f"L spans {span} decades; a verdict needs {MIN_DECADES:g}"
+        if short:
+            text = (
+                f"not measurable at this N (L spans {span} decades; a verdict needs "
+                f"{MIN_DECADES:g})"
+            )
         else:
-            why = f"{g.piles} piles: no jackknife error"
-        return (rng, f"{f.sigma0:.2f}", alpha, f"not measurable at this N ({why})")
+            text = f"no verdict yet ({few})"
+        return (rng, f"{f.sigma0:.2f}", alpha, text)
     v = lfl.growth_verdict(g, mu)
     text = v.text if paper.roughness_alpha(mu) is not None else "the paper prints no α at this μ"
     return (rng, f"{f.sigma0:.2f}", alpha, text)
