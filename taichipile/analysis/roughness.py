@@ -390,7 +390,8 @@ def binned_slopes(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each pile's local slope d ln W / d ln L between neighbouring bins of ``step``
     decades of L from ``L_from`` up (its states' mean ln L and ln W per bin), then the
-    mean and standard error over piles per pair of bins: (mid-points of L, mean, s.e.).
+    mean and standard error over piles per pair of bins that at least half the piles
+    (and two) reach: (mid-points of L, mean, s.e.).
 
     >>> L = np.geomspace(10, 1000, 41)
     >>> t = np.column_stack([np.arange(41), L, 2 * L**0.4])
@@ -414,7 +415,9 @@ def binned_slopes(
         with np.errstate(invalid="ignore"):
             slopes[i] = np.diff(mW) / np.diff(mL)
         mids[i] = 0.5 * (mL[1:] + mL[:-1])
-    keep = np.sum(np.isfinite(slopes), axis=0) >= 1
+    # a pair of bins only some piles reach (the smallest states' L differ from pile to
+    # pile) gives a mean over few piles: kept only where half of them have it
+    keep = np.sum(np.isfinite(slopes), axis=0) >= max(2, len(tables) / 2)
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         Lm = np.exp(np.nanmean(mids[:, keep], axis=0))

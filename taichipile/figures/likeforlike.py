@@ -381,7 +381,9 @@ def roughness_figure(growth, path: Path) -> Path | None:
         return None
     fig = style.figure(4.6 * len(pts), 7.0)
     axes = fig.subplots(2, len(pts), squeeze=False)
-    from ..figures.plots import plain_log
+    from matplotlib.ticker import MaxNLocator
+
+    from .plots import plain_log
 
     for col, (pt, by) in enumerate(pts.items()):
         top, bottom = axes[0, col], axes[1, col]
@@ -410,6 +412,7 @@ def roughness_figure(growth, path: Path) -> Path | None:
         top.set_xscale("log")
         top.set_yscale("log")
         plain_log(top)
+        top.yaxis.set_major_locator(MaxNLocator(nbins=6))  # W spans less than a decade
         top.set_xlabel("flank length L [λ]")
         top.set_ylabel("surface width W [λ]")
         top.grid(alpha=0.3, which="both")
@@ -421,7 +424,7 @@ def roughness_figure(growth, path: Path) -> Path | None:
         bottom.set_xlabel("flank length L [λ]")
         bottom.set_ylabel("local slope d ln W / d ln L")
         bottom.grid(alpha=0.3, which="both")
-        style.title(bottom, f"local slopes over {LOCAL_SLOPE_STEP:g}-decade bins (fit's: lines)")
+        style.title(bottom, f"local slopes, {LOCAL_SLOPE_STEP:g}-decade bins (fit's: line)")
         bottom.legend(fontsize=style.LEGEND_SIZE - 1, loc="best")
     style.suptitle(fig, "Growth W(L): W² = σ_0² + A² L^(2α) fitted right of the dotted line")
     with atomic_output(path) as tmp:
