@@ -297,6 +297,8 @@ READING_STYLE = {
     ("cg", "gripping"): ("C2", "^"),
     ("cg", "fixed"): ("C3", "D"),
     ("cg-continued", "gripping"): ("C4", "v"),
+    ("fire", "gripping", "alternate-large"): ("C5", "P"),
+    ("fire", "rolling"): ("C6", "X"),
 }
 N_TICKS = (300, 500, 1000, 3000, 5000)
 
