@@ -256,6 +256,8 @@ def test_the_4000_section_lists_asked_piles_and_judges_with_the_readings_systema
     assert "seen under FIRE, gripping floor; not under FIRE, fixed floor" in line
     cost = next(s for s in sec if s.startswith("| μ = 1 | FIRE, gripping floor | 4 (6) | 0.67 |"))
     assert cost.endswith("| 600 | 1.0 |")  # 6 piles asked at 600 core-s each
+    total = next(s for s in sec if s.startswith("| all |"))
+    assert total == "| all | | 8 (15) | 1.33 | | 1.7 + 5 piles not priced yet |"
 
 
 def test_a_bad_plan_is_one_line_exit_2_and_writes_nothing(collected, tmp_path, capsys):

@@ -180,6 +180,7 @@ def cost_lines(rows: list[dict], plan: Plan) -> list[str]:
         "core-hours for the piles asked |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
+    total = [0, 0, 0.0, 0.0, 0]  # piles, asked, seconds, projected seconds, unpriced asked
     for pt, k in keys:
         sec = spent.get((pt, k), [])
         want = plan.get((pt, k))
@@ -190,6 +191,18 @@ def cost_lines(rows: list[dict], plan: Plan) -> list[str]:
             f"{f' ({want})' if want else ''} | {sum(sec) / 3600:.2f} | "
             f"{'-' if not sec else f'{per:.0f}'} | {whole} |"
         )
+        total[0] += len(sec)
+        total[1] += want or 0
+        total[2] += sum(sec)
+        if want and sec:
+            total[3] += want * per
+        elif want:
+            total[4] += want
+    unpriced = f" + {total[4]} piles not priced yet" if total[4] else ""
+    out.append(
+        f"| all | | {total[0]} ({total[1]}) | {total[2] / 3600:.2f} | | "
+        f"{total[3] / 3600:.1f}{unpriced} |"
+    )
     return [*out, ""]
 
 
