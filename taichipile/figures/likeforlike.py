@@ -102,7 +102,7 @@ def dip_point_verdict(by: Mapping[tuple, Reading]) -> str:
     seen = [r.name for r in [d, *others] if r.value > 2 * r.err]
     unseen = [r.name for r in [d, *others] if r.value <= 2 * r.err]
     per = f"seen under {', '.join(seen) or 'no reading'}; not under {', '.join(unseen) or 'any'}"
-    return f"{word}: {fmt(d.value, d.err)}, {v.text}; {sysx}; {per}"
+    return f"{word}: depth {fmt(d.value, d.err)} (against none: {v.text}); {sysx}; {per}"
 
 
 def dip_lines(rows: list[dict], plan: Plan, plan_names: list[str], figure: Path | None):
