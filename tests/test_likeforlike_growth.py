@@ -303,3 +303,20 @@ def test_a_points_alpha_verdict_carries_the_readings_systematic():
     span = math.log10(300 / L[L > 40].min())
     text = sections.growth_point_text({g: short}, 1.0)
     assert f"**not measurable at this N** (L spans {span:.2f} decades over 8 piles)" in text
+
+
+def test_a_state_where_few_piles_happen_to_agree_does_not_decide_the_fit():
+    rng = np.random.default_rng(11)
+    tables = _tables(rng, 0.39, piles=3)
+    clean = rough.growth_exponent(tables)
+    odd = [t.copy() for t in tables]
+    for k, t in enumerate(odd):  # one state 15% high in every pile, its s.e. a millionth
+        t[30, 2] = 1.15 * tables[0][30, 2] * (1 + 1e-6 * k)
+    fit = rough.growth_exponent(odd)
+    # weighted by that state's own s.e., the fit goes through it and alpha moves
+    p = rough.pooled_growth(odd)
+    raw = rough.fit_floored_width(p.L, p.W, p.W_err)
+    assert abs(raw(p.L[30]) - p.W[30]) < 1e-3 * p.W[30]
+    assert abs(raw.alpha - clean.alpha) > clean.err
+    # weighted by the piles' spread over 0.1 decade of L, it is one state among many
+    assert abs(fit.alpha - clean.alpha) < 0.25 * abs(raw.alpha - clean.alpha)

@@ -338,13 +338,14 @@ class GrowthExponent:
     """alpha of the growth W(L) of one ensemble with the grain-scale floor fitted.
 
     ``pooled`` the W(L) table over piles; ``fit`` the floored fit of it over the states
-    with L >= ``from_fraction`` of the final L (None where fewer than 4 states there have
-    error bars); ``err`` alpha's error by a jackknife over piles (the states of one pile
-    grow from each other, so the fit's own error and chi^2, which treat them as
-    independent, are not used); ``span`` decades of L of the states in the range (the
-    whole table's where none is); ``piles``; the local slopes d ln W / d ln L between
-    bins of LOCAL_SLOPE_STEP decades (``slope_L`` their geometric mid-points, ``slope``
-    the mean over piles, ``slope_err`` its standard error)."""
+    with L >= ``from_fraction`` of the final L, weighted by :func:`smoothed_errors`
+    (None where fewer than 4 states there have error bars); ``err`` alpha's error by a
+    jackknife over piles (the states of one pile grow from each other, so the fit's own
+    error and chi^2, which treat them as independent, are not used); ``span`` decades
+    of L of the states in the range (the whole table's where none is); ``piles``; the
+    local slopes d ln W / d ln L between bins of LOCAL_SLOPE_STEP decades (``slope_L``
+    their geometric mid-points, ``slope`` the mean over piles, ``slope_err`` its
+    standard error)."""
 
     pooled: PooledGrowth
     fit: FlooredFit | None
@@ -378,9 +379,31 @@ class GrowthExponent:
         return f.alpha * rise / (f.sigma0**2 + rise)
 
 
+def smoothed_errors(pooled: PooledGrowth, window: float = LOCAL_SLOPE_STEP) -> np.ndarray:
+    """Each state's standard error with the piles' variance averaged over the states
+    within ``window`` decades of L of it: the standard error of a few piles scatters
+    widely from state to state (where the piles happen to agree it is tiny), and as a
+    fit's weights it would let such a state decide the fit.
+
+    >>> p = PooledGrowth(np.arange(3), np.array([10.0, 10.1, 50.0]), np.ones(3),
+    ...                  np.array([0.1, 0.3, 0.2]), np.array([4, 4, 4]))
+    >>> np.round(smoothed_errors(p), 4).tolist()
+    [0.2236, 0.2236, 0.2]
+    """
+    var = pooled.W_err**2 * pooled.count  # each state's variance over piles
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lL = np.log10(pooled.L)
+    ok = np.isfinite(var) & np.isfinite(lL)
+    out = np.full(len(var), np.nan)
+    for i in np.flatnonzero(ok):
+        near = ok & (np.abs(lL - lL[i]) <= window / 2)
+        out[i] = np.sqrt(np.mean(var[near]) / pooled.count[i])
+    return out
+
+
 def _try_fit(pooled: PooledGrowth, from_fraction: float) -> FlooredFit | None:
     try:
-        return fit_floored_width(pooled.L, pooled.W, pooled.W_err, from_fraction)
+        return fit_floored_width(pooled.L, pooled.W, smoothed_errors(pooled), from_fraction)
     except (ValueError, RuntimeError):  # too few states with error bars; no convergence
         return None
 
