@@ -224,7 +224,7 @@ def profile_figure(rows: list[dict], profiles: Mapping[str, np.ndarray], path: P
     if not groups:
         return None
     pts = sorted(groups, key=lfl.point_order)
-    fig = style.figure(4.6 * len(pts), 4.0)
+    fig = style.figure(max(7.0, 4.6 * len(pts)), 4.0)
     axes = fig.subplots(1, len(pts), squeeze=False)[0]
     lo, hi = DIP_WINDOW
     for ax, pt in zip(axes, pts):
@@ -393,7 +393,7 @@ def roughness_figure(growth, path: Path) -> Path | None:
     pts = figure_points(growth)
     if not pts:
         return None
-    fig = style.figure(4.6 * len(pts), 7.0)
+    fig = style.figure(max(7.0, 4.6 * len(pts)), 7.0)
     axes = fig.subplots(2, len(pts), squeeze=False)
     from matplotlib.ticker import MaxNLocator
 
