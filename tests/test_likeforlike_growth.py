@@ -320,3 +320,22 @@ def test_a_state_where_few_piles_happen_to_agree_does_not_decide_the_fit():
     assert abs(raw.alpha - clean.alpha) > clean.err
     # weighted by the piles' spread over 0.1 decade of L, it is one state among many
     assert abs(fit.alpha - clean.alpha) < 0.25 * abs(raw.alpha - clean.alpha)
+
+
+@pytest.mark.parametrize("decades", [0.4, 1.2])
+def test_an_alpha_pinned_at_the_fits_bound_prints_no_error_and_gets_no_verdict(decades):
+    from taichipile.analysis.fits import fit_quality
+    from taichipile.figures.likeforlike import roughness_cells
+
+    L = np.geomspace(20.0, 20.0 * 10**decades, 8)
+    pinned = rough.FlooredFit(
+        alpha=rough.FLOORED_ALPHA_MAX, err=1e-10, sigma0=1.0, sigma0_err=0.1, amplitude=1e-3,
+        quality=fit_quality(1.0, 5), L_range=(L[0], L[-1]), decades=decades, used=8,
+    )  # fmt: skip
+    g = rough.GrowthExponent(
+        pooled=None, fit=pinned, err=1e-10, span=decades, piles=16, from_fraction=0.05,
+        slope_L=L[:-1], slope=np.zeros(7), slope_err=np.ones(7),
+    )  # fmt: skip
+    _, _, alpha, text = roughness_cells(g, 1.0)
+    assert "2, the fit's bound" in alpha and "0.0000" not in alpha
+    assert "differs" not in text and "consistent" not in text

@@ -226,6 +226,7 @@ def roughness(piles: Pile | Iterable[Pile], min_n: int = 0) -> Roughness:
 #: it; the grain-scale floor is a fitted term, so small states need not be cut away)
 GROWTH_FIT_FROM = 0.05
 MIN_DECADES = 1.0  # a roughness exponent gets a verdict only over at least a decade of L
+FLOORED_ALPHA_MAX = 2.0  # the floored fit's bound on alpha (a fit there measured nothing)
 
 
 @dataclass(frozen=True)
@@ -294,7 +295,7 @@ def fit_floored_width(L, W, W_err, from_fraction: float = GROWTH_FIT_FROM) -> Fl
         p0=p0,
         sigma=e,
         absolute_sigma=True,
-        bounds=([0.0, 1e-12, 0.0], [np.inf, np.inf, 2.0]),
+        bounds=([0.0, 1e-12, 0.0], [np.inf, np.inf, FLOORED_ALPHA_MAX]),
         maxfev=20000,
     )
     res = (W - model(L, *par)) / e

@@ -27,6 +27,7 @@ from .._io import atomic_output
 from ..analysis import likeforlike as lfl
 from ..analysis.basepressure import DIP_WINDOW
 from ..analysis.roughness import (
+    FLOORED_ALPHA_MAX,
     GROWTH_FIT_FROM,
     LOCAL_SLOPE_STEP,
     MIN_DECADES,
@@ -280,6 +281,9 @@ def roughness_cells(g: GrowthExponent, mu: float) -> tuple[str, str, str, str]:
     f = g.fit
     rng = f"{f.L_range[0]:.1f}-{f.L_range[1]:.1f} ({span} decades)"
     alpha = fmt(f.alpha, g.err) if math.isfinite(g.err) else f"{f.alpha:.3f}"
+    pinned = f.alpha >= FLOORED_ALPHA_MAX - 1e-6  # at the bound: no error, no verdict
+    if pinned:
+        alpha = f"{FLOORED_ALPHA_MAX:g}, the fit's bound"
     if not g.measurable:
         alpha = f"({alpha})"  # a fit, but no measurement: kept to show how loose it is
         if short:
@@ -290,6 +294,8 @@ def roughness_cells(g: GrowthExponent, mu: float) -> tuple[str, str, str, str]:
         else:
             text = f"no verdict yet ({few})"
         return (rng, f"{f.sigma0:.2f}", alpha, text)
+    if pinned:
+        return (rng, f"{f.sigma0:.2f}", alpha, "no verdict: α at the fit's bound")
     v = lfl.growth_verdict(g, mu)
     text = v.text if paper.roughness_alpha(mu) is not None else "the paper prints no α at this μ"
     return (rng, f"{f.sigma0:.2f}", alpha, text)
