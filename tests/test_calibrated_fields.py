@@ -8,12 +8,12 @@ committed npz."""
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from app_loader import load_app
 
 from taichipile import ensemble as ens
 from taichipile.analysis import synthetic as syn
@@ -157,10 +157,7 @@ def test_rows_use_the_calibrated_p_with_per_pile_fields(campaign, tmp_path):
 
 
 def _app():
-    spec = importlib.util.spec_from_file_location("calibrated_fields_app", APP)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_app("calibrated_fields")
 
 
 def test_the_committed_report_rebuilds_from_its_committed_fields(tmp_path):

@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import importlib.util
 import shutil
 from pathlib import Path
 
 import pytest
+from app_loader import load_app
 
 from taichipile import paper
 from taichipile.analysis import likeforlike as lfl
@@ -21,10 +21,7 @@ APP = Path(__file__).parent.parent / "apps" / "likeforlike.py"
 
 
 def _app():
-    spec = importlib.util.spec_from_file_location("likeforlike_app", APP)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_app("likeforlike")
 
 
 @pytest.fixture(scope="module")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from app_loader import load_app
 
 import taichipile as tp
 from taichipile.analysis import likeforlike as lfl
@@ -25,10 +26,7 @@ N, EVERY = 80, 10
 
 
 def _app():
-    spec = importlib.util.spec_from_file_location("likeforlike_app", APP)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_app("likeforlike")
 
 
 @pytest.fixture(scope="module")

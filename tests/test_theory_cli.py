@@ -1,21 +1,18 @@
 """apps/theory.py and the figures (taichipile.theory.plots, report)."""
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from app_loader import load_app
 
 ROOT = Path(__file__).resolve().parents[1]
 APP = ROOT / "apps" / "theory.py"
 
 
 def _app():
-    spec = importlib.util.spec_from_file_location("theory_app", APP)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_app("theory")
 
 
 def test_import_starts_neither_taichi_nor_matplotlib():
