@@ -161,3 +161,37 @@ def slow_grow(params, *, recording=None, resume=False, callback=None, arch="cpu"
 
 
 slow_grow.uses_engine = False
+
+
+def status_on_disk(root: Path, recording: Path) -> str | None:
+    """The status that ``root``'s index.json gives the task writing ``recording``."""
+    import json
+
+    tasks = json.loads((root / "index.json").read_text())["tasks"]
+    mine = [t for t in tasks if Path(t["recording"]).name == Path(recording).name]
+    return mine[0]["status"] if mine else None
+
+
+def note_status_mid_pile(params, *, recording, resume=False, callback=None, arch="cpu", **_):
+    """fake_grow that, a few grains in, waits (up to a minute) for the index on disk to
+    call its task 'running' and writes the status it last saw next to the recording
+    (``ensemble status`` reads the index from another process while a pile grows)."""
+    import time
+
+    root = Path(recording).parent.parent
+
+    def cb(ev):
+        if ev.n_done == 3:
+            deadline = time.monotonic() + 60
+            seen = status_on_disk(root, recording)
+            while seen != "running" and time.monotonic() < deadline:
+                time.sleep(0.1)
+                seen = status_on_disk(root, recording)
+            Path(str(recording) + ".seen").write_text(str(seen))
+        if callback is not None:
+            callback(ev)
+
+    return fake_grow(params, recording=recording, resume=resume, callback=cb, arch=arch)
+
+
+note_status_mid_pile.uses_engine = False

@@ -19,7 +19,13 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from ensemble_fakes import die_once_fake, die_once_real, fail_for_seed, fake_grow
+from ensemble_fakes import (
+    die_once_fake,
+    die_once_real,
+    fail_for_seed,
+    fake_grow,
+    note_status_mid_pile,
+)
 from recording_helpers import assert_same_recording
 
 import taichipile as tp
@@ -190,6 +196,18 @@ def test_failed_tasks_listed_with_their_error(client, tmp_path):
     assert r.returncode == 0 and r.stdout.count("FAILED") == 2 and "exploded" in r.stdout
     res = ens.run_campaign(None, root, client=client, grow=fake_grow)  # retried, now fine
     assert res.ok and res.progress.finished_now == 2
+
+
+def test_status_on_disk_says_running_while_a_pile_grows(client, tmp_path):
+    # `ensemble status` reads index.json from another process: a growing pile must be
+    # 'running' there, not 'pending' until it ends
+    camp = _camp(seeds=1, mus="1")
+    root = tmp_path / "s"
+    res = ens.run_campaign(camp, root, client=client, grow=note_status_mid_pile)
+    assert res.ok
+    (task,) = camp.tasks()
+    assert (root / (task.recording + ".seen")).read_text() == "running"
+    assert Index.load(root).tasks[task.name].status == "done"
 
 
 def test_one_run_per_directory(tmp_path):

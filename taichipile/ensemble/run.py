@@ -431,6 +431,8 @@ def _run(client, index, todo, prog, grow, arch, threads, on_update) -> RunResult
                 rec.started = msg.get("start")
                 rec.worker = msg.get("worker")
                 prog.running[name] = {"since": msg.get("start"), "worker": rec.worker}
+                # on disk too: `ensemble status` reads the index from another process
+                index.save()
             elif msg.get("event") == "progress" and name in prog.running:
                 prog.running[name].update(n_done=msg["n_done"], n_total=msg["n_total"])
         notify()
