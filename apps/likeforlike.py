@@ -444,10 +444,12 @@ def _check_table(all_rows: list[dict]) -> list[str]:
 
 
 def _plan(paths: list[Path]) -> dict:
-    """(model point, reading key) -> piles the campaigns ask for."""
+    """(model point, reading key) -> piles the campaigns ask for, each task once (one
+    campaign may grow a subset of another's tasks first, into the same directory)."""
     from taichipile.ensemble.campaign import Campaign, CampaignError
 
     plan: dict = {}
+    seen: set[str] = set()
     for path in paths:
         if not path.is_file():
             _bad(f"--plan {path}: no such file")
@@ -456,6 +458,9 @@ def _plan(paths: list[Path]) -> dict:
         except CampaignError as e:
             _bad(f"--plan {path}: {e}")
         for t in tasks:
+            if t.name in seen:
+                continue
+            seen.add(t.name)
             p = t.params
             ident = {
                 "solver": lfl.relaxation_of(p),

@@ -40,6 +40,12 @@ def test_readings_against_a_law(values, verdict):
         assert p == pytest.approx(abs(r.value - 1.0) / 0.05)
 
 
+@pytest.mark.parametrize("value, word", [(1.01, "consistent"), (1.5, "differs")])
+def test_one_reading_is_named_never_every_reading(value, word):
+    c = compare_readings([Reading("FIRE", value, 0.03, 8)], law=1.0, law_err=0.04)
+    assert c.verdict == f"{word} under the one reading measured (FIRE)"
+
+
 def test_the_boundary_is_k_combined_errors():
     # just inside 2 sigma agrees, just beyond does not
     law_err, err = 0.03, 0.04

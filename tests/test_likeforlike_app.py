@@ -81,3 +81,16 @@ def test_the_committed_report_rebuilds_from_its_committed_rows(tmp_path):
     # every line but the date of the generation line
     assert rebuilt[3:] == committed[3:]
     assert rebuilt[2].split(" by ", 1)[1] == committed[2].split(" by ", 1)[1]
+
+
+def test_a_plan_grown_in_parts_counts_each_task_once(tmp_path):
+    # a campaign that grows a subset of another's tasks first (same directory) must not
+    # add its piles to the plan a second time
+    full = tmp_path / "full.toml"
+    full.write_text('name = "d"\nseed_start = 5\n[[grid]]\nmu = [0.1, 1.0]\nn = [40]\nseeds = 4\n')
+    first = tmp_path / "first.toml"
+    first.write_text('name = "d"\nseed_start = 5\n[[grid]]\nmu = [0.1]\nn = [40]\nseeds = 2\n')
+    app = _app()
+    both = app._plan([full, first])
+    assert both == app._plan([full])
+    assert sorted(both.values()) == [4, 4]

@@ -89,9 +89,10 @@ class LawComparison:
     """A set of readings against one law: each reading's pull (|value - law| in the
     combined error of the reading and the law's quoted precision) and the verdict
     over all of them: 'consistent under every reading', 'differs under every reading'
-    (all on one side of the law), 'the readings bracket the law: A below, B above'
-    (each differs, but the law lies within their systematic spread), or 'depends on the
-    reading: consistent under A; differs under B'."""
+    (all on one side of the law; with one reading, '... under the one reading measured
+    (R)'), 'the readings bracket the law: A below, B above' (each differs, but the law
+    lies within their systematic spread), or 'depends on the reading: consistent under
+    A; differs under B'."""
 
     law: float
     law_err: float
@@ -111,6 +112,9 @@ class LawComparison:
     def verdict(self) -> str:
         if not self.readings:
             return "not measurable"
+        if len(self.readings) == 1:  # "every reading" would claim readings never grown
+            word = "consistent" if self.agrees[0] else "differs"
+            return f"{word} under the one reading measured ({self.readings[0].name})"
         if all(self.agrees):
             return "consistent under every reading"
         if not any(self.agrees):
