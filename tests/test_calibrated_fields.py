@@ -342,3 +342,28 @@ def test_psi_near_the_surface_carries_its_pile_bootstrap_error(campaign, tmp_pat
     mean, err, _ = perpile.window_mean_bootstrap(saved, e[good])
     assert after.value == pytest.approx(mean) == pytest.approx(before.value)
     assert after.err == pytest.approx(err) and "pile bootstrap" in after.source
+
+
+def test_the_stability_rows_use_the_pile_bootstrap_with_per_pile_fields(campaign, tmp_path):
+    from taichipile.figures.quantities import stability
+
+    root, piles = campaign
+    data = ex.load(root)
+    before = stability.rows(data)
+    assert all(q.UNCALIBRATED in r.source for r in before)
+    fields = perpile.pile_fields_of(piles, data.largest(1.0).name)
+    path = tmp_path / "fields.npz"
+    np.savez_compressed(path, **fields.arrays())
+    q.use_per_pile(data, path)
+    pile, surface = stability.rows(data)
+    saved = perpile.PileFields.from_arrays(fields.point, dict(np.load(path)))  # float32
+    observed, reps = perpile.y_replicates(saved)
+    r, c = saved.psi_cells.T
+    field = ex.stress_field(data.largest(1.0), folded=True)
+    np.testing.assert_allclose(observed, field.Y[r, c], rtol=1e-5)  # the report's Y
+    share = stability.cal.bootstrap_exceedance(observed, reps)
+    assert "calibrated by a pile bootstrap" in pile.source and share.text() in pile.source
+    assert pile.verdict.startswith("**differs**" if share.rejected else "not rejected")
+    mean, err, _ = perpile.window_mean_bootstrap(saved, np.ones(len(observed)), quantity="Y")
+    assert surface.value == pytest.approx(mean) and surface.err == pytest.approx(err)
+    assert "pile bootstrap" in surface.source and q.UNCALIBRATED not in surface.source

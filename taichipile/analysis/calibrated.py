@@ -13,7 +13,9 @@ The collapse of curves across heights (:func:`taichipile.analysis.stress.collaps
 scatter of the rows about their weighted mean curve) is calibrated the same way
 (:func:`collapse_chi2`): its null is the same scatter of bootstrap ensembles' deviations
 from the measured curves. A covariance between cells needs every cell in every bootstrap
-ensemble: :func:`filled_in_every_pile` names the cells that guarantees it.
+ensemble: :func:`filled_in_every_pile` names the cells that guarantees it. A count of
+per-cell tests (the share of cells beyond 2 sigma of a bound) is calibrated by the same
+bootstrap (:func:`bootstrap_exceedance`).
 
 It works on plain arrays ``(piles, cells)`` (NaN: a cell a pile does not cover).
 """
@@ -54,13 +56,7 @@ class CalibratedChi2:
         >>> CalibratedChi2(9.0, 3, 2 / 2001, 0.03, 0.1, 0.1, 2000).p_text
         '0.0009995'
         """
-        floor = 1 / (1 + self.resamples)
-        if self.p <= floor * (1 + 1e-9):
-            return f"< {2 * floor:.1g}"
-        digits = 2
-        while self.p < REJECT_P <= float(f"{self.p:.{digits}g}") and digits < 6:
-            digits += 1
-        return f"{self.p:.{digits}g}"
+        return _p_text(self.p, self.resamples)
 
     def quality(self, n_params: int = 0) -> CalibratedQuality:
         """This test as a fit quality over cells - ``n_params`` dof, its p the calibrated
@@ -74,6 +70,16 @@ class CalibratedChi2:
             f"({self.resamples} resamples; the chi2 law would say {self.p_naive:.2g}); "
             f"rms difference {self.rms:.3g} ({100 * self.relative:.1f}% of the field)"
         )
+
+
+def _p_text(p: float, resamples: int) -> str:
+    floor = 1 / (1 + resamples)
+    if p <= floor * (1 + 1e-9):
+        return f"< {2 * floor:.1g}"
+    digits = 2
+    while p < REJECT_P <= float(f"{p:.{digits}g}") and digits < 6:
+        digits += 1
+    return f"{p:.{digits}g}"
 
 
 @dataclass(frozen=True)
@@ -393,3 +399,79 @@ def bootstrap_residual_chi2(
     null = np.sum((dev / e) ** 2, axis=1)
     ref = obs if reference is None else np.asarray(reference, dtype=float)
     return _result(float(np.sum((r / e) ** 2)), null, r, ref)
+
+
+@dataclass(frozen=True)
+class CalibratedShare:
+    """The share of ``cells`` whose value exceeds a bound by more than ``sigmas`` of their
+    own bootstrap errors (per-cell tests), and its calibrated ``p``: the share of
+    bootstrap ensembles whose deviations from the measured values exceed ``sigmas`` errors
+    in at least as many cells, counting the observed one. That is the share's
+    distribution were every cell at the bound (the least favourable case of "value <=
+    bound everywhere"), with the correlations between cells of the piles themselves; the
+    per-cell tests of correlated cells fail together, so their count is far wider than a
+    binomial one. ``null_median``, ``null_p95``: that distribution's median and 95th
+    percentile; effect sizes: ``excess`` the share beyond the null's median, and
+    ``mean_excess`` the mean over cells of max(value - bound, 0)."""
+
+    share: float
+    cells: int
+    p: float
+    null_median: float
+    null_p95: float
+    mean_excess: float
+    sigmas: float
+    resamples: int
+
+    @property
+    def p_text(self) -> str:
+        return _p_text(self.p, self.resamples)
+
+    @property
+    def excess(self) -> float:
+        return self.share - self.null_median
+
+    @property
+    def rejected(self) -> bool:
+        return self.p < REJECT_P
+
+    def text(self) -> str:
+        p = self.p_text if self.p_text.startswith("<") else f"= {self.p_text}"
+        return (
+            f"{100 * self.share:.1f}% of {self.cells} cells beyond {self.sigmas:g}\u03c3 of "
+            f"their bootstrap errors, calibrated p {p} (were every cell at the bound: median "
+            f"{100 * self.null_median:.1f}%, 95th percentile {100 * self.null_p95:.1f}%; "
+            f"{self.resamples} resamples); mean excess over the bound {self.mean_excess:.3g}"
+        )
+
+
+def bootstrap_exceedance(observed, replicates, bound: float = 1.0, sigmas: float = 2.0):
+    """:class:`CalibratedShare` of measured values ``observed`` (cells,) against ``bound``,
+    with ``replicates`` (resamples, cells) the same values of bootstrap ensembles (their
+    spread the cells' errors).
+
+    >>> reps = 1.0 + np.random.default_rng(0).normal(0, 0.1, (400, 5))
+    >>> t = bootstrap_exceedance(np.ones(5), reps)
+    >>> t.share, t.p
+    (0.0, 1.0)
+    """
+    obs, reps = np.asarray(observed, dtype=float), np.asarray(replicates, dtype=float)
+    if reps.ndim != 2 or reps.shape[1:] != obs.shape:
+        raise ValueError(f"replicates {reps.shape} and observed {obs.shape} do not share cells")
+    if reps.shape[0] < 2:
+        raise ValueError(f"a calibrated share needs at least 2 replicates, got {reps.shape[0]}")
+    err = np.std(reps, axis=0, ddof=1)
+    if not (np.all(np.isfinite(reps)) and np.all(np.isfinite(obs)) and np.all(err > 0)):
+        raise ValueError("a cell has no value in some bootstrap ensembles, or no spread")
+    share = float(np.mean((obs - bound) / err > sigmas))
+    null = np.mean((reps - obs) / err > sigmas, axis=1)
+    return CalibratedShare(
+        share=share,
+        cells=len(obs),
+        p=float((1 + np.sum(null >= share)) / (1 + len(null))),
+        null_median=float(np.median(null)),
+        null_p95=float(np.quantile(null, 0.95)),
+        mean_excess=float(np.mean(np.maximum(obs - bound, 0.0))),
+        sigmas=float(sigmas),
+        resamples=len(null),
+    )

@@ -38,7 +38,9 @@ empty is empty in some bootstrap ensembles, and its angle undefined there).
 
 ``psi_stress`` (piles, cells, 3) keeps each pile's folded stress (s_xx, the symmetric
 s_xz, s_zz) on the bulk Psi cells: the report's Psi (of the mean tensor) of bootstrap
-ensembles, :func:`psi_replicates`, calibrates the fits to it without the per-pile angle.
+ensembles, :func:`psi_replicates`, calibrates the fits to it without the per-pile angle;
+the stability ratio Y = R / (P sin phi) of the same mean tensors, :func:`y_replicates`,
+calibrates the stability rows (:mod:`.quantities.stability`).
 
 **The collapse** (:mod:`.quantities.collapse`: Psi(S, z) of the *unfolded* field, every
 row z >= 2 plaquettes, folded row by row) is kept as each pile's stress (s_xx, the
@@ -596,16 +598,44 @@ def series_test(
     return SeriesTest(fit, test, test.quality(3), errors, test.resamples)
 
 
+def y_replicates(
+    f: PileFields, resamples: int | None = None, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The report's stability ratio Y = R / (P sin phi) on the bulk Psi cells (of the mean
+    folded tensor, phi the ensemble's) and the same of bootstrap ensembles of the piles,
+    ((cells,), (resamples, cells)): each ensemble's mean tensor and its own mean phi (a
+    steeper pile carries a larger R / P, so holding phi would overstate the spread); S
+    held at the ensemble's."""
+    from ..analysis import calibrated as cal
+
+    if not f.psi_stress.size:
+        raise ValueError(f"{f.point}: no per-pile stress on the Psi cells kept")
+    resamples = cal.N_RESAMPLES if resamples is None else resamples
+    n, cells = f.psi_stress.shape[:2]
+    # one draw of piles for the stress and phi: both columns of one array
+    joint = np.concatenate([f.psi_stress.reshape(n, -1), f.pile_phi[:, None]], axis=1)
+    means = cal.bootstrap_means(joint, resamples, seed)
+    stress, phi = means[:, :-1].reshape(resamples, cells, 3), means[:, -1]
+    P, R, _ = an.invariants(stress[..., 0], stress[..., 1], stress[..., 2])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        reps = np.where(P > 0, R / (P * np.sin(phi)[:, None]), np.nan)
+    s = f.psi_stress.mean(axis=0)
+    observed = an.invariants(s[:, 0], s[:, 1], s[:, 2], phi=f.phi)[3]
+    return observed, reps
+
+
 def window_mean_bootstrap(
     f: PileFields,
     err: np.ndarray | None = None,
     window: tuple[float, float] = (0.8, 1.0),
     resamples: int | None = None,
     seed: int = 0,
+    quantity: str = "psi",
 ) -> tuple[float, float, int]:
-    """The weighted mean of the report's Psi over the bulk cells lo < S <= hi of
-    ``window`` (weights 1/err^2, ``err`` aligned with ``psi_S``; default the fields' own
-    errors) and its pile-bootstrap error (the spread of the same mean over bootstrap
+    """The weighted mean of the report's ``quantity`` ('psi': Psi; 'Y': the stability
+    ratio, :func:`y_replicates`) over the bulk cells lo < S <= hi of ``window`` (weights
+    1/err^2, ``err`` aligned with ``psi_S``; default the fields' Psi errors; ones for a
+    plain mean) and its pile-bootstrap error (the spread of the same mean over bootstrap
     ensembles, weights held), with the cell count."""
     lo, hi = window
     keep = (f.psi_S > lo) & (f.psi_S <= hi)
@@ -613,6 +643,14 @@ def window_mean_bootstrap(
         raise ValueError(f"{int(keep.sum())} Psi cells with {lo} < S <= {hi}")
     e = (f.psi_err if err is None else np.asarray(err, dtype=float))[keep]
     w = 1.0 / e**2
-    reps = psi_replicates(f, resamples, seed)[:, keep]
-    mean = float(np.sum(w * f.psi_of_mean[keep]) / w.sum())
+    if quantity == "psi":
+        values, reps = f.psi_of_mean, psi_replicates(f, resamples, seed)
+    elif quantity == "Y":
+        values, reps = y_replicates(f, resamples, seed)
+    else:
+        raise ValueError(f"quantity must be 'psi' or 'Y', got {quantity!r}")
+    reps = reps[:, keep]
+    if not np.all(np.isfinite(reps)):
+        raise ValueError(f"a cell with {lo} < S <= {hi} has no {quantity} in some ensembles")
+    mean = float(np.sum(w * values[keep]) / w.sum())
     return mean, float(np.std(reps @ w / w.sum(), ddof=1)), int(keep.sum())
