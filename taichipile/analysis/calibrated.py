@@ -422,6 +422,7 @@ class CalibratedShare:
     mean_excess: float
     sigmas: float
     resamples: int
+    bound: float = 1.0
 
     @property
     def p_text(self) -> str:
@@ -439,13 +440,16 @@ class CalibratedShare:
         p = self.p_text if self.p_text.startswith("<") else f"= {self.p_text}"
         return (
             f"{100 * self.share:.1f}% of {self.cells} cells beyond {self.sigmas:g}\u03c3 of "
-            f"their bootstrap errors, calibrated p {p} (were every cell at the bound: median "
+            f"their bootstrap errors, calibrated p {p} (were every cell at {self.bound:g}: median "
             f"{100 * self.null_median:.1f}%, 95th percentile {100 * self.null_p95:.1f}%; "
-            f"{self.resamples} resamples); mean excess over the bound {self.mean_excess:.3g}"
+            f"{self.resamples} resamples); mean excess over {self.bound:g}: "
+            f"{self.mean_excess:.3g}"
         )
 
 
-def bootstrap_exceedance(observed, replicates, bound: float = 1.0, sigmas: float = 2.0):
+def bootstrap_exceedance(
+    observed, replicates, bound: float = 1.0, sigmas: float = 2.0
+) -> CalibratedShare:
     """:class:`CalibratedShare` of measured values ``observed`` (cells,) against ``bound``,
     with ``replicates`` (resamples, cells) the same values of bootstrap ensembles (their
     spread the cells' errors).
@@ -474,4 +478,5 @@ def bootstrap_exceedance(observed, replicates, bound: float = 1.0, sigmas: float
         mean_excess=float(np.mean(np.maximum(obs - bound, 0.0))),
         sigmas=float(sigmas),
         resamples=len(null),
+        bound=float(bound),
     )

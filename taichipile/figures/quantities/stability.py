@@ -103,8 +103,8 @@ def _pile_row(pt_y: ex.Point, st: an.Stability, where: str, cb: Calibration | st
     p = s.p_text if s.p_text.startswith("<") else f"= {s.p_text}"
     how = (
         f"calibrated by a pile bootstrap on the {s.cells} bulk Psi cells (one side, z >= 2 "
-        f"plaquettes): {s.text()}; excess share over that median {100 * s.excess:.1f}%; the "
-        f"jackknife errors would count {100 * cb.diagonal_share:.1f}% of these cells"
+        f"plaquettes): {s.text()}; effect size: {100 * s.excess:.1f}% of the cells beyond the "
+        f"null's median; the jackknife errors would count {100 * cb.diagonal_share:.1f}%"
     )
     return Row(
         f"stability Y = R/(P sin phi) over the pile, mu = {pt_y.mu:g}",
