@@ -66,7 +66,7 @@ def calibration(data: Data, pt: ex.Point, field: an.StressField) -> Calibration 
     r, c = fields.psi_cells.T
     observed, reps = perpile.y_replicates(fields)
     same = cq.same_cells(fields.psi_S, np.abs(field.S[r, c])) and np.allclose(
-        observed, field.Y[r, c], rtol=1e-4, atol=1e-6
+        observed, field.Y[r, c], rtol=1e-4, atol=1e-6, equal_nan=True
     )
     if not same:
         return f"{cq.UNCALIBRATED}: {cq.OTHER_CELLS}"
