@@ -169,3 +169,14 @@ def test_the_solver_reading_names_the_cg_protocol_and_its_preconditioner():
     assert reading(cg_slip_restart="never") == "cg-continued"
     assert reading(cg_precondition="jacobi") == "cg-jacobi"
     assert reading(cg_slip_restart="never", cg_precondition="jacobi") == "cg-continued-jacobi"
+
+
+def test_the_discussion_counts_its_comparisons_and_their_chance_disagreements():
+    # a table of K tests says how many would reach 2 sigma by chance (issue 22)
+    d = campaign()
+    for s, text in zip(rb.studies(d), rb.discussion(d)):
+        k = len(rb.study_rows(s))
+        assert k > 0
+        assert f"make {k} comparisons" in text
+        expected = k * 2 * stats.norm.sf(2.0)
+        assert f"about {expected:.1f} of them" in text

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from ... import paper
 from ...analysis.robustness import MeanDifference, welch
@@ -290,29 +291,33 @@ def _label(s: Study, value: str) -> str:
 
 # --------------------------------------------------------------------------- report
 def rows(data: Data) -> list[Row]:
+    return [r for s in studies(data) for r in study_rows(s)]
+
+
+def study_rows(s: Study) -> list[Row]:
+    """Every variant's tan(phi) and dip against the default's at the same mu (Welch)."""
     out = []
-    for s in studies(data):
-        base = next(iter(s.variants))
-        for value, pts in list(s.variants.items())[1:]:
-            for mu, p in pts.items():
-                for name, what in (("tan_phi", "tan phi"), ("dip_window", "dip")):
-                    d = against_default(s, value, mu, name)
-                    if d is None:
-                        continue
-                    m, e, k = moment(p, name)
-                    ref = fmt(*moment(s.variants[base][mu], name)[:2])
-                    word = "**differs**" if d.differs else "same"
-                    out.append(
-                        Row(
-                            f"robustness: {what} with {s.what} = {value} (mu = {mu:g}, N = {s.n})",
-                            f"- (default {s.what} = {base}: {ref})",
-                            fmt(m, e),
-                            f"{k} piles; Welch's test against the default",
-                            f"{word} ({d.t:+.1f}\u03c3, p = {d.p:.2g})",
-                            m,
-                            e,
-                        )
+    base = next(iter(s.variants))
+    for value, pts in list(s.variants.items())[1:]:
+        for mu, p in pts.items():
+            for name, what in (("tan_phi", "tan phi"), ("dip_window", "dip")):
+                d = against_default(s, value, mu, name)
+                if d is None:
+                    continue
+                m, e, k = moment(p, name)
+                ref = fmt(*moment(s.variants[base][mu], name)[:2])
+                word = "**differs**" if d.differs else "same"
+                out.append(
+                    Row(
+                        f"robustness: {what} with {s.what} = {value} (mu = {mu:g}, N = {s.n})",
+                        f"- (default {s.what} = {base}: {ref})",
+                        fmt(m, e),
+                        f"{k} piles; Welch's test against the default",
+                        f"{word} ({d.t:+.1f}\u03c3, p = {d.p:.2g})",
+                        m,
+                        e,
                     )
+                )
     return out
 
 
@@ -387,8 +392,25 @@ def discussion(data: Data) -> list[str]:
             "",
         ]
         lines += markdown_table(s)
+        lines += ["", chance_line(len(study_rows(s)), s.what)]
         out.append("\n".join(lines))
     return out
+
+
+def chance_line(tests: int, what: str) -> str:
+    """How many of ``tests`` independent comparisons would differ by chance alone.
+
+    >>> print(chance_line(20, "floor"))  # doctest: +NORMALIZE_WHITESPACE
+    The floor rows make 20 comparisons with the default: at 2σ about 0.9 of them would
+    differ by chance if no variant moved anything, and one beyond 4σ with probability
+    0.0013.
+    """
+    at2, at4 = 2 * stats.norm.sf(2.0), 2 * stats.norm.sf(4.0)
+    return (
+        f"The {what} rows make {tests} comparisons with the default: at 2\u03c3 about "
+        f"{at2 * tests:.1f} of them would differ by chance if no variant moved anything, "
+        f"and one beyond 4\u03c3 with probability {1 - (1 - at4) ** tests:.2g}."
+    )
 
 
 def draw(data: Data, path: Path, dpi: float) -> Path:
