@@ -24,6 +24,7 @@ from recording_helpers import assert_same_recording
 
 import taichipile as tp
 from taichipile import ensemble as ens
+from taichipile.analysis.roughness import growth_table
 from taichipile.ensemble.campaign import Campaign, CampaignError
 from taichipile.ensemble.index import CampaignDirError, CampaignLock, Index, TaskRecord
 
@@ -334,9 +335,46 @@ def test_streaming_aggregation_equals_all_piles_at_once(tmp_path):
             )
         seeds = point.per_pile("seed")
         assert sorted(seeds.tolist()) == [0, 1, 2, 3, 4]
+        # each pile's growth table, in the order the piles were added (over two runs), is
+        # the analysis library's growth_table of its recording
+        names = point.per_pile("name").tolist()
+        tables = point.growth_tables()
+        assert len(tables) == len(names) == 5
+        for name, got in zip(names, tables):
+            t = next(t for t in mine if t.name == name)
+            want = growth_table(tp.load(root / t.recording))
+            assert len(want) >= 3
+            np.testing.assert_allclose(got, want, rtol=1e-12)
         tan = point.per_pile("tan_phi")
         np.testing.assert_allclose(point.mean("tan_phi"), tan.mean(), rtol=1e-12)
     assert s.select(mu=0.1)[0].params.model.mu == 0.1
+
+
+def test_a_summary_without_per_pile_growth_tables_loads_and_is_never_half_extended(tmp_path):
+    """A summary made before the growth tables were kept (their datasets removed here)
+    reads as 'no tables'; extending it with new piles never stores tables for the new
+    piles only (the per-pile arrays would no longer line up with piles/name)."""
+    camp = _camp(n=40, seeds=4, mus="1")
+    root = tmp_path / "old"
+    tasks = _offline_campaign(root, camp, grow_now=[0, 1])
+    ens.aggregate(root)
+    with h5py.File(root / "summary.h5", "r+") as h5:
+        for g in h5["points"].values():
+            del g["piles/roughness_L"], g["piles/roughness_W"]
+    (pt,) = ens.Summary(root / "summary.h5").points
+    assert pt.growth_tables() is None and pt.n_piles == 2
+    assert np.isfinite(pt.roughness()["W"]).any()  # the means are still there
+    with pytest.raises(KeyError, match="not kept per pile"):
+        pt.per_pile("roughness_L")
+    for k in (2, 3):
+        fake_grow(tasks[k].params, recording=root / tasks[k].recording)
+    rep = ens.aggregate(root)
+    assert len(rep.added) == 2 and rep.already == 2
+    (pt,) = ens.Summary(root / "summary.h5").points
+    assert pt.n_piles == 4 and pt.growth_tables() is None
+    ens.aggregate(root, rebuild=True)  # measured again from the recordings: all kept
+    (pt,) = ens.Summary(root / "summary.h5").points
+    assert len(pt.growth_tables()) == 4
 
 
 def test_summary_fields_equal_the_analysis_over_all_piles(tmp_path):

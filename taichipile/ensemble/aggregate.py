@@ -22,10 +22,13 @@ Summary layout (``DIR/summary.h5``, replaced atomically at the end of each run):
         piles/name          the recordings included (task names), in the order added
         piles/seed          their seeds
         piles/<scalar>      each scalar measure per pile (tan_phi, x_max, ...)
+        piles/<array>       each pile's array of measures.PER_PILE_ARRAYS (piles x states:
+                            the growth tables); absent in summaries made before them
     /skipped                attrs: json {task: reason} of the last run
 
 Figures read it with :class:`Summary`: ``Summary(path).select(mu=1.0)`` lists points,
-and each point gives ``mean``, ``sem``, ``var``, ``count``, ``grid`` and ``per_pile``.
+and each point gives ``mean``, ``sem``, ``var``, ``count``, ``grid``, ``per_pile`` and
+``growth_tables`` (each pile's W(L) over growth, None in a summary that does not keep it).
 The mean stress is stored (not Psi): Psi, P, R and Y are computed from the mean stress
 tensor, as the paper does (stress first, then the principal axes).
 """
@@ -51,7 +54,7 @@ from ..recording import load_pile
 from .accumulate import Accumulator
 from .campaign import point_name
 from .index import Index, recording_state
-from .measures import MEASURES_ID, MeasureError, pile_measures
+from .measures import MEASURES_ID, PER_PILE_ARRAYS, MeasureError, pile_measures
 
 SCHEMA = "taichipile-summary/1"
 MeasureFn = Callable[[Any], dict[str, Any]]
@@ -158,6 +161,8 @@ class _Point:
         for k, v in values.items():
             if v.ndim == 0:
                 self.piles.setdefault(k, []).append(float(v))
+            elif k in PER_PILE_ARRAYS:
+                self.piles.setdefault(k, []).append(v.tolist())
 
     def write(self, g: h5py.Group, overrides: dict[str, Any]) -> None:
         g.attrs["overrides"] = json.dumps(overrides, sort_keys=True)
@@ -171,7 +176,9 @@ class _Point:
         pg.create_dataset("name", data=np.array(self.piles["name"], dtype=h5py.string_dtype()))
         pg.create_dataset("seed", data=np.array(self.piles["seed"], dtype=np.int64))
         for k, v in self.piles.items():
-            if k not in ("name", "seed"):
+            # a per-pile value the old piles of an extended summary lack is left out whole
+            # (a --rebuild measures them all), never stored for some piles only
+            if k not in ("name", "seed") and len(v) == len(self.piles["name"]):
                 pg.create_dataset(k, data=np.array(v, dtype=np.float64))
 
 
@@ -488,11 +495,32 @@ class PointSummary:
         }
 
     def per_pile(self, name: str) -> np.ndarray:
-        """A scalar measure (or 'name', 'seed') for every included pile, in order."""
-        v = self._read(f"piles/{name}")
+        """A scalar measure (or 'name', 'seed'), or an array of measures.PER_PILE_ARRAYS
+        (piles x its shape), for every included pile, in order; KeyError where the
+        summary does not keep it."""
+        with h5py.File(self.path, "r") as h5:
+            g = h5[f"points/{self.name}/piles"]
+            if name not in g:
+                raise KeyError(f"{name!r}: not kept per pile at {self.name} (have {list(g)})")
+            v = g[name][()]
         if v.dtype.kind in "OS":
             return np.array([x.decode() if isinstance(x, bytes) else x for x in v], dtype=object)
         return v
+
+    def growth_tables(self) -> list[np.ndarray] | None:
+        """Each pile's W(L) over growth as ``analysis.roughness.growth_table`` gives it: a
+        (states, 3) array of n, L, W per pile, the states too small for a triangle fit
+        left out; None where the summary keeps no per-pile tables (made before them)."""
+        try:
+            L, W = self.per_pile("roughness_L"), self.per_pile("roughness_W")
+        except KeyError:
+            return None
+        n = self.grid("roughness_n")
+        out = []
+        for Lp, Wp in zip(L, W):
+            ok = np.isfinite(Lp) & np.isfinite(Wp)
+            out.append(np.column_stack([n[ok], Lp[ok], Wp[ok]]))
+        return out
 
 
 class Summary:

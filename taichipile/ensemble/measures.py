@@ -17,6 +17,10 @@ function can replace :func:`pile_measures`: ``aggregate(..., measures=f)``):
   the accumulator keeps (for errors of non-linear functions of the mean);
 * a pile that cannot be measured raises: it is reported and skipped, never averaged in.
 
+Besides the running moments the summary keeps every scalar per pile, and the arrays named
+in PER_PILE_ARRAYS where a measure function returns them (small tables a statistic over
+piles needs whole, not only their mean and variance).
+
 What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y):
 
 * scalars ``tan_phi``, ``phi`` [rad], ``apex_height`` (``an.angle_of_repose``: triangle
@@ -49,8 +53,9 @@ What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y
   where the plaquette centre lies inside the pile's fitted triangle;
 * ``roughness_W``, ``roughness_L`` on the growth states n = snapshot_every,
   2 snapshot_every, ..., N (``grid/roughness_n``): ``an.surface_width`` of each
-  snapshot; NaN for states too small for a triangle fit; scalar ``roughness_alpha``: the
-  pile's own exponent over those states (``analysis.roughness.alpha_of_states``);
+  snapshot; NaN for states too small for a triangle fit. The summary keeps these two
+  pile by pile (PER_PILE_ARRAYS): each pile's growth table, which the growth exponent
+  (``analysis.roughness.growth_exponent``, a jackknife over piles) needs;
 
 The grids are sized from the parameters alone (N, the radii and a slope estimate from
 the paper's Pade law, at least 0.3 for the height, with a wide margin); a pile reaching
@@ -71,7 +76,7 @@ from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
 
-MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-7"
+MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-8"
 BASE_CELL = 4.0  # an.base_pressure's default cell
 PLAQUETTE = an.SIDE  # 2.4
 SCALARS = (
@@ -90,6 +95,9 @@ SCALARS = (
     "floor_size_bias",
     "floor_grains",
 )
+#: arrays the summary keeps pile by pile (``piles/<name>``, piles x states): each pile's
+#: growth table n (``grid/roughness_n``), L, W, read back by ``PointSummary.growth_tables``
+PER_PILE_ARRAYS = ("roughness_L", "roughness_W")
 
 
 class MeasureError(ValueError):
