@@ -27,16 +27,15 @@ from .._io import atomic_output
 from ..analysis import likeforlike as lfl
 from ..analysis.basepressure import DIP_WINDOW
 from ..analysis.roughness import (
-    FLOORED_ALPHA_MAX,
     GROWTH_FIT_FROM,
     LOCAL_SLOPE_STEP,
     MIN_DECADES,
     MIN_GROWTH_PILES,
-    GrowthExponent,
 )
 from ..analysis.smoothdip import KERNEL_SIGMA, UPPER_Z
 from ..analysis.systematics import Reading, judged, systematic
 from ..render import style
+from .growth_text import growth_cells as roughness_cells
 
 BIG_N = paper.BASE_PRESSURE_N  # figs. basep, Nc, muf of the paper
 
@@ -261,44 +260,6 @@ def profile_figure(rows: list[dict], profiles: Mapping[str, np.ndarray], path: P
 def _alpha_ref(mu: float) -> str:
     q = paper.roughness_alpha(mu)
     return q.text if q is not None else "none printed"
-
-
-def roughness_cells(g: GrowthExponent, mu: float) -> tuple[str, str, str, str]:
-    """(L range and decades, sigma_0, alpha, verdict) of one point's growth fit. Under a
-    decade of L: 'not measurable at this N'; a decade but too few piles for an error over
-    them: 'no verdict yet'."""
-    span = f"{g.span:.2f}" if math.isfinite(g.span) else "-"
-    short = not g.span >= MIN_DECADES - 1e-12
-    few = f"{g.piles} pile{'s' if g.piles != 1 else ''}: no error over piles"
-    if g.fit is None:
-        if short:
-            text = f"not measurable at this N (L spans {span} decades)"
-        elif g.piles < MIN_GROWTH_PILES:
-            text = f"no verdict yet ({few}; L spans {span} decades)"
-        else:
-            text = f"not measurable at this N (fewer than 4 states with error bars; {span} decades)"
-        return (f"{span} decades", "-", "-", text)
-    f = g.fit
-    rng = f"{f.L_range[0]:.1f}-{f.L_range[1]:.1f} ({span} decades)"
-    alpha = fmt(f.alpha, g.err) if math.isfinite(g.err) else f"{f.alpha:.3f}"
-    pinned = f.alpha >= FLOORED_ALPHA_MAX - 1e-6  # at the bound: no error, no verdict
-    if pinned:
-        alpha = f"{FLOORED_ALPHA_MAX:g}, the fit's bound"
-    if not g.measurable:
-        alpha = f"({alpha})"  # a fit, but no measurement: kept to show how loose it is
-        if short:
-            text = (
-                f"not measurable at this N (L spans {span} decades; a verdict needs "
-                f"{MIN_DECADES:g})"
-            )
-        else:
-            text = f"no verdict yet ({few})"
-        return (rng, f"{f.sigma0:.2f}", alpha, text)
-    if pinned:
-        return (rng, f"{f.sigma0:.2f}", alpha, "no verdict: α at the fit's bound")
-    v = lfl.growth_verdict(g, mu)
-    text = v.text if paper.roughness_alpha(mu) is not None else "the paper prints no α at this μ"
-    return (rng, f"{f.sigma0:.2f}", alpha, text)
 
 
 def growth_point_text(by, mu: float) -> str:
