@@ -61,17 +61,6 @@ def test_length_scales_formulas():
             an.length_scales(**{"N": N, "phi": phi, "alpha": 0.5, **bad})
 
 
-def test_one_piles_alpha_is_the_slope_of_its_own_states():
-    from taichipile.analysis.roughness import alpha_of_states
-
-    n = np.array([20, 60, 120, 240, 480])
-    L = 2.0 * np.sqrt(n)
-    W = 0.3 * L**0.4
-    assert alpha_of_states(n, L, W) == pytest.approx(0.4)
-    assert alpha_of_states(n, L, W, min_n=50) == pytest.approx(0.4)  # the 20 is left out
-    assert np.isnan(alpha_of_states(n[:2], L[:2], W[:2]))  # too few states
-
-
 def test_size_law_recovers_an_exponent_and_tests_its_fit():
     rng = np.random.default_rng(2)
     n = np.array([125, 250, 500, 1000, 2000])

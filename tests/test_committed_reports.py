@@ -114,7 +114,8 @@ def test_every_committed_report_names_its_campaign_without_a_machine_path():
 
 #: the roughness rows whose verdict issue 21's rule changes in the reports it cannot
 #: rebuild (their campaigns are lost): a pooled W(L) fit that rejects the power law
-#: beside a per-pile mean that was judged anyway (quick's mu = 1 is regrown above)
+#: beside a per-pile mean that was judged anyway (the quick report, regrown, is rebuilt
+#: above with issue 22's growth rows)
 LISTED_FIXES = {
     "laptop/report.md": {
         "roughness exponent alpha at mu = 0.01",

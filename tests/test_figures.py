@@ -144,8 +144,9 @@ def test_extraction_recovers_the_designed_laws(synthetic):
     se = angle.size_exponents(data)
     assert abs(se.x - ff.X) < 4 * se.err + 0.01
     assert set(se.per_mu) == {0.05, 0.1, 0.3, 1.0}
-    for mu, rf in roughness.roughness_by_mu(data).items():
-        assert abs(rf.alpha - ff.alpha_of(mu)) < 4 * rf.err + 0.02, mu
+    for mu, (_, g) in roughness.growth_by_mu(data).items():
+        assert g.fit is not None and g.piles == 4, mu
+        assert abs(g.alpha - ff.alpha_of(mu)) < 4 * g.err + 0.02, mu
     v = angle.phi_at(data, 1.0)
     assert v.value == pytest.approx(data.largest(1.0).summary.mean("phi"))
     # dips: seen at mu = 1 at every size, never at mu = 0.05 (its depth is 0.0075 at most)

@@ -285,13 +285,15 @@ def test_growth_seconds_is_the_recordings_own_log(tmp_path):
 def test_the_report_gives_the_roughness_of_the_dip_points_from_their_recordings(
     tmp_path, monkeypatch
 ):
-    """The roughness section's growth alpha is the mean and standard error over piles of
-    each pile's own W(L) slope, recomputed here from the recordings by the analysis
-    library's roughness(); its span in decades is that of the summary's L(n)."""
+    """The roughness section's growth alpha is the floored fit of the piles' growth tables
+    (analysis.roughness.growth_exponent), recomputed here from each recording's measures
+    (the designed W(L) of the fakes); under a decade of L it reads 'not measurable at
+    this N' with the span of the fit's range."""
     from taichipile import pile as pile_io
     from taichipile.analysis import windowroughness as wr
-    from taichipile.analysis.roughness import ALPHA_MIN_N, roughness
+    from taichipile.analysis.roughness import growth_exponent
     from taichipile.ensemble.index import Index
+    from taichipile.figures.growth_text import alpha_text
 
     point = ps.PaperPoint("dip mu=1 N=400", {"mu": [1.0], "n": [400], "snapshot_every": [40]})
     monkeypatch.setattr(sys.modules[__name__], "SMALL", (point,))
@@ -305,13 +307,18 @@ def test_the_report_gives_the_roughness_of_the_dip_points_from_their_recordings(
         for t in Index.load(root).tasks.values()
         if t.status == "done"
     ]
-    own = [roughness(p, min_n=ALPHA_MIN_N).alpha for p in piles]
+    tables = []
+    for p in piles:
+        m = ff.designed_measures(p)
+        n, L, W = m["grid/roughness_n"], m["roughness_L"], m["roughness_W"]
+        ok = np.isfinite(L) & np.isfinite(W)
+        tables.append(np.column_stack([n[ok], L[ok], W[ok]]))
+    g = growth_exponent(tables)
     cells = table_row(section, f"{point.name}: W(L) over growth").split(" | ")
-    assert cells[2] == fmt(np.mean(own), np.std(own, ddof=1) / math.sqrt(3))
-    # the span: the summary's L(n) (designed here as 3 sqrt(n)) over the states it names
-    assert "growth states N = 80..400" in cells[4]
-    assert cells[3] == f"{0.5 * np.log10(400 / 80):.2f}"
-    assert "over 3 piles" in cells[4]
+    assert cells[2] == alpha_text(g)
+    assert cells[3] == f"{g.span:.2f}" and g.span < 1
+    assert "pooled over 3 piles" in cells[4] and "jackknife over piles" in cells[4]
+    assert cells[5].startswith("not measurable at this N")
     window = table_row(section, f"{point.name}: window W(l), final surfaces").split(" | ")
     direct = wr.window_roughness(piles)
     assert window[2] == fmt(direct.alpha, direct.err) and "3 final surfaces" in window[4]

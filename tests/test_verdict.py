@@ -1,11 +1,10 @@
 """The one verdict rule (taichipile.analysis.verdict): consistent / differs / fit rejected /
 not measurable, the paper's printed precision, the optional systematic error, and the rows
-that go through it (the roughness rule, the dip rule)."""
+that go through it (the dip rule; the growth roughness rule: tests/test_growth_row.py)."""
 
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -21,7 +20,6 @@ from taichipile.analysis.verdict import (
     NO_REFERENCE,
     NOT_MEASURABLE,
 )
-from taichipile.figures.quantities import roughness
 
 
 def test_the_threshold_is_two_combined_standard_errors():
@@ -103,28 +101,3 @@ def test_the_dip_rule_is_the_verdict_against_zero():
     sizes = np.array([100.0, 200.0, 400.0, 800.0])
     assert n_c_bounds(sizes, np.array([0.5, 1.0, 2.5, 3.0]), 2.0) == (400.0, 200.0)
     assert n_c_bounds(sizes, np.array([2.5, np.nan, 2.5, 3.0]), 2.0) == (400.0, 200.0)
-
-
-def _roughness_fit(chi2_dof: float):
-    """A W(L) over 20 growth states whose per-pile mean alpha (0.40 +- 0.05) agrees with
-    the paper's 0.39 at mu = 1, with a pooled fit of reduced chi^2 ``chi2_dof``."""
-
-    point = SimpleNamespace(mu=1.0, n=240, n_piles=4)
-    n = np.arange(50, 250, 10)
-    L = 3.0 * np.sqrt(n)
-    W = 0.3 * L**0.4
-    return roughness.RoughnessFit(
-        point, n, L, W, 0.01 * W, 0.41, 0.02, 0.3, chi2_dof, 50, 0.40, 0.05, 4
-    )
-
-
-def test_a_roughness_row_whose_power_law_is_rejected_has_no_verdict():
-    """The bug of the quick and laptop reports (mu = 1 and 0.01): the per-pile mean was
-    judged 'consistent' beside a pooled W(L) fit that rejects the power law."""
-    from taichipile.figures.quantities.roughness import fit_row
-
-    ok = fit_row(_roughness_fit(1.0), "alpha")
-    assert ok.verdict.startswith("consistent") and ok.value == 0.40
-    rejected = fit_row(_roughness_fit(4.0), "alpha")
-    assert rejected.verdict.startswith("**fit rejected** (chi2/dof = 4 over 18 dof")
-    assert rejected.value == 0.40 and "each pile's alpha" in rejected.source

@@ -15,9 +15,12 @@ Definitions
 * **Ensemble**: states are grouped by their grain count n (snapshots are taken at the
   same n in every realisation); W(n) is the mean over realisations with its standard
   error, L(n) the mean.
-* **alpha**: the slope of log W against log L, weighted by the error bars when every
-  size has one (two or more realisations), ordinary least squares otherwise; its error
-  is the fit's standard error. At least 3 sizes are needed.
+* **alpha** (:func:`roughness`): the slope of log W against log L, weighted by the error
+  bars when every size has one (two or more realisations), ordinary least squares
+  otherwise; its error is the fit's standard error. At least 3 sizes are needed. It
+  treats the states of one pile, which grow from each other, as independent: the
+  reports' alpha is :func:`growth_exponent` instead (the grain-scale floor a fitted term,
+  the error a jackknife over piles, a verdict only over a decade of L).
 """
 
 from __future__ import annotations
@@ -103,22 +106,6 @@ def _states(pile: Pile):
         yield n, lambda k=k: snaps.positions(k)
     if pile.n not in seen:
         yield pile.n, lambda: pile.x
-
-
-ALPHA_MIN_N = 50  # states with fewer grains are too small for a surface width
-
-
-def alpha_of_states(n: np.ndarray, L: np.ndarray, W: np.ndarray, min_n: int = ALPHA_MIN_N) -> float:
-    """One pile's roughness exponent: the slope of log W against log L over its growth
-    states with at least ``min_n`` grains (unweighted: one pile has no error bars); NaN
-    with fewer than MIN_SIZES usable states. The mean and standard error of this over
-    piles is the ensemble's alpha with an error from independent samples (the states of
-    one pile grow from each other and are not)."""
-    n, L, W = (np.asarray(a, float) for a in (n, L, W))
-    ok = np.isfinite(L) & np.isfinite(W) & (L > 0) & (W > 0) & (n >= min_n)
-    if ok.sum() < MIN_SIZES:
-        return float("nan")
-    return float(np.polyfit(np.log(L[ok]), np.log(W[ok]), 1)[0])
 
 
 def growth_widths(pile: Pile, min_n: int = 0) -> tuple[list[SurfaceWidth], int]:

@@ -71,7 +71,6 @@ import numpy as np
 from .. import analysis as an
 from .. import paper
 from ..analysis.basepressure import window_dip
-from ..analysis.roughness import alpha_of_states
 from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
@@ -252,7 +251,6 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
         "stress_coverage": coverage,
         "grid/stress_x": grid.x_centres,
         "grid/stress_y": grid.y_centres,
-        "roughness_alpha": alpha_of_states(states, L, W),
         "roughness_W": W,
         "roughness_L": L,
         "grid/roughness_n": states.astype(float),

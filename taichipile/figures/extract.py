@@ -45,12 +45,8 @@ import numpy as np
 
 from .. import analysis as an
 from .. import paper
-from ..analysis.roughness import ALPHA_MIN_N
 from ..ensemble.aggregate import PointSummary, Summary
 
-#: growth states with fewer grains are left out of the roughness fits (too few surface
-#: points for a meaningful width)
-ROUGHNESS_MIN_N = ALPHA_MIN_N  # one rule for the pooled fit and the per-pile exponents
 #: a dip is "seen" when it is deeper than this many error bars: the verdict's threshold
 DIP_THRESHOLD = an.VERDICT_THRESHOLD
 #: the rows along the floor whose Psi maximum is read for S_m (0 = next to the floor)

@@ -3,8 +3,10 @@ alpha of eq. (kpz) at each base-pressure point (N = 4000) with two piles or more
 two readings the other reports make, with the decades of length each spans.
 
 * **Growth**: W against the flank length L over each pile's growth states (the paper's
-  own measurement, :func:`.roughness.fit_row`): each pile's slope, mean and
-  standard error over piles.
+  own measurement), the summary reports' row (:func:`.roughness.growth_row`): the floored
+  fit W^2 = sigma_0^2 + A^2 L^(2 alpha) of W(L) pooled over piles, alpha's error a
+  jackknife over piles, a verdict only over a decade of L (else 'not measurable at this
+  N'; ``decades`` is the fit range's).
 * **Window**: the window width W(l) of the final surfaces with the grain-scale noise
   removed (:func:`.window_roughness.point_row`), jackknifed over piles.
 
@@ -21,9 +23,10 @@ from matplotlib.ticker import LogLocator
 
 from ...render import style
 from .. import extract as ex
+from ..growth_text import alpha_text
 from ..plots import _save, plain_log
 from ..rows import Row
-from . import paper_points, roughness
+from . import paper_points
 from . import roughness as growth
 from . import window_roughness as window
 from .paper_points import PointsContext, figure_lines
@@ -55,13 +58,9 @@ def rows(data: ex.Data, st: dict, points) -> list[tuple[Row, float]]:
     """(row, decades of length it spans) for both readings of every roughness point."""
     out = []
     for name, sp in roughness_points(st, points):
-        try:
-            rf = roughness.roughness_fit(sp)
-            out.append(
-                (growth.fit_row(rf, f"{name}: W(L) over growth"), decades(rf.L.min(), rf.L.max()))
-            )
-        except ex.Unavailable:
-            pass
+        g = growth.growth_of(sp)
+        span = g.span if g is not None else float("nan")
+        out.append((growth.growth_row(sp, g, f"{name}: W(L) over growth"), span))
         r = window.measure(data, sp)
         used = window.used_widths(r)
         span = decades(r.l[used].min(), r.l[used].max()) if used.any() else float("nan")
@@ -80,10 +79,12 @@ def lines(data: ex.Data | None, st: dict, points) -> list[str]:
         f"## Roughness of the base-pressure piles (N = {sizes})",
         "",
         "The exponent alpha of W ~ L^alpha (eq. kpz) from the base-pressure piles: W against "
-        "the flank length L over each pile's growth states (the paper's measurement; each "
-        "pile's slope, mean and standard error over piles), and the window width W(l) of "
-        "the final surfaces with the grain-scale noise floor removed (jackknife over piles). "
-        "'decades' is log10 of the largest over the smallest length the fit uses.",
+        "the flank length L over each pile's growth states (the paper's measurement; the "
+        "floored fit W\u00b2 = \u03c3_0\u00b2 + A\u00b2 L^(2\u03b1) of W(L) pooled over "
+        "piles, alpha's error a jackknife over piles, a verdict only over a decade of L), "
+        "and the window width W(l) of the final surfaces with the grain-scale noise floor "
+        "removed (jackknife over piles). 'decades' is log10 of the largest over the "
+        "smallest length the fit uses.",
         "",
         "| reading | paper | measured | decades | from | verdict |",
         "| --- | --- | --- | --- | --- | --- |",
@@ -107,16 +108,15 @@ def draw(data: ex.Data, st: dict, points, path: Path, dpi: float) -> Path:
     drawn = {ax1: 0, ax2: 0}
     for k, (name, sp) in enumerate(pts):
         col = f"C{k}"
-        try:
-            rf = roughness.roughness_fit(sp)
-        except ex.Unavailable:
-            rf = None
-        if rf is not None:
-            a, e = growth.row_value(rf)
-            ax1.errorbar(rf.L, rf.W, rf.W_err, fmt="o", ms=2.5, capsize=1, color=col)
-            Ls = np.geomspace(rf.L.min(), rf.L.max(), 30)
-            label = f"{name}: each pile's \u03b1 = {a:.3f} \u00b1 {e:.3f} (pooled fit drawn)"
-            ax1.plot(Ls, rf.amplitude * Ls**rf.alpha, "-", lw=0.8, color=col, label=label)
+        g = growth.growth_of(sp)
+        if g is not None and len(g.pooled.L):
+            p = g.pooled
+            yerr = np.where(np.isfinite(p.W_err), p.W_err, 0.0)
+            label = f"{name}: \u03b1 = {alpha_text(g)}" if g.fit is not None else name
+            ax1.errorbar(p.L, p.W, yerr, fmt="o", ms=2.5, capsize=1, color=col, label=label)
+            if g.fit is not None:
+                Ls = np.geomspace(*g.fit.L_range, 40)
+                ax1.plot(Ls, g.fit(Ls), "-", lw=0.8, color=col)
             drawn[ax1] += 1
         r = window.measure(data, sp)
         ok = (r.count >= max(1, r.n_piles / 2)) & np.isfinite(r.Wc) & (r.Wc > 0)
@@ -130,7 +130,12 @@ def draw(data: ex.Data, st: dict, points, path: Path, dpi: float) -> Path:
     if not any(drawn.values()):
         raise ex.Unavailable("no point has a growth fit or a positive window width W_c")
     for ax, xl, yl, title in (
-        (ax1, "flank length L [\u03bb]", "surface width W [\u03bb]", "W(L) over the growth states"),
+        (
+            ax1,
+            "flank length L [\u03bb]",
+            "surface width W [\u03bb]",
+            "W(L), floored fit",
+        ),
         (ax2, "window width l [\u03bb]", "W_c(l) [\u03bb]", "window W_c(l), noise floor dashed"),
     ):
         ax.set_xlabel(xl)

@@ -1,167 +1,149 @@
-"""Surface roughness: W(L) over the growth states of each mu's largest piles, and the
-exponent alpha of W ~ L^alpha (eq. kpz) against mu.
+"""Surface roughness: the growth W(L) of each mu's largest piles, and the exponent alpha of
+W ~ L^alpha (eq. kpz) against mu, through the one code path of issue 22 section 4.
 
-Reads the snapshots' surface widths (N >= ``extract.ROUGHNESS_MIN_N``; :func:`roughness_fit`,
-:func:`roughness_by_mu`). Figure ``WandL``;
-one row per mu (each pile's alpha with the standard error over piles, else the pooled
-fit); one discussion paragraph (the range of L the fit spans).
+Each pile's growth table (n, L, W at every growth state, kept per pile by the summary:
+``PointSummary.growth_tables``) goes to :func:`taichipile.analysis.roughness.
+growth_exponent`: W^2 = sigma_0^2 + A^2 L^(2 alpha) fitted to W(L) pooled over piles (the
+grain-scale noise floor sigma_0 a fitted term), over the range fixed in advance
+(L >= ``GROWTH_FIT_FROM`` of the final L), alpha's error a jackknife over piles (the
+states of one pile grow from each other: the fit's own chi^2 and error, which treat them as
+independent, decide nothing). The row's words are the like-for-like report's
+(:mod:`..growth_text`): a verdict only over at least a decade of L and 3 piles, else 'not
+measurable at this N' with the span and the L range. A summary made before the per-pile
+tables were kept says so, with no verdict. Figure ``WandL``; one row per mu; one
+discussion paragraph.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ... import analysis as an
 from ... import paper
-from ...analysis._util import weighted_linear_fit
+from ...analysis.roughness import GROWTH_FIT_FROM, GrowthExponent, growth_exponent
 from ...render import style
-from .. import extract as ex
-from ..extract import ROUGHNESS_MIN_N, Data, Point, Unavailable, finite_positive
+from ..extract import Data, Point, Unavailable
+from ..growth_text import alpha_text, growth_cells
 from ..plots import _save, plain_log
-from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
+from ..rows import FAILURES, Row, paragraphs, unavailable
 
 NAME = "roughness"
 ROW_LABELS = ("roughness exponent alpha",)
 SMALL, MU1 = paper.ROUGHNESS_ALPHA_SMALL_MU, paper.ROUGHNESS_ALPHA_MU1
 PAPER_ALPHA = ((0.01, SMALL.value), (1.0, MU1.value))  # where the paper's two values stand
+NOT_KEPT = (
+    "per-pile growth tables not kept in this summary (made before they were): "
+    "re-aggregate the campaign (taichipile ensemble aggregate)"
+)
 
 
 # --------------------------------------------------------------------------- roughness
-@dataclass(frozen=True, eq=False)
-class RoughnessFit:
-    """W(L) of one point over its growth states and W = A L^alpha fitted on log-log axes.
-
-    ``err`` is the fit's error as fitted; ``quality`` its chi^2 test. The states of one
-    pile are correlated (each grows from the last), so the error understates the scatter
-    of alpha over piles; compare alphas of different mu with that in mind."""
-
-    point: Point
-    n: np.ndarray
-    L: np.ndarray
-    W: np.ndarray
-    W_err: np.ndarray
-    alpha: float
-    err: float
-    amplitude: float
-    chi2_dof: float
-    min_n: int
-    alpha_piles: float = float("nan")  # mean over piles of each pile's own alpha
-    alpha_piles_err: float = float("nan")  # its standard error over piles
-    n_alpha_piles: int = 0
-
-    @property
-    def quality(self) -> an.FitQuality:
-        return an.fit_quality(self.chi2_dof, len(self.L) - 2)
+def growth_of(point: Point) -> GrowthExponent | None:
+    """The floored growth fit of one point's piles (:func:`growth_exponent` of the
+    summary's per-pile tables, ``PointSummary.growth_tables``; computed once per point);
+    None where the summary keeps no per-pile tables (made before them: the row says
+    NOT_KEPT)."""
+    if "growth" not in point.cache:
+        tables = point.summary.growth_tables()
+        point.cache["growth"] = growth_exponent(tables) if tables is not None else None
+    return point.cache["growth"]
 
 
-def roughness_fit(point: Point, min_n: int = ROUGHNESS_MIN_N) -> RoughnessFit:
-    r = point.summary.roughness()
-    ok = np.isfinite(r["W"]) & np.isfinite(r["L"]) & (r["W"] > 0) & (r["n"] >= min_n)
-    if ok.sum() < 3:
-        raise Unavailable(
-            f"{point.label()}: {int(ok.sum())} growth states with N >= {min_n}, need 3 for alpha"
-        )
-    n, L, W, We = r["n"][ok], r["L"][ok], r["W"][ok], r["W_err"][ok]
-    lerr = We / W if finite_positive(We) and np.all(r["count"][ok] >= 2) else None
-    basis = np.column_stack([np.ones(len(L)), np.log(L)])
-    c, cov, chi2 = weighted_linear_fit(basis, np.log(W), lerr)
-    err = float(math.sqrt(cov[1, 1]))
-    s = point.summary
-    try:
-        per = (float(s.mean("roughness_alpha")), float(s.sem("roughness_alpha")))
-        k = int(s.count("roughness_alpha"))
-    except KeyError:  # a summary made before the per-pile exponent was measured
-        per, k = (float("nan"), float("nan")), 0
-    return RoughnessFit(
-        point, n, L, W, We, float(c[1]), err, float(math.exp(c[0])), float(chi2), min_n,
-        per[0], per[1] if k >= 2 else float("nan"), k,
-    )  # fmt: skip
-
-
-def roughness_by_mu(data: Data) -> dict[float, RoughnessFit]:
+def growth_by_mu(data: Data) -> dict[float, tuple[Point, GrowthExponent | None]]:
+    """(largest point, :func:`growth_of` it) per mu."""
     out = {}
     for mu in data.mus():
         try:
-            out[mu] = roughness_fit(data.largest(mu))
+            pt = data.largest(mu)
         except Unavailable:
             continue
+        out[mu] = (pt, growth_of(pt))
     if not out:
-        raise Unavailable("no mu has enough growth states for a roughness exponent")
+        raise Unavailable("no mu has a point with growth states")
     return out
+
+
+def fit_range(g: GrowthExponent) -> tuple[float, float]:
+    """The smallest and largest L of the states in the fit's range (the fit's own where
+    there is one; the pooled table's from GROWTH_FIT_FROM of its final L otherwise)."""
+    if g.fit is not None:
+        return g.fit.L_range
+    L = g.pooled.L[np.isfinite(g.pooled.L) & (g.pooled.L > 0)]
+    L = L[L >= g.from_fraction * L.max()] if len(L) else L
+    return (float(L.min()), float(L.max())) if len(L) else (math.nan, math.nan)
+
+
+def paper_text(mu: float) -> str:
+    q = paper.roughness_alpha(mu)
+    if q is not None:
+        return f"\u2248 {q.text}"
+    return f"\u2248 {SMALL.text} (small mu) ... {MU1.text} (mu = 1)"
+
+
+def growth_row(point: Point, g: GrowthExponent | None, label: str) -> Row:
+    """The row of one point's growth alpha: the floored fit's alpha with its jackknife
+    error, its verdict (:func:`taichipile.figures.growth_text.growth_cells`) only where
+    ``g.measurable``; the NOT_KEPT row (no verdict) where ``g`` is None."""
+    q = paper.roughness_alpha(point.mu)
+    if g is None:
+        return unavailable(label, paper_text(point.mu), NOT_KEPT)
+    _, s0, alpha, text = growth_cells(g, point.mu)
+    lo, hi = fit_range(g)
+    span = f"{g.span:.2f}" if math.isfinite(g.span) else "-"
+    states = len(g.pooled.n)
+    src = (
+        f"floored fit W\u00b2 = \u03c3_0\u00b2 + A\u00b2 L^(2\u03b1) of W(L) pooled over "
+        f"{g.piles} piles ({states} growth states), over L = {lo:.1f}-{hi:.1f} \u03bb "
+        f"({span} decades; L \u2265 {GROWTH_FIT_FROM:g} of the final L), "
+        f"\u03c3_0 = {s0} \u03bb; error: jackknife over piles"
+    )
+    value = g.alpha if g.measurable else float("nan")
+    return Row(
+        label,
+        paper_text(point.mu),
+        alpha,
+        src,
+        text,
+        value,
+        g.err if g.measurable else float("nan"),
+        q.value if q is not None else None,
+    )
 
 
 def rows(data: Data) -> list[Row]:
     try:
-        fits = roughness_by_mu(data)
+        by_mu = growth_by_mu(data)
     except FAILURES as e:
         return [unavailable("roughness exponent alpha", f"{SMALL.text} ... {MU1.text}", str(e))]
     return [
-        fit_row(rf, f"roughness exponent alpha at mu = {mu:g}") for mu, rf in sorted(fits.items())
+        growth_row(pt, g, f"roughness exponent alpha at mu = {mu:g}")
+        for mu, (pt, g) in sorted(by_mu.items())
     ]
-
-
-def row_value(rf: RoughnessFit) -> tuple[float, float]:
-    """The alpha a point reports: each pile's own alpha, mean and standard error over
-    piles (independent samples) where two piles have one, else the pooled W(L) fit."""
-    if np.isfinite(rf.alpha_piles_err):
-        return rf.alpha_piles, rf.alpha_piles_err
-    return rf.alpha, rf.err
-
-
-def fit_row(rf: RoughnessFit, label: str) -> Row:
-    """The row of one point's W(L) over growth (:func:`row_value`), judged against
-    :func:`taichipile.paper.roughness_alpha` at its mu; the pooled fit's chi^2 test decides
-    whether W(L) is a power law at all (no verdict where it is rejected)."""
-    q = paper.roughness_alpha(rf.point.mu)
-    pv, ptxt = (q.value, q.text) if q is not None else (None, None)
-    states = (
-        f"{len(rf.n)} growth states N = {int(rf.n.min())}..{int(rf.n.max())} "
-        f"(L = {rf.L.min():.0f}..{rf.L.max():.0f})"
-    )
-    a, e = row_value(rf)
-    if np.isfinite(rf.alpha_piles_err):  # each pile's own alpha: independent samples
-        src = (
-            f"each pile's alpha over its {states}, mean \u00b1 standard error over "
-            f"{rf.n_alpha_piles} piles; pooled W(L) fit {fmt(rf.alpha, rf.err)} "
-            f"({rf.quality.text()})"
-        )
-    else:
-        src = f"pooled W(L) over {states}, {rf.point.n_piles} piles; {rf.quality.text()}"
-    # a power law that its W(L) rejects has no exponent to compare, whichever estimate of
-    # it the row quotes (the per-pile mean included)
-    verdict_text = verdict(a, e, pv, ptxt, rf.quality)
-    between = f"\u2248 {SMALL.text} (small mu) ... {MU1.text} (mu = 1)"
-    return Row(
-        label,
-        between if pv is None else f"\u2248 {ptxt}",
-        fmt(a, e),
-        src,
-        verdict_text,
-        a,
-        e,
-        pv,
-    )
 
 
 def _d_roughness(data: Data) -> list[str]:
     try:
-        rf = roughness_by_mu(data)
+        by_mu = growth_by_mu(data)
     except FAILURES:
         return []
-    if not rf:
-        return []
-    lo, hi = min(rf), max(rf)
-    decades = np.log10(rf[hi].L.max() / rf[hi].L.min())
+    kept = {mu: g for mu, (_, g) in by_mu.items() if g is not None}
+    if not kept:
+        return [f"Roughness: {NOT_KEPT}."]
+    parts = []
+    for mu, g in sorted(kept.items()):
+        lo, hi = fit_range(g)
+        word = "" if g.measurable else ", not measurable at this N"
+        parts.append(
+            f"alpha = {alpha_text(g)} at mu = {mu:g} (L = {lo:.0f}..{hi:.0f} \u03bb, "
+            f"{g.span:.2f} decades{word})"
+        )
     return [
-        f"Roughness: alpha = {fmt(*row_value(rf[lo]))} at mu = {lo:g} and "
-        f"{fmt(*row_value(rf[hi]))} at mu = {hi:g} (paper: about {SMALL.text} -> "
-        f"{MU1.text}), each pile's exponent with the standard error over piles. The fit "
-        f"spans L = {rf[hi].L.min():.0f}..{rf[hi].L.max():.0f} lambda at mu = {hi:g} "
-        f"({decades:.2f} decades; one decade of L needs 100 times the grains)."
+        f"Roughness: {'; '.join(parts)} (paper: about {SMALL.text} -> {MU1.text}). Each is "
+        "the floored fit W\u00b2 = \u03c3_0\u00b2 + A\u00b2 L^(2\u03b1) of the growth W(L) "
+        "pooled over piles, alpha's error a jackknife over piles; a verdict needs a decade "
+        "of L (100 times the grains) and 3 piles."
     ]
 
 
@@ -170,24 +152,23 @@ def discussion(data: Data) -> list[str]:
 
 
 def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
-    fits = roughness_by_mu(data)
+    fits = {mu: (pt, g) for mu, (pt, g) in growth_by_mu(data).items() if g is not None}
+    if not fits:
+        raise Unavailable(NOT_KEPT)
     fig = style.figure(6.4, 8.0)
     ax1, ax2 = fig.subplots(2, 1)
     mus = sorted(fits)
     for mu, col in zip(mus, style.sequence_colours(len(mus))):
-        f = fits[mu]
-        yerr = f.W_err if np.isfinite(f.W_err).all() else None
-        ax1.errorbar(f.L, f.W, yerr=yerr, fmt="o", ms=2.5, color=col, capsize=1)
-        Ls = np.geomspace(f.L.min(), f.L.max(), 30)
-        ax1.plot(
-            Ls,
-            f.amplitude * Ls**f.alpha,
-            "-",
-            color=col,
-            lw=1,
-            label=f"\u03bc = {mu:g} (N \u2264 {f.point.n}, {f.point.n_piles} piles): "
-            f"pooled fit \u03b1 = {f.alpha:.3f} \u00b1 {f.err:.3f}",
-        )
+        pt, g = fits[mu]
+        p = g.pooled
+        yerr = np.where(np.isfinite(p.W_err), p.W_err, 0.0)
+        label = f"\u03bc = {mu:g} (N \u2264 {pt.n}, {g.piles} piles)"
+        if g.fit is not None:
+            label += f": \u03b1 = {alpha_text(g)}"
+        ax1.errorbar(p.L, p.W, yerr=yerr, fmt="o", ms=2.5, color=col, capsize=1, label=label)
+        if g.fit is not None:
+            Ls = np.geomspace(*g.fit.L_range, 40)
+            ax1.plot(Ls, g.fit(Ls), "-", color=col, lw=1)
     ax1.set_xscale("log")
     ax1.set_yscale("log")
     plain_log(ax1)
@@ -197,11 +178,19 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
     ax1.grid(alpha=0.3, which="both")
     style.title(
         ax1,
-        f"W(L) over the growth states (N \u2265 {ex.ROUGHNESS_MIN_N}) of each \u03bc's largest "
-        "piles: mean \u00b1 standard error over piles, fit W = A L^\u03b1",
+        "W(L) over the growth states of each \u03bc's largest piles: mean \u00b1 standard "
+        f"error over piles, W\u00b2 = \u03c3_0\u00b2 + A\u00b2 L^(2\u03b1) fitted from "
+        f"{GROWTH_FIT_FROM:g} of the final L",
     )
-    a, e = np.array([row_value(fits[m]) for m in mus]).T
-    ax2.errorbar(mus, a, yerr=e, fmt="o-", ms=4, capsize=2, label="measured")
+    for measurable, marker in ((True, "o"), (False, "D")):
+        sel = [m for m in mus if fits[m][1].fit is not None and fits[m][1].measurable == measurable]
+        if not sel:
+            continue
+        a = [fits[m][1].alpha for m in sel]
+        e = [fits[m][1].err if math.isfinite(fits[m][1].err) else 0.0 for m in sel]
+        what = "a decade of L or more" if measurable else "under a decade of L: not measurable"
+        mfc = "C0" if measurable else "none"
+        ax2.errorbar(sel, a, yerr=e, fmt=marker, ms=4, capsize=2, mfc=mfc, color="C0", label=what)
     ax2.plot(
         *zip(*PAPER_ALPHA),
         "ks",
@@ -218,8 +207,8 @@ def fig_WandL(data: Data, path: Path, dpi: float) -> Path:
     ax2.grid(alpha=0.3)
     style.title(
         ax2,
-        "roughness exponent \u03b1(\u03bc) (eq. kpz): each pile's \u03b1, mean \u00b1 "
-        "standard error over piles (the pooled fit where one pile)",
+        "roughness exponent \u03b1(\u03bc) (eq. kpz): the floored fit's \u03b1, error a "
+        "jackknife over piles",
     )
     style.suptitle(fig, f"surface roughness (fig. WandL) - campaign {data.label}")
     return _save(fig, path, dpi)

@@ -25,7 +25,6 @@ from .. import perpile
 from ..extract import Data
 from ..rows import FAILURES, Row, fmt, paragraphs, unavailable, verdict
 from . import closures as cq
-from . import roughness
 
 NAME = "s_m"
 ROW_LABELS = ("S_m",)
@@ -119,22 +118,21 @@ def rows(data: Data) -> list[Row]:
             sm_th,
         ),
     ]
-    try:
-        rf = roughness.roughness_fit(pt1)
-        k = int(np.argmax(rf.n))
-        sm_wl = 1 - rf.W[k] / rf.L[k]
+    r = pt1.summary.roughness()  # W and L at the last growth state, means over piles
+    ok = np.flatnonzero(np.isfinite(r["W"]) & np.isfinite(r["L"]) & (r["W"] > 0))
+    if len(ok):
+        k = ok[np.argmax(r["n"][ok])]
+        sm_wl = 1 - r["W"][k] / r["L"][k]
         out.append(
             Row(
                 "S_m = 1 - W/L from the measured roughness (eq. finsm's estimate)",
                 "1 - W/L",
                 f"{sm_wl:.3f}",
-                f"W = {rf.W[k]:.3g}, L = {rf.L[k]:.3g} at N = {int(rf.n[k])}",
+                f"W = {r['W'][k]:.3g}, L = {r['L'][k]:.3g} at N = {int(r['n'][k])}",
                 "-",
                 sm_wl,
             )
         )
-    except FAILURES:
-        pass
     return out
 
 
