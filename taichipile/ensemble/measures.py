@@ -44,7 +44,10 @@ What :func:`pile_measures` returns (storage frame x, y up; paper frame z = H - y
   the grains touching the floor (overlap > 0); ``dip_window``,
   ``dip_window_cellsum``, ``dip_window_small``: the pile's own dip of each folded
   profile (``an.basepressure.window_dip``: the mean over the fixed window 0.05-0.25 x_max
-  minus the centre), whose mean and standard error over piles are the ensemble dip;
+  minus the centre), whose mean and standard error over piles are the ensemble dip of
+  each cell reading; ``dip_smooth``: the pile's layout-free dip
+  (``an.smoothdip.pile_dip``: no cell anywhere, the statistic the paper-scale and
+  like-for-like reports judge the dip by);
 * ``stress`` (ny, ncol, 4): ``an.plaquette_stress`` on the floor-anchored grid
   (``grid/stress_x`` column centres, ``grid/stress_y`` row centres above the floor), in
   the paper's frame, components (s_xx, s_xz, s_zx, s_zz), with covariances;
@@ -71,11 +74,12 @@ import numpy as np
 from .. import analysis as an
 from .. import paper
 from ..analysis.basepressure import window_dip
+from ..analysis.smoothdip import pile_dip
 from ..analysis.stress import to_paper_frame
 from ..params import Params
 from ..pile import Pile
 
-MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-8"
+MEASURES_ID = "taichipile.ensemble.measures:pile_measures/analysis-9"
 BASE_CELL = 4.0  # an.base_pressure's default cell
 PLAQUETTE = an.SIDE  # 2.4
 SCALARS = (
@@ -239,6 +243,7 @@ def pile_measures(pile: Pile) -> dict[str, np.ndarray | float]:
         "dip_window": window_dip(x_folded, base_folded, x_max),
         "dip_window_cellsum": window_dip(x_folded, cellsum_folded, x_max),
         "dip_window_small": window_dip(x_folded, small_folded, x_max),
+        "dip_smooth": float(pile_dip(pile).depth),
         "base_pressure": base,
         "grid/base_x": BASE_CELL * np.arange(-K, K + 1, dtype=float),
         "base_pressure_folded": base_folded,
