@@ -10,8 +10,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from taichipile.analysis import likeforlike as lfl
 from taichipile.figures import cost, report
 from taichipile.figures import paper_scale as ps
+from taichipile.figures.likeforlike import dip_point_verdict
 from taichipile.figures.quantities import angle, paper_points, paper_tanphi
 from taichipile.figures.rows import fmt
 from taichipile.figures.scales import SEED_STRIDE
@@ -74,6 +76,8 @@ SMALL = (
       for m in (0.05, 0.1, 0.3, 1.0)),
 )  # fmt: skip
 PER_GRAIN = {80: 0.002, 60: 0.001}  # designed relaxation seconds per grain
+DEFAULT = lfl.DEFAULT_READING
+DEFAULT_NAME = lfl.reading_name(*DEFAULT)
 
 
 def grow_small(root: Path, done: dict[str, int], threads: dict[str, int] | None = None):
@@ -100,6 +104,20 @@ def grow_small(root: Path, done: dict[str, int], threads: dict[str, int] | None 
         rec.threads = (threads or {}).get(point.name, 1)
     idx.save()
     ens.aggregate(root, measures=ff.designed_measures, measures_id="figures-test")
+
+
+def recorded_dips(root: Path, point) -> list[float]:
+    """The layout-free dip of every finished pile of ``point`` in ``root``, from its
+    recording."""
+    from taichipile import pile as pile_io
+    from taichipile.analysis.smoothdip import pile_dip
+    from taichipile.ensemble.index import Index
+
+    return [
+        pile_dip(pile_io.load(root / t.recording)).depth
+        for t in Index.load(root).tasks.values()
+        if t.status == "done" and point.holds(t.task.params)
+    ]
 
 
 def table_row(text: str, name: str) -> str:
@@ -143,13 +161,20 @@ def test_the_report_gives_each_points_statistic_verdict_and_cost(tmp_path):
     data, _ = report._load(root)
     assert data is not None
     st = paper_points.statuses(data, SMALL)
-    # the dip: the mean and standard error over piles of each pile's window dip
-    d = points[(1.0, 80, None)].per_pile("dip_window")
+    # the dip: the mean and standard error over piles of each pile's layout-free dip,
+    # recomputed here from the recordings (analysis.smoothdip.pile_dip), judged by the
+    # like-for-like report's own verdict (no other reading here: no systematic)
+    own = recorded_dips(root, SMALL[0])
     s = st["dip mu=1 N=80"]
-    assert s.piles == 4 and math.isclose(s.value, d.mean(), rel_tol=1e-9)
-    assert math.isclose(s.err, d.std(ddof=1) / 2, rel_tol=1e-9)
-    assert "dip seen" in s.verdict and "as the paper" in s.verdict  # designed: 0.15 deep
-    assert "deeper than at mu_f = 2 mu" in st["dip mu=1 mu_f=4 N=80"].verdict  # 2x deeper
+    assert s.piles == len(own) == 4 and math.isclose(s.value, np.mean(own), rel_tol=1e-9)
+    assert math.isclose(s.err, np.std(own, ddof=1) / 2, rel_tol=1e-9)
+    alone = {DEFAULT: lfl.Reading(DEFAULT_NAME, np.mean(own), np.std(own, ddof=1) / 2, 4)}
+    assert s.verdict.startswith(dip_point_verdict(alone))
+    assert "no other reading measured: no systematic" in s.verdict
+    assert "| dip mu=1 N=80 | 80 | 4 | `" in text  # the root it came from
+    # the mu_f = 4 piles lie where the mu_f = 2 mu ones do (the fakes ignore mu_f): the
+    # same layout-free dip, so the comparison resolves nothing
+    assert "not resolved from mu_f = 2 mu (0.0\u03c3)" in st["dip mu=1 mu_f=4 N=80"].verdict
     assert "no error bar, no verdict" in st["tan mu=0.3 N=60"].verdict
     assert st["tan mu=1 N=60"].piles == 0 and st["tan mu=1 N=60"].verdict == "no piles yet"
     t = points[(0.05, 60, None)].per_pile("tan_phi")
@@ -247,21 +272,19 @@ def test_figures_scale_paper_no_grow_writes_the_report(tmp_path):
     assert "the paper's own ensemble at mu" not in text
 
 
-def test_a_missing_dip_differs_from_the_paper_only_once_the_error_is_below_the_target():
-    from taichipile.analysis.basepressure import Dip
-
+def test_a_dip_verdict_is_the_like_for_like_one_with_the_state_of_its_target():
     point = ps.PaperPoint("p", {"mu": [1.0], "n": [400]}, max_piles=8)
 
     def verdict(depth, err, piles):
         st = paper_points.PointStatus(point, piles=piles, value=depth, err=err)
-        st.dip = Dip(depth, err, depth / err, 1.0, 1.0 + depth, 20.0)
+        st.dip = lfl.Reading(DEFAULT_NAME, depth, err, piles)
         return paper_points._dip_verdict(st, None)
 
-    assert "undecided" in verdict(0.3, 0.3, 8) and "differs" not in verdict(0.3, 0.3, 8)
-    assert "not final" in verdict(0.3, 0.3, 4)  # neither the target nor the cap
-    assert verdict(0.05, 0.05, 8).startswith("**differs**")
-    assert verdict(0.5, 0.05, 6) == "dip seen (10.0\u03c3), as the paper"
-    assert "above the window" in verdict(-0.5, 0.05, 6)  # a peak, not a dip
+    assert "undecided" in verdict(0.3, 0.3, 8) and "not final" in verdict(0.3, 0.3, 4)
+    assert verdict(0.5, 0.05, 6).startswith("**dip seen**: depth 0.500 ± 0.050")
+    assert "peaks at the axis" in verdict(-0.5, 0.05, 6)  # a peak, not a dip
+    # none seen: the one-sided 95% bound, max(depth, 0) + 1.645 err
+    assert "no dip beyond the errors** (depth < 0.132, 95%)" in verdict(0.05, 0.05, 8)
     assert "no error bar" in verdict(0.5, float("nan"), 1)
 
 

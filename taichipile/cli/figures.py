@@ -5,6 +5,7 @@ campaign at one scale.
     taichipile figures --scale laptop                    # about 1-2 hours on 2 cores
     taichipile figures --scale paper --scheduler tcp://HOST:8786 --campaign /shared/c
     taichipile figures --scale paper --no-grow           # the paper-scale report only
+    taichipile figures --scale paper --no-grow --campaign A --campaign B   # from two roots
     taichipile figures --scale laptop --no-grow          # draw from what has finished
     taichipile figures --scale quick --show-campaign     # print the campaign (TOML)
 
@@ -64,7 +65,13 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         prog=prog, description="The paper's figures and a report, from a campaign at one scale."
     )
     p.add_argument("--scale", choices=scales.scale_names(), default="quick")
-    p.add_argument("--campaign", type=Path, help="campaign directory (default campaigns/<scale>)")
+    p.add_argument(
+        "--campaign",
+        type=Path,
+        action="append",
+        help="campaign directory (default campaigns/<scale>); with --scale paper --no-grow "
+        "it may be given several times: each point is read from the first that holds it",
+    )
     p.add_argument(
         "--out",
         type=Path,
@@ -93,8 +100,8 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p.add_argument(
         "--readings",
         type=Path,
-        help="--scale paper: a CSV of per-pile tan(phi) under the readings the paper "
-        "leaves open (apps/likeforlike.py collect), the systematic of each tan(phi) verdict",
+        help="--scale paper: a CSV of per-pile rows under the readings the paper leaves "
+        "open (apps/likeforlike.py collect), the systematic of each tan(phi) and dip verdict",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--show-campaign", action="store_true", help="print the campaign and exit")
@@ -163,10 +170,14 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         else:
             print(_toml(scales.campaign_dict(args.scale)), end="")
         return 0
-    root = args.campaign or Path("campaigns") / args.scale
+    roots = args.campaign or [Path("campaigns") / args.scale]
+    if len(roots) > 1 and not (args.scale == "paper" and args.no_grow):
+        parser.error("--campaign: several campaigns need --scale paper --no-grow")
+    root = roots[0]
     out = args.out or default_figures_dir(args.scale)
-    if args.no_grow and not Index.exists(root):
-        parser.error(f"--no-grow: {root} is not a campaign directory (no index.json)")
+    for r in roots if args.no_grow else ():
+        if not Index.exists(r):
+            parser.error(f"--no-grow: {r} is not a campaign directory (no index.json)")
     if args.readings is not None:
         if args.scale != "paper":
             parser.error(f"--readings applies to --scale paper only, not {args.scale}")
@@ -175,8 +186,9 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
             parser.error(f"--readings {args.readings}: {why}")
     try:  # where results go, the campaign's files, and the scheduler, before anything grows
         cli.output_dir(out)
-        cli.output_dir(root, "--campaign")
-        _campaign_files_readable(root)
+        for r in roots:
+            cli.output_dir(r, "--campaign")
+            _campaign_files_readable(r)
         if args.scheduler is not None and not args.no_grow:
             probe(args.scheduler, args.connect_timeout)
     except (cli.UserError, SchedulerAddressError, CampaignDirError, UnsafeOutputError) as e:
@@ -190,7 +202,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
 
     cli.on_sigterm_raise()
     if args.scale == "paper":
-        return _paper(args, parser, root, out)
+        return _paper(args, parser, roots, out)
     timings: dict[str, float] = {}
     status = 0
     if not args.no_grow:
@@ -288,11 +300,12 @@ def _aggregate(root: Path, quiet: bool, parser):
         parser.error(str(e))
 
 
-def _paper(args, parser, root: Path, out: Path) -> int:
-    """``--scale paper``: grow the points in order (unless --no-grow), aggregate, write
-    the paper-scale report."""
+def _paper(args, parser, roots: list[Path], out: Path) -> int:
+    """``--scale paper``: grow the points in order into the one root (unless --no-grow),
+    aggregate every root, write the paper-scale report from them."""
     from ..figures import paper_scale
 
+    root = roots[0]
     status = 0
     if not args.no_grow:
         from ..ensemble.run import SchedulerUnreachable
@@ -323,11 +336,14 @@ def _paper(args, parser, root: Path, out: Path) -> int:
             status = 1
         except (KeyboardInterrupt, cli.Terminated):
             return _interrupted(root)
-    rep = _aggregate(root, args.quiet, parser)
-    for name, why in sorted(rep.skipped.items()):
-        print(f"SKIPPED {name}: {why}", file=sys.stderr)
+    skipped = False
+    for r in roots:
+        rep = _aggregate(r, args.quiet, parser)
+        for name, why in sorted(rep.skipped.items()):
+            print(f"SKIPPED {name}: {why}", file=sys.stderr)
+        skipped = skipped or bool(rep.skipped)
     report = paper_scale.write_report(
-        root, out, dpi=args.dpi, aggregate=False, readings=args.readings
+        roots, out, dpi=args.dpi, aggregate=False, readings=args.readings
     )
-    print(f"{report}: the paper-scale report from {root}")
-    return 1 if rep.skipped else status
+    print(f"{report}: the paper-scale report from {', '.join(map(str, roots))}")
+    return 1 if skipped else status

@@ -133,10 +133,9 @@ class PointCost:
 
 
 def _belongs(params, point: PaperPoint) -> bool:
-    flat = params.flat()
-    want = {k: v[0] for k, v in point.grid.items()}
-    want.setdefault("mu_floor", None)
-    return all(flat.get(k) == v for k, v in want.items())
+    """A pile of ``params`` is one of the point's (its grid and the default reading:
+    :meth:`.scales.PaperPoint.holds`; a campaign's controls are not)."""
+    return point.holds(params)
 
 
 def point_costs(root: str | Path, points: tuple[PaperPoint, ...]) -> dict[str, PointCost]:

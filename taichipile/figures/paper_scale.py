@@ -13,12 +13,11 @@ law at the paper's own N). Seeds follow :mod:`.scales` (disjoint between sizes).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .quantities import dip
 from .scales import PAPER_CAMPAIGN_NAME as CAMPAIGN_NAME
 from .scales import PAPER_PROTOCOL as PROTOCOL
 from .scales import POINTS, TAN_MUS, PaperPoint
@@ -58,43 +57,45 @@ def _campaign(points: tuple[PaperPoint, ...], done: dict[str, int]):
 
 
 def write_report(
-    root: str | Path,
+    root: str | Path | Sequence[str | Path],
     out: str | Path,
     points: tuple[PaperPoint, ...] = POINTS,
     dpi: float = 110,
     aggregate: bool = True,
     readings: str | Path | None = None,
 ) -> Path:
-    """``out/report.md`` and its figures from the campaign in ``root``: every point's piles,
-    statistic, verdict and cost, and what is still short (the scale's quantities,
-    :func:`.report.write_points_report`). With ``aggregate`` the finished piles are first
-    folded into the summary (incremental). ``readings``: see
-    :func:`.report.write_points_report`."""
+    """``out/report.md`` and its figures from the campaign in ``root`` (or the campaigns
+    of several roots: each point from the first that holds it in the default reading):
+    every point's piles, root, statistic, verdict and cost, and what is still short (the
+    scale's quantities, :func:`.report.write_points_report`). With ``aggregate`` each
+    root's finished piles are first folded into its summary (incremental).
+    ``readings``: see :func:`.report.write_points_report`."""
     from ..ensemble.index import Index
-    from .report import write_points_report
+    from .report import _roots, write_points_report
 
-    if aggregate and Index.exists(root):
+    roots = _roots(root)
+    if aggregate:
         from ..ensemble import aggregate as fold
 
-        fold(root)
-    return write_points_report(root, out, points, dpi, readings=readings)
+        for r in roots:
+            if Index.exists(r):
+                fold(r)
+    return write_points_report(roots, out, points, dpi, readings=readings)
 
 
 def dip_of(root: Path, point: PaperPoint) -> tuple[float, float]:
-    """The point's dip (depth, standard error over piles) from the campaign's summary."""
+    """The point's layout-free dip (depth, standard error over piles) from the campaign's
+    summary, the report's statistic (:func:`.quantities.paper_points.dip_reading`)."""
     from . import extract as ex
+    from .quantities.paper_points import NOT_KEPT, dip_reading, find_point
 
-    data = ex.load(root)
-    mu = float(point.grid["mu"][0])
-    mu_f = point.grid.get("mu_floor", [None])[0]
-    points = [*data.standard.values(), *data.other]
-    points += [p for group in data.muf.values() for p in group.values()]
-    for p in points:
-        same_floor = (not p.explicit_mu_f) if mu_f is None else p.mu_f == float(mu_f)
-        if p.n == point.n and p.mu == mu and same_floor:
-            d = dip.dip(p)
-            return d.depth, d.err
-    raise ValueError(f"{point.name}: not in the summary of {root}")
+    sp = find_point(ex.load(root), point)
+    if sp is None:
+        raise ValueError(f"{point.name}: not in the summary of {root}")
+    d = dip_reading(sp, point)
+    if d is None:
+        raise ValueError(f"{point.name}: {NOT_KEPT}")
+    return d.value, d.err
 
 
 def run_points(

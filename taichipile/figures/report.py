@@ -12,15 +12,17 @@ combined uncertainty (:func:`taichipile.analysis.verdict`).
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from .. import paper
+from ..analysis.smoothdip import KERNEL_SIGMA
 from . import cost
 from . import extract as ex
 from .extract import Data
 from .rows import FAILURES, Row, fmt, unavailable
-from .scales import POINTS, PaperPoint
+from .scales import PAPER_PROTOCOL, POINTS, PaperPoint
 
 
 def campaign_text(root: str | Path) -> str:
@@ -198,23 +200,32 @@ def render_points(ctx, quantities, costs: dict[str, cost.PointCost]) -> str:
     order, then the cost of each point and what is still short (:mod:`.cost`)."""
     from .quantities import paper_points
 
-    st, points, data = paper_points.of(ctx), ctx.points, ctx.data
+    st, points = paper_points.of(ctx), ctx.points
     total = sum(s.piles for s in st.values())
+    roots = ", ".join(f"`{campaign_text(src.root)}`" for src in ctx.sources)
+    have = [src for src in ctx.sources if src.data is not None]
     lines = [
         "# The paper's scale (issue 11): base pressure at N = 4000, tan(phi) at N = 3000",
         "",
         f"Generated {time.strftime('%Y-%m-%d %H:%M', time.localtime())} by "
-        f"`taichipile figures --scale paper` from `{campaign_text(ctx.root)}`: "
+        f"`taichipile figures --scale paper` from {roots or 'no campaign'}: "
         + (
-            f"{total} piles in the summary over {sum(s.piles > 0 for s in st.values())} of the "
-            f"{len(points)} points."
-            if data is not None
+            f"{total} piles in the summaries over {sum(s.piles > 0 for s in st.values())} of "
+            f"the {len(points)} points, each point from the first of these roots that holds "
+            "it in the default reading (FIRE, gripping floor, the paper's size order, the "
+            f"{PAPER_PROTOCOL} protocol; a campaign's controls are not taken for it)."
+            if have
             else f"{ctx.why_none}; no point has piles in a summary."
-        ),
-        "Errors are one standard error over piles. The dip is each pile's window dip "
-        "(the mean of its folded base pressure over 0.05-0.25 x_max minus its centre cell, "
-        "in M g/(2 x_max)), averaged over piles; it is *seen* beyond "
-        f"{ex.DIP_THRESHOLD:g} error bars. tan(phi) is compared with the paper's law at the "
+        )
+        + (f" Also: {ctx.why_none}." if have and len(have) < len(ctx.sources) else ""),
+        "Errors are one standard error over piles. The dip is the layout-free dip: each "
+        f"floor grain's force spread by a Gaussian of \u03c3 = {KERNEL_SIGMA:g} \u03bb (no "
+        "cell edge anywhere), folded about the axis, the mean over 0.05-0.25 x_max minus "
+        "the value at the axis, in M g/(2 x_max), averaged over piles; it is judged as the "
+        "like-for-like report judges it: 'dip seen' only beyond 2 statistical and 2 "
+        "systematic errors (the systematic the largest shift of another reading at the "
+        "point, where --readings has one), else the one-sided 95% upper bound on its "
+        "depth. tan(phi) is compared with the paper's law at the "
         f"same N (eq. pade at N = {paper.PADE_N} with its printed precision).",
         "",
     ]
@@ -234,10 +245,11 @@ def render_points(ctx, quantities, costs: dict[str, cost.PointCost]) -> str:
     return "\n".join(lines)
 
 
-def _readings(path: str | Path | None) -> dict | None:
-    """tan(phi) per (mu, N) and reading from a CSV of per-pile rows (None: no file)."""
+def _readings(path: str | Path | None) -> tuple[dict | None, dict | None]:
+    """From a CSV of per-pile rows (None: no file): tan(phi) per (mu, N) and reading (the
+    paper's model), and the layout-free dip per model point (mu, mu_f, N) and reading."""
     if path is None:
-        return None
+        return None, None
     import csv
 
     from .._io import input_problem
@@ -248,31 +260,63 @@ def _readings(path: str | Path | None) -> dict | None:
         raise ValueError(f"readings {path}: {why}")
     with open(path, newline="") as f:
         rows = lfl.readings_only(list(csv.DictReader(f)))
-    return lfl.points(rows)
+    dips = lfl.model_points([r for r in rows if "dip_smooth" in r], "dip_smooth")
+    return lfl.points(rows), dips
+
+
+def _roots(root) -> list[Path]:
+    """One campaign root or several, in the order they are searched."""
+    if isinstance(root, (str, Path)):
+        return [Path(root)]
+    roots = [Path(r) for r in root]
+    if not roots:
+        raise ValueError("campaign roots: need at least one")
+    return roots
+
+
+def _point_costs(ctx, roots: list[Path], points) -> dict[str, cost.PointCost]:
+    """Each point's cost from the index of the root it came from (a point no root holds:
+    the first root whose index has finished piles of it)."""
+    from .quantities import paper_points
+
+    st = paper_points.of(ctx)
+    per_root = {r: cost.point_costs(r, points) for r in roots}
+    out = {}
+    for p in points:
+        src = st[p.name].source
+        if src is not None:
+            out[p.name] = per_root[src.root][p.name]
+        else:
+            out[p.name] = next(
+                (c[p.name] for c in per_root.values() if c[p.name].piles), cost.PointCost()
+            )
+    return out
 
 
 def write_points_report(
-    root: str | Path,
+    root: str | Path | Sequence[str | Path],
     out: str | Path,
     points: tuple[PaperPoint, ...] = POINTS,
     dpi: float = 110,
     scale: str = "paper",
     readings: str | Path | None = None,
 ) -> Path:
-    """Write ``out/report.md`` and its figures for the points campaign in ``root`` (its
-    summary as aggregated last, its index and recordings for the cost): the quantities
-    of ``scale`` (:data:`.scales.QUANTITIES`), each point's statistic and verdict, its
-    cost and what is still short. ``readings``: a CSV of per-pile tan(phi) under the
-    readings the paper leaves open (``apps/likeforlike.py collect``), whose spread is
-    each tan(phi) verdict's systematic."""
-    from .quantities.paper_points import PointsContext
+    """Write ``out/report.md`` and its figures for the points campaigns in ``root`` (one
+    root or several: each point is read from the first whose summary holds it in the
+    default reading, its cost from that root's index and recordings): the quantities of
+    ``scale`` (:data:`.scales.QUANTITIES`), each point's statistic, verdict and root, its
+    cost and what is still short. ``readings``: a CSV of per-pile rows under the readings
+    the paper leaves open (``apps/likeforlike.py collect``), whose spread is each
+    tan(phi) and dip verdict's systematic."""
+    from .quantities.paper_points import PointsContext, Source
     from .registry import quantities
 
-    root, out = Path(root), Path(out)
+    roots, out = _roots(root), Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    data, why = _load(root)
-    ctx = PointsContext(root, data, why, tuple(points), readings=_readings(readings))
+    sources = [Source(r, *_load(r)) for r in roots]
+    tan, dips = _readings(readings)
+    ctx = PointsContext(sources, tuple(points), readings=tan, dip_readings=dips)
     qs = quantities(scale)
     _draw_points_figures(ctx, qs, out, dpi)
-    text = render_points(ctx, qs, cost.point_costs(root, points))
+    text = render_points(ctx, qs, _point_costs(ctx, roots, points))
     return _write(out / "report.md", text)

@@ -39,7 +39,7 @@ from typing import Any
 
 from .. import paper
 from ..ensemble.campaign import Campaign
-from ..params import PROTOCOLS
+from ..params import PROTOCOLS, Params, protocol_name
 
 SEED_STRIDE = 1000  # seeds of size N: N * SEED_STRIDE, N * SEED_STRIDE + 1, ...
 
@@ -92,6 +92,28 @@ def stress_campaign_dict(n_by_mu: dict[float, int] | None = None) -> dict[str, A
 #: "Growth protocols": the seated protocol moves the dip these points measure)
 PAPER_PROTOCOL = "classic"
 PAPER_CAMPAIGN_NAME = "figures-paper-points"
+#: the parameters a point's piles may differ in: how often growth is recorded
+SPACINGS = ("snapshot_every", "checkpoint_every")
+
+
+def is_default_reading(params: Params) -> bool:
+    """FIRE on the gripping floor, grains in the paper's size order (small first, then
+    alternating), grown under :data:`PAPER_PROTOCOL`: the reading the paper-scale points
+    are; a control of a like-for-like campaign (another floor, size order, relaxation or
+    protocol) is not.
+
+    >>> is_default_reading(Params.from_kwargs(protocol="classic"))
+    True
+    >>> is_default_reading(Params.from_kwargs(size_order="alternate-large"))
+    False
+    """
+    from ..analysis.likeforlike import DEFAULT_READING, DEFAULT_SIZE_ORDER, relaxation_of
+
+    return (
+        (relaxation_of(params), params.model.floor) == DEFAULT_READING
+        and params.growth.size_order == DEFAULT_SIZE_ORDER
+        and protocol_name(params.relax) == PAPER_PROTOCOL
+    )
 
 
 @dataclass(frozen=True)
@@ -113,6 +135,23 @@ class PaperPoint:
 
     def grid_with(self, seeds: int) -> dict[str, Any]:
         return {**self.grid, "seeds": seeds, "seed_start": self.n * SEED_STRIDE}
+
+    def holds(self, params: Params) -> bool:
+        """Whether a pile of ``params`` is one of this point's: the values of its grid
+        (mu_floor None unless the grid gives it: the paper's 2 mu) and the default
+        reading, :func:`is_default_reading`. The snapshot and checkpoint spacings are not
+        compared: they do not change a pile.
+
+        >>> p = POINTS[0]
+        >>> p.holds(Params.from_kwargs(mu=1.0, n=4000, seed=7, snapshot_every=20))
+        True
+        >>> p.holds(Params.from_kwargs(mu=1.0, n=4000, floor="fixed"))
+        False
+        """
+        flat = params.flat()
+        want = {k: v[0] for k, v in self.grid.items() if k not in SPACINGS}
+        want.setdefault("mu_floor", None)
+        return all(flat.get(k) == v for k, v in want.items()) and is_default_reading(params)
 
 
 #: issue 11's points, in its order: the base-pressure dip at N = 4000 (mu = 1, mu = 0.1,

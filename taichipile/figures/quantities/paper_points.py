@@ -1,12 +1,22 @@
 """The paper scale's points (:data:`taichipile.figures.scales.POINTS`): for each, the
-piles reached, its statistic with the error over piles and the verdict against the paper
-at the same N; the base-pressure profiles of the dip points (figure ``paper_basep``) and
-their dip in every reading and cell layout.
+piles reached, the campaign root it came from, its statistic with the error over piles
+and the verdict against the paper at the same N; the base-pressure profiles of the dip
+points (figure ``paper_basep``) and their cell dips in every reading and cell layout.
 
-The dip is the mean over piles of each pile's window dip (:func:`.dip.dip`), *seen*
-when its significance stands above zero by the one verdict rule
-(:func:`taichipile.analysis.verdict`); tan(phi) the mean over piles against the paper's
-law at the same N (:func:`.angle.matched_tan_row`), with the systematic over the
+A point is read from the first of the context's campaign roots whose summary holds it
+in the default reading (:meth:`.scales.PaperPoint.holds`: FIRE, the gripping floor, the
+paper's size order, the pinned protocol): a like-for-like campaign's controls (another
+floor or size order at the same mu and N) are never taken for it.
+
+The dip is the layout-free dip (:func:`taichipile.analysis.smoothdip.pile_dip`, kept per
+pile by the summary as ``dip_smooth``), mean and standard error over piles, judged as
+the like-for-like report judges it (:func:`taichipile.figures.likeforlike.
+dip_point_verdict`: against no dip, with the systematic over the readings of
+``PointsContext.dip_readings`` at the point, a 95% upper bound where none is seen); the
+mu_f = 4 point is also compared with the mu_f = 2 mu point on the same statistic. A
+summary made before that measure says so and gives no verdict; the cell dips stay in
+their own table, labelled the layout's. tan(phi) is the mean over piles against the
+paper's law at the same N (:func:`.angle.matched_tan_row`), with the systematic over the
 readings the paper leaves open where the context has them (``PointsContext.readings``:
 :func:`taichipile.analysis.likeforlike.carried_systematic`; "differs" only beyond both
 errors). A point without piles, one pile without an error bar: each is said as it is.
@@ -32,9 +42,9 @@ from .. import extract as ex
 from ..cost import pile_count
 from ..extract import Unavailable
 from ..plots import _save
+from ..report import campaign_text
 from ..rows import fmt
 from ..scales import POINTS, PaperPoint
-from . import dip
 from .angle import matched_tan_row
 from .dip import profile as _profile
 from .dip import profile_axes as _bp_axes
@@ -44,20 +54,39 @@ BASEP_FIGURE = "paper_basep"
 
 
 @dataclass(eq=False)
-class PointsContext:
-    """What the paper scale's quantities read: the campaign ``root``, its summary ``data``
-    (None with ``why_none``), the ``points``, the figures' ``status`` once drawn, and a
-    cache (the points' statuses, the Pade fit)."""
+class Source:
+    """One campaign root: its summary ``data`` (None with ``why_none``)."""
 
     root: Path
     data: ex.Data | None
-    why_none: str
+    why_none: str = ""
+
+
+@dataclass(eq=False)
+class PointsContext:
+    """What the paper scale's quantities read: the campaign roots (``sources``, in the
+    order they are searched), the ``points``, the figures' ``status`` once drawn, and a
+    cache (the points' statuses, the Pade fit)."""
+
+    sources: list[Source]
     points: tuple[PaperPoint, ...]
     status: dict[str, str] = field(default_factory=dict)
     cache: dict = field(default_factory=dict)
     #: tan(phi) per (mu, N) and reading (:func:`taichipile.analysis.likeforlike.points`)
     #: for the systematic column; None: no readings measured beside the default
     readings: dict | None = None
+    #: the layout-free dip per model point (mu, mu_f, N) and reading
+    #: (:func:`taichipile.analysis.likeforlike.model_points` of ``dip_smooth``)
+    dip_readings: dict | None = None
+
+    @property
+    def data(self) -> ex.Data | None:
+        """The first root's summary (the one-root reports' data)."""
+        return next((s.data for s in self.sources if s.data is not None), None)
+
+    @property
+    def why_none(self) -> str:
+        return "; ".join(s.why_none for s in self.sources if s.data is None)
 
 
 def figure_lines(name: str, figures: dict[str, str]) -> list[str]:
@@ -81,11 +110,18 @@ class PointStatus:
     verdict: str = "no piles yet"
     paper: str = ""
     summary_point: ex.Point | None = None
+    #: the campaign root the point was read from (None: no root holds it)
+    source: Source | None = None
+    #: the layout-free dip's Reading of the default reading (None: not measured)
     dip: object | None = None
 
     @property
+    def data(self) -> ex.Data | None:
+        return self.source.data if self.source is not None else None
+
+    @property
     def statistic(self) -> str:
-        return "dip" if self.point.statistic == "dip" else "tan phi"
+        return "layout-free dip" if self.point.statistic == "dip" else "tan phi"
 
     @property
     def reached(self) -> bool:
@@ -98,16 +134,23 @@ class PointStatus:
 
 
 def find_point(data: ex.Data | None, point: PaperPoint) -> ex.Point | None:
-    """The summary's point of ``point`` (same mu, N and floor friction), or None."""
+    """The summary's point of ``point`` (its mu, N and floor friction in the default
+    reading: :meth:`.scales.PaperPoint.holds`), or None."""
     if data is None:
         return None
-    mu = float(point.grid["mu"][0])
-    mu_f = point.grid.get("mu_floor", [None])[0]
     for p in data.all_points():
-        same_floor = (not p.explicit_mu_f) if mu_f is None else p.mu_f == float(mu_f)
-        if p.n == point.n and p.mu == mu and same_floor:
+        if point.holds(p.summary.params):
             return p
     return None
+
+
+def locate(sources: list[Source], point: PaperPoint) -> tuple[Source | None, ex.Point | None]:
+    """The first root whose summary holds ``point`` with piles, and its summary point."""
+    for src in sources:
+        sp = find_point(src.data, point)
+        if sp is not None and sp.n_piles > 0:
+            return src, sp
+    return None, None
 
 
 def _expected_dip(point: PaperPoint) -> str:
@@ -122,52 +165,89 @@ def _expected_dip(point: PaperPoint) -> str:
     )
 
 
-def _against_zero(k: float) -> an.Verdict:
-    """A dip's significance ``k`` against no dip, by the one verdict rule."""
-    return an.verdict(k, 1.0, 0.0, threshold=ex.DIP_THRESHOLD)
+NOT_KEPT = (
+    "layout-free dip not kept: this summary was aggregated before the measure "
+    "`dip_smooth` (aggregate the campaign again for it); no verdict"
+)
 
 
-def _seen_text(k: float) -> str:
-    v = _against_zero(k)
-    if v.above:
-        return f"dip seen ({k:.1f}\u03c3)"
-    if v.below:
-        return f"no dip: the centre stands above the window ({-k:.1f}\u03c3)"
-    return f"no significant dip ({k:.1f}\u03c3)"
+def pile_dips(sp: ex.Point) -> np.ndarray | None:
+    """Each pile's layout-free dip as the summary keeps it; None where it does not."""
+    try:
+        return np.asarray(sp.summary.per_pile("dip_smooth"), dtype=float)
+    except KeyError:
+        return None
 
 
-def _dip_verdict(st: PointStatus, reference: PointStatus | None) -> str:
-    d, pt = st.dip, st.point
+def dip_reading(sp: ex.Point, point: PaperPoint):
+    """The point's layout-free dip as a reading (mean and standard error over piles, by
+    :func:`taichipile.analysis.likeforlike.points`, the like-for-like report's own code),
+    or None where the summary does not keep it."""
+    from ...analysis import likeforlike as lfl
+
+    dips = pile_dips(sp)
+    if dips is None:
+        return None
+    mu, mu_f = float(point.grid["mu"][0]), point.grid.get("mu_floor", [None])[0]
+    seeds = sp.summary.per_pile("seed")
+    solver, floor = lfl.DEFAULT_READING
+    rows = [
+        {"solver": solver, "floor": floor, "mu": mu, "mu_floor": mu_f, "n": point.n,
+         "seed": int(seed), "dip_smooth": float(d)}
+        for seed, d in zip(seeds, dips)
+    ]  # fmt: skip
+    pts = lfl.points(rows, (), "dip_smooth", mu_floor=lfl.model_mu_floor(mu, mu_f))
+    return pts.get((mu, point.n), {}).get(lfl.DEFAULT_READING)
+
+
+def _point_readings(st: PointStatus, dip_readings: dict | None) -> dict:
+    """The default reading's dip (this report's) with the other readings at the point."""
+    from ...analysis import likeforlike as lfl
+
+    pt = st.point
+    mu, mu_f = float(pt.grid["mu"][0]), pt.grid.get("mu_floor", [None])[0]
+    key = (mu, lfl.model_mu_floor(mu, mu_f), pt.n)
+    others = (dip_readings or {}).get(key, {})
+    by = {k: r for k, r in others.items() if k != lfl.DEFAULT_READING}
+    return {lfl.DEFAULT_READING: st.dip, **by}
+
+
+def _target_text(st: PointStatus) -> str:
+    pt = st.point
+    if st.err < pt.target_err:
+        return ""
+    if st.reached:
+        return f"; pile cap reached with the error above the target {pt.target_err:g}: undecided"
+    return f"; error above the target {pt.target_err:g}: not final"
+
+
+def _dip_verdict(
+    st: PointStatus, reference: PointStatus | None, dip_readings: dict | None = None
+) -> str:
+    """The like-for-like verdict on the layout-free dip (the same function), then, for a
+    mu_f point, the comparison with the mu_f = 2 mu point, then the target's state."""
+    from ..likeforlike import dip_point_verdict
+
+    if st.dip is None:
+        return NOT_KEPT
     if st.piles < 2 or not np.isfinite(st.err):
         return f"{pile_count(st.piles)}: no error bar, no verdict"
-    k = d.significance
-    seen = _seen_text(k)
-    below = st.err < pt.target_err
-    if below:
-        short = ""
-    elif st.reached:
-        short = f"; pile cap reached with the error above the target {pt.target_err:g}: undecided"
-    else:
-        short = f"; error above the target {pt.target_err:g}: not final"
-    if "mu_floor" in pt.grid:
-        if reference is None or reference.piles < 2 or not np.isfinite(reference.err):
-            return f"{seen}; no mu_f = 2 mu point with an error bar to compare with" + short
-        v = an.verdict(st.value, st.err, reference.value, reference.err, threshold=ex.DIP_THRESHOLD)
-        kd = v.sigma
-        if v.above:
-            what = f"deeper than at mu_f = 2 mu by {kd:.1f}\u03c3, as the paper"
-        elif v.below:
-            what = f"**differs**: shallower than at mu_f = 2 mu by {-kd:.1f}\u03c3"
+    text = dip_point_verdict(_point_readings(st, dip_readings))
+    if "mu_floor" in st.point.grid:
+        if reference is None or reference.dip is None or not np.isfinite(reference.err):
+            text += "; no mu_f = 2 mu point with a layout-free dip and an error bar to compare with"
         else:
-            what = f"not resolved from mu_f = 2 mu ({kd:.1f}\u03c3)"
-        return f"{seen}; {what}" + short
-    if float(pt.grid["mu"][0]) >= 0.5:
-        if _against_zero(k).above:
-            return f"{seen}, as the paper" + short
-        if below:
-            return f"**differs**: {seen} at s.e. {st.err:.3g}"
-        return seen + short
-    return seen + short
+            v = an.verdict(
+                st.value, st.err, reference.value, reference.err, threshold=ex.DIP_THRESHOLD
+            )
+            kd = v.sigma
+            if v.above:
+                text += f"; deeper than at mu_f = 2 mu by {kd:.1f}\u03c3, as the paper"
+            elif v.below:
+                text += f"; **differs**: shallower than at mu_f = 2 mu by {-kd:.1f}\u03c3"
+            else:
+                text += f"; not resolved from mu_f = 2 mu ({kd:.1f}\u03c3)"
+    return text + _target_text(st)
 
 
 def _tan_status(st: PointStatus, readings: dict | None = None) -> None:
@@ -197,30 +277,46 @@ def _with_systematic(row, mu: float, n: int, readings: dict | None) -> str:
     return f"{v.text}; {sysx.text()}"
 
 
+def _sources(data) -> list[Source]:
+    """Sources from a list of them, one summary (ex.Data) or None."""
+    if data is None:
+        return []
+    if isinstance(data, ex.Data):
+        return [Source(data.root, data)]
+    return list(data)
+
+
 def statuses(
-    data: ex.Data | None, points: tuple[PaperPoint, ...] = POINTS, readings: dict | None = None
+    data,
+    points: tuple[PaperPoint, ...] = POINTS,
+    readings: dict | None = None,
+    dip_readings: dict | None = None,
 ) -> dict[str, PointStatus]:
-    """{point name: PointStatus} for every point (``data`` None: no summary yet;
-    ``readings``: see :class:`PointsContext`)."""
+    """{point name: PointStatus} for every point, each from the first root that holds it
+    (``data``: a list of :class:`Source`, one summary, or None: no summary yet;
+    ``readings``, ``dip_readings``: see :class:`PointsContext`)."""
+    sources = _sources(data)
     out: dict[str, PointStatus] = {}
     for pt in points:
         st = out[pt.name] = PointStatus(pt)
-        st.summary_point = sp = find_point(data, pt)
+        st.source, st.summary_point = locate(sources, pt)
+        sp = st.summary_point
         mu = float(pt.grid["mu"][0])
         st.paper = (
             _expected_dip(pt)
             if pt.statistic == "dip"
             else fmt(paper.tan_phi(mu, pt.n), paper.tan_phi_precision(mu, pt.n))
         )
-        if sp is None or sp.n_piles == 0:
+        if sp is None:
             continue
         st.piles = sp.n_piles
         if pt.statistic is None:
             _tan_status(st, readings)
             continue
-        st.dip = d = dip.dip(sp)
-        st.value, st.err = d.depth, d.err
-        st.scatter = d.err * math.sqrt(st.piles) if np.isfinite(d.err) else float("nan")
+        st.dip = d = dip_reading(sp, pt)
+        if d is not None:
+            st.value, st.err = d.value, d.err
+            st.scatter = d.err * math.sqrt(d.count) if np.isfinite(d.err) else float("nan")
     for pt in points:
         st = out[pt.name]
         if pt.statistic == "dip" and st.piles:
@@ -237,31 +333,33 @@ def statuses(
                     ),
                     None,
                 )
-            st.verdict = _dip_verdict(st, ref)
+            st.verdict = _dip_verdict(st, ref, dip_readings)
     return out
 
 
-def reading_lines(data: ex.Data | None, st: dict[str, PointStatus], points) -> list[str]:
-    """Every dip point's dip in the three readings (footprint, size-matched, cell sum) and
-    both cell layouts (a cell centred on the axis, as the statistic above; a cell edge at
-    x = 0), from its recordings (:func:`taichipile.analysis.layout_dip`): at N <= 1000
-    the footprint dip follows the floor row's layout (docs/figures/laptop)."""
+def reading_lines(st: dict[str, PointStatus], points) -> list[str]:
+    """Every dip point's cell dip in the three readings (footprint, size-matched, cell
+    sum) and both cell layouts (a cell centred on the axis; a cell edge at x = 0), from
+    the recordings of the root it came from (:func:`taichipile.analysis.layout_dip`): at
+    N <= 1000 the footprint dip follows the floor row's layout (docs/figures/laptop)."""
     from ...analysis.artefact import READINGS, layout_dip
     from ...analysis.basepressure import LAYOUTS
     from ._piles import point_piles
 
     done = [p for p in points if p.statistic == "dip" and st[p.name].piles >= 2]
-    if data is None or not done:
+    if not done:
         return []
     lines = [
-        "The dip in every reading and cell layout (each pile's window dip against its own "
-        "centre, mean and standard error over piles, from the recordings):",
+        "The dip in every reading and cell layout: the cell readings, not the statistic "
+        "of the points table (each pile's window dip of its 4\u03bb-cell profile against "
+        "its own centre cell, mean and standard error over piles, from the recordings; "
+        "they follow the floor row's layout, which the layout-free dip does not):",
         "",
         "| point | layout | " + " | ".join(READINGS) + " |",
         "|---" * (len(READINGS) + 2) + "|",
     ]
     for p in done:
-        piles = point_piles(data, st[p.name].summary_point)
+        piles = point_piles(st[p.name].data, st[p.name].summary_point)
         for layout in LAYOUTS:
             cells = []
             for reading in READINGS:
@@ -298,7 +396,7 @@ def fig_paper_basep(points: list[tuple[str, ex.Point | None]], path: Path, dpi: 
 def of(ctx: PointsContext) -> dict[str, PointStatus]:
     """The points' statuses (computed once per report)."""
     if "statuses" not in ctx.cache:
-        ctx.cache["statuses"] = statuses(ctx.data, ctx.points, ctx.readings)
+        ctx.cache["statuses"] = statuses(ctx.sources, ctx.points, ctx.readings, ctx.dip_readings)
     return ctx.cache["statuses"]
 
 
@@ -314,8 +412,8 @@ def section(ctx: PointsContext) -> list[str]:
     lines = [
         "## Points",
         "",
-        "| point | N | piles | rule | statistic | measured | paper | verdict |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| point | N | piles | from | rule | statistic | measured | paper | verdict |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for pt in points:
         s = st[pt.name]
@@ -324,13 +422,19 @@ def section(ctx: PointsContext) -> list[str]:
             if pt.statistic
             else f"{pt.max_piles} piles"
         )
-        meas = "no piles yet" if not s.piles else fmt(s.value, s.err)
+        if not s.piles:
+            meas = "no piles yet"
+        elif pt.statistic == "dip" and s.dip is None:
+            meas = "not kept"
+        else:
+            meas = fmt(s.value, s.err)
+        where = f"`{campaign_text(s.source.root)}`" if s.source is not None else "-"
         lines.append(
-            f"| {pt.name} | {pt.n} | {s.piles} | {rule} | {s.statistic} | {meas} | "
+            f"| {pt.name} | {pt.n} | {s.piles} | {where} | {rule} | {s.statistic} | {meas} | "
             f"{s.paper or '-'} | {s.verdict} |"
         )
     n_dip = sorted({p.n for p in points if p.statistic == "dip"})
     lines += ["", f"## Base pressure at N = {', '.join(map(str, n_dip))}", ""]
     lines += figure_lines(BASEP_FIGURE, ctx.status)
-    lines += reading_lines(ctx.data, st, points)
+    lines += reading_lines(st, points)
     return lines

@@ -54,10 +54,12 @@ def decades(lo: float, hi: float) -> float:
     return float(np.log10(hi / lo)) if lo > 0 and hi > 0 else float("nan")
 
 
-def rows(data: ex.Data, st: dict, points) -> list[tuple[Row, float]]:
-    """(row, decades of length it spans) for both readings of every roughness point."""
+def rows(st: dict, points) -> list[tuple[Row, float]]:
+    """(row, decades of length it spans) for both readings of every roughness point (the
+    window's from the recordings of the root the point came from)."""
     out = []
     for name, sp in roughness_points(st, points):
+        data = st[name].data
         g = growth.growth_of(sp)
         span = g.span if g is not None else float("nan")
         out.append((growth.growth_row(sp, g, f"{name}: W(L) over growth"), span))
@@ -68,12 +70,12 @@ def rows(data: ex.Data, st: dict, points) -> list[tuple[Row, float]]:
     return out
 
 
-def lines(data: ex.Data | None, st: dict, points) -> list[str]:
+def lines(st: dict, points) -> list[str]:
     """The report's roughness section, its figure apart (nothing without a point of
     MIN_PILES piles)."""
-    if data is None or not roughness_points(st, points):
+    if not roughness_points(st, points):
         return []
-    table = rows(data, st, points)
+    table = rows(st, points)
     sizes = ", ".join(str(n) for n in sorted({sp.n for _, sp in roughness_points(st, points)}))
     out = [
         f"## Roughness of the base-pressure piles (N = {sizes})",
@@ -97,7 +99,7 @@ def lines(data: ex.Data | None, st: dict, points) -> list[str]:
     return [*out, ""]
 
 
-def draw(data: ex.Data, st: dict, points, path: Path, dpi: float) -> Path:
+def draw(st: dict, points, path: Path, dpi: float) -> Path:
     """W(L) over growth (left) and the window W_c(l) (right) of every roughness point, one
     colour per point (its window noise floor dashed in the same colour)."""
     pts = roughness_points(st, points)
@@ -118,7 +120,7 @@ def draw(data: ex.Data, st: dict, points, path: Path, dpi: float) -> Path:
                 Ls = np.geomspace(*g.fit.L_range, 40)
                 ax1.plot(Ls, g.fit(Ls), "-", lw=0.8, color=col)
             drawn[ax1] += 1
-        r = window.measure(data, sp)
+        r = window.measure(st[name].data, sp)
         ok = (r.count >= max(1, r.n_piles / 2)) & np.isfinite(r.Wc) & (r.Wc > 0)
         if ok.any():
             label = f"{name}: \u03b1 = {r.alpha:.3f} \u00b1 {r.err:.3f}"
@@ -157,11 +159,11 @@ def draw(data: ex.Data, st: dict, points, path: Path, dpi: float) -> Path:
 
 def figures(ctx: PointsContext) -> dict:
     st = paper_points.of(ctx)
-    if ctx.data is None or not roughness_points(st, ctx.points):
+    if not roughness_points(st, ctx.points):
         return {}
-    return {FIGURE: lambda path, dpi: draw(ctx.data, st, ctx.points, path, dpi)}
+    return {FIGURE: lambda path, dpi: draw(st, ctx.points, path, dpi)}
 
 
 def section(ctx: PointsContext) -> list[str]:
-    rough = lines(ctx.data, paper_points.of(ctx), ctx.points)
+    rough = lines(paper_points.of(ctx), ctx.points)
     return rough + figure_lines(FIGURE, ctx.status) if rough else []

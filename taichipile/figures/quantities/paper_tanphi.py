@@ -106,18 +106,41 @@ def fig_paper_tanphi(data: Data | None, n: int, pade, path: Path, dpi: float) ->
     return _save(fig, path, dpi)
 
 
+def tan_data(ctx: PointsContext) -> Data | None:
+    """The tan(phi) points as the statuses found them (each from the root that holds it
+    in the default reading), as one summary's standard family: what the Pade fit and the
+    figure read. None where no tan(phi) point has piles."""
+    from . import paper_points
+
+    st = paper_points.of(ctx)
+    found = [st[p.name] for p in ctx.points if p.statistic is None and st[p.name].piles]
+    if not found:
+        return None
+    first = found[0].data
+    labels = list(dict.fromkeys(s.data.label for s in found))
+    standard = {(s.summary_point.mu, s.summary_point.n): s.summary_point for s in found}
+    return Data(first.root, first.summary, " + ".join(labels), standard, {})
+
+
 def of(ctx: PointsContext) -> PadeRows:
     if "pade" not in ctx.cache:
-        ctx.cache["pade"] = pade_rows(ctx.data, tan_n(ctx))
+        data = tan_data(ctx)
+        if data is None and ctx.data is not None:
+            out = PadeRows(tan_n(ctx), why=f"no tan(phi) point at N = {tan_n(ctx)} has piles yet")
+            ctx.cache["pade"] = out
+        else:
+            ctx.cache["pade"] = pade_rows(data, tan_n(ctx))
     return ctx.cache["pade"]
 
 
 def figures(ctx: PointsContext) -> dict:
-    return {
-        TANPHI_FIGURE: lambda path, dpi: fig_paper_tanphi(
-            ctx.data, tan_n(ctx), of(ctx).fit, path, dpi
-        )
-    }
+    def draw(path, dpi):
+        data = tan_data(ctx)
+        if data is None and ctx.data is not None:
+            raise Unavailable(f"no tan(phi) point at N = {tan_n(ctx)} has piles yet")
+        return fig_paper_tanphi(data, tan_n(ctx), of(ctx).fit, path, dpi)
+
+    return {TANPHI_FIGURE: draw}
 
 
 def section(ctx: PointsContext) -> list[str]:
