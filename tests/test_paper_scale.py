@@ -113,10 +113,12 @@ def recorded_dips(root: Path, point) -> list[float]:
     from taichipile.analysis.smoothdip import pile_dip
     from taichipile.ensemble.index import Index
 
+    want = {k: v[0] for k, v in point.grid.items()}
+    want = {"mu_floor": None, "floor": "gripping", "size_order": "alternate", **want}
     return [
         pile_dip(pile_io.load(root / t.recording)).depth
         for t in Index.load(root).tasks.values()
-        if t.status == "done" and point.holds(t.task.params)
+        if t.status == "done" and all(t.task.params.flat()[k] == v for k, v in want.items())
     ]
 
 
@@ -423,3 +425,133 @@ def test_a_tan_verdict_carries_the_readings_systematic():
     narrow = {(mu, 1000): {g: lfl.Reading(G, 0.5, 0.01, 16), f: lfl.Reading(F, 0.51, 0.01, 16)}}
     assert "differs" in paper_points._with_systematic(row, mu, n, narrow)  # +2%: beyond it
     assert "no systematic measured" in paper_points._with_systematic(row, mu, n, None)
+
+
+# ------------------------------------------------ like for like: roots, controls, readings
+def grow_campaign(root: Path, grids: list[dict], measures=None) -> None:
+    """A campaign of ``grids`` (the paper points' pinned protocol, snapshots every 40)
+    grown with the lattice fakes, PER_GRAIN seconds per grain, aggregated with ``measures``
+    (default: the designed measures, whose layout-free dip is pile_measures' own)."""
+    import h5py
+
+    from taichipile import ensemble as ens
+    from taichipile.ensemble import Campaign
+    from taichipile.ensemble.index import Index
+    from taichipile.figures.scales import PAPER_PROTOCOL
+    from taichipile.params import PROTOCOLS
+
+    base = {"snapshot_every": 40, **PROTOCOLS[PAPER_PROTOCOL]}
+    camp = Campaign.from_dict({"name": f"test-{root.name}", "base": base, "grid": grids})
+    idx = Index.open(root, camp)
+    for t in camp.tasks():
+        path = root / t.recording
+        path.parent.mkdir(parents=True, exist_ok=True)
+        ff.triangle_grow(t.params, recording=path)
+        with h5py.File(path, "r+") as h5:
+            h5["observables/growth/seconds/value"][...] = PER_GRAIN[t.params.growth.n]
+    idx.refresh()
+    idx.save()
+    ens.aggregate(root, measures=measures or ff.designed_measures, measures_id="figures-test")
+
+
+DIP1 = SMALL[0]  # dip mu=1 N=80
+FIXED = {"mu": [1.0], "n": [80], "floor": ["fixed"], "seeds": 3, "seed_start": 500}
+LARGE = {"mu": [1.0], "n": [80], "size_order": ["alternate-large"], "seeds": 3, "seed_start": 600}
+
+
+def test_a_control_of_the_same_mu_and_n_is_never_taken_for_the_default_point(tmp_path):
+    """A like-for-like root holds the point's controls (fixed floor, large first) at the
+    same mu and N: alone they leave the point without piles; beside the default reading
+    the point is the default's piles only, in its value and its cost."""
+    only = tmp_path / "controls"
+    grow_campaign(only, [FIXED, LARGE])
+    text = ps.write_report(only, tmp_path / "a", (DIP1,), aggregate=False).read_text()
+    assert table_row(text, DIP1.name).endswith("| no piles yet |")
+    assert cost.point_costs(only, (DIP1,))[DIP1.name].piles == 0
+    both = tmp_path / "both"
+    grow_campaign(both, [FIXED, {"mu": [1.0], "n": [80], "seeds": 2, "seed_start": 700}, LARGE])
+    data, _ = report._load(both)
+    st = paper_points.statuses(data, (DIP1,))[DIP1.name]
+    own = recorded_dips(both, DIP1)
+    assert st.piles == len(own) == 2 and math.isclose(st.value, np.mean(own), rel_tol=1e-12)
+    assert st.summary_point.summary.params.model.floor == "gripping"
+    assert cost.point_costs(both, (DIP1,))[DIP1.name].piles == 2
+
+
+def test_two_roots_give_the_union_of_their_points_each_named(tmp_path):
+    """The dip points in one root, the tan(phi) points in another (snapshots every 40 and
+    every 20): the report has every point, each from the root that holds it, with that
+    root's cost."""
+    dips, tans = tmp_path / "dips", tmp_path / "tans"
+    grow_small(dips, {p.name: (3 if p.statistic == "dip" else 0) for p in SMALL})
+    grow_campaign(tans, [{**p.grid, "seeds": 3, "seed_start": 60_000} for p in SMALL[3:]])
+    out = tmp_path / "out"
+    text = ps.write_report([dips, tans], out, SMALL, aggregate=False).read_text()
+    points = text.split("## Cost")[0]
+    for p in SMALL:
+        cells = table_row(points, p.name).split(" | ")
+        want = dips if p.statistic == "dip" else tans
+        assert cells[2] == "3" and cells[3] == f"`{report.campaign_text(want)}`", p.name
+    c = cost.point_costs(tans, SMALL)["tan mu=0.05 N=60"]
+    row = table_row(text.split("## Cost")[1], "tan mu=0.05 N=60").split(" | ")
+    assert row[1:4] == ["3", "180", f"{c.core_hours:.3g}"]
+    assert "Eq. (pade) fitted at N = 60" in text  # the fit over the second root's points
+    # the CLI takes the roots as --campaign, repeated
+    from taichipile.cli.figures import main
+
+    rc = main(["--scale", "paper", "--no-grow", "--campaign", str(dips), "--campaign",
+               str(tans), "--out", str(tmp_path / "cli"), "--quiet"])  # fmt: skip
+    assert rc == 0
+    cli_text = (tmp_path / "cli" / "report.md").read_text()
+    assert table_row(cli_text, "dip mu=1 N=4000").endswith("| no piles yet |")
+
+
+def test_an_old_summary_without_the_layout_free_dip_says_so_and_gives_no_verdict(tmp_path):
+    def old_measures(pile):  # what pile_measures returned before dip_smooth
+        m = ff.designed_measures(pile)
+        del m["dip_smooth"]
+        return m
+
+    old_measures.covariant = ff.designed_measures.covariant
+    root = tmp_path / "old"
+    grow_campaign(root, [{**DIP1.grid, "seeds": 3, "seed_start": 800}], measures=old_measures)
+    text = ps.write_report(root, tmp_path / "out", (DIP1,), aggregate=False).read_text()
+    cells = table_row(text, DIP1.name).split(" | ")
+    assert cells[6] == "not kept"
+    assert cells[-1] == paper_points.NOT_KEPT + " |"
+    assert "dip seen" not in cells[-1] and "no dip" not in cells[-1]
+
+
+def test_the_dip_verdict_names_the_readings_and_carries_their_systematic(tmp_path):
+    """--readings holds the fixed floor and the large-first order at the point: the
+    verdict is the like-for-like one over the default reading (this report's piles) and
+    those two, naming them, with the largest shift as the systematic."""
+    root = tmp_path / "camp"
+    grow_small(root, {p.name: (4 if p.name == DIP1.name else 0) for p in SMALL})
+    controls = (("fixed", "alternate", 0.4), ("gripping", "alternate-large", 0.0))
+    rows = [
+        {"solver": "fire", "floor": floor, "size_order": order, "mu": 1.0, "mu_floor": "",
+         "n": 80, "seed": seed, "tan_triangle": 0.5, "tan_flank": 0.5, "apex_height": 1.0,
+         "dip_smooth": depth + 0.01 * seed, "seconds": 1.0}
+        for floor, order, depth in controls
+        for seed in range(4)
+    ]  # fmt: skip
+    import csv
+
+    path = tmp_path / "piles.csv"
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    text = ps.write_report(
+        root, tmp_path / "out", (DIP1,), aggregate=False, readings=path
+    ).read_text()
+    verdict = table_row(text, DIP1.name).split(" | ")[-1]
+    own = recorded_dips(root, DIP1)
+    by = {
+        DEFAULT: lfl.Reading(DEFAULT_NAME, np.mean(own), np.std(own, ddof=1) / 2, 4),
+        **lfl.model_points(rows, "dip_smooth")[(1.0, None, 80)],
+    }
+    assert verdict.startswith(dip_point_verdict(by))
+    assert "FIRE, fixed floor" in verdict and "FIRE, gripping floor, large first" in verdict
+    assert "systematic ± " in verdict and "no systematic" not in verdict
