@@ -176,7 +176,7 @@ def _load(root: Path) -> tuple[Data | None, str]:
     try:
         return ex.load(root), ""
     except FileNotFoundError:
-        return None, f"no summary in {root} (nothing aggregated yet)"
+        return None, f"no summary in {campaign_text(root)} (nothing aggregated yet)"
     except ex.Unavailable as e:
         return None, str(e)
 
@@ -260,7 +260,9 @@ def _readings(path: str | Path | None) -> tuple[dict | None, dict | None]:
         raise ValueError(f"readings {path}: {why}")
     with open(path, newline="") as f:
         rows = lfl.readings_only(list(csv.DictReader(f)))
-    dips = lfl.model_points([r for r in rows if "dip_smooth" in r], "dip_smooth")
+    dips = lfl.model_points(
+        [r for r in rows if r.get("dip_smooth") not in (None, "")], "dip_smooth"
+    )
     return lfl.points(rows), dips
 
 
