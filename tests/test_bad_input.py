@@ -208,6 +208,10 @@ def _table(tmp: Path, silent: int, http_port: int) -> dict[str, tuple[str, list[
             "figures.py",
             ["--scale", "paper", "--readings", str(fifo_summary / "summary.h5")],
         ),
+        "figures two campaigns, growing": (
+            "figures.py",
+            ["--scale", "paper", "--campaign", str(tmp / "f"), "--campaign", str(tmp / "g")],
+        ),
         "figures connect-timeout nan": ("figures.py", ["--connect-timeout", "nan"]),
         "figures connect-timeout inf": ("figures.py", ["--connect-timeout", "inf"]),
         "figures out a file": ("figures.py", ["--out", str(a_file), "--campaign", str(tmp / "f")]),
@@ -323,6 +327,7 @@ EXPECT = {
     "figures readings, quick scale": "--readings applies to --scale paper only",
     "figures readings missing": "no such file",
     "figures readings a fifo": "FIFO",
+    "figures two campaigns, growing": "several campaigns need --scale paper --no-grow",
     "figures connect-timeout nan": "--connect-timeout",
     "figures connect-timeout inf": "--connect-timeout",
     "figures out a file": "is a file, expected a directory",

@@ -7,6 +7,11 @@ at N = 4000 (mu = 1, mu = 0.1, mu = 1 with mu_f = 4), until the dip's standard e
 below 0.07 or 150 piles; then tan(phi) at N = 3000 for eight mu, 8 piles each (the Pade
 law at the paper's own N). Seeds follow :mod:`.scales` (disjoint between sizes).
 
+The report (:func:`write_report`) may read several campaign roots (the like-for-like
+campaigns that regrow these points, say): each point from the first root that holds it
+in the default reading (:meth:`.scales.PaperPoint.holds`), its dip the layout-free one
+(:mod:`.quantities.paper_points`).
+
 >>> [p.name for p in POINTS][:3]
 ['dip mu=1 N=4000', 'dip mu=0.1 N=4000', 'dip mu=1 mu_f=4 N=4000']
 """
