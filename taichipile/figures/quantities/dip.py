@@ -7,7 +7,8 @@ grains per cell (:func:`floor_cells`). Figures ``basep`` and ``Nc``; rows: the d
 the main N for each mu and at mu ~ 1 for each N, each with its size-matched and cell-sum
 readings, and N_c per mu; discussion: the significance per size, and what the cells hold.
 :func:`dip`, :func:`floor_rows` and :func:`profile` serve other quantities too
-(:mod:`.floor_friction`, :mod:`.robustness`, :mod:`.paper_points`).
+(:mod:`.floor_friction`, :mod:`.robustness`; :func:`profile` the paper scale's figure in
+:mod:`.paper_points`, whose dip statistic is the layout-free one).
 """
 
 from __future__ import annotations
