@@ -122,7 +122,7 @@ LISTED_FIXES = {
         "roughness exponent alpha at mu = 0.03",
     },
     "stress/report/report.md": {"roughness exponent alpha at mu = 0.01"},
-    "paper/report.md": set(),
+    "paper/2026-12-15/report.md": set(),
 }
 POOLED = re.compile(r"pooled W\(L\) fit .*\(chi2/dof = ([0-9.e+-]+) over (\d+) dof")
 MEASURED = re.compile(r"^(-?[0-9.]+) \u00b1 ([0-9.]+)$")

@@ -101,7 +101,12 @@ def dip_point_verdict(by: Mapping[tuple, Reading]) -> str:
         sysx = f"systematic ± {s.error:.3f} ({s.largest.name}: {shift:+.3f})"
     seen = [r.name for r in [d, *others] if r.value > 2 * r.err]
     unseen = [r.name for r in [d, *others] if r.value <= 2 * r.err]
-    per = f"seen under {', '.join(seen) or 'no reading'}; not under {', '.join(unseen) or 'any'}"
+    if not seen:
+        per = f"not seen under any reading measured ({', '.join(unseen)})"
+    elif not unseen:
+        per = f"seen under every reading ({', '.join(seen)})"
+    else:
+        per = f"seen under {', '.join(seen)}; not under {', '.join(unseen)}"
     return f"{word}: depth {fmt(d.value, d.err)} (against none: {v.text}); {sysx}; {per}"
 
 
