@@ -80,11 +80,23 @@ DEFAULT = lfl.DEFAULT_READING
 DEFAULT_NAME = lfl.reading_name(*DEFAULT)
 
 
+def _grow_tasks(camp, root: Path) -> None:
+    """Each task of ``camp`` grown by the lattice fake into ``root``, every grain's log
+    saying it took PER_GRAIN[N] seconds."""
+    import h5py
+
+    for t in camp.tasks():
+        path = root / t.recording
+        path.parent.mkdir(parents=True, exist_ok=True)
+        ff.triangle_grow(t.params, recording=path)
+        with h5py.File(path, "r+") as h5:
+            h5["observables/growth/seconds/value"][...] = PER_GRAIN[t.params.growth.n]
+
+
 def grow_small(root: Path, done: dict[str, int], threads: dict[str, int] | None = None):
     """Recordings of ``done[name]`` piles per point, each grain's log saying it took
     PER_GRAIN[N] seconds, the index marking them done on ``threads[name]`` threads (1),
     aggregated with the designed measures."""
-    import h5py
 
     from taichipile import ensemble as ens
     from taichipile.ensemble import Campaign
@@ -92,12 +104,7 @@ def grow_small(root: Path, done: dict[str, int], threads: dict[str, int] | None 
 
     camp = Campaign.from_dict(ps.campaign_dict(SMALL, done))
     idx = Index.open(root, camp)
-    for t in camp.tasks():
-        path = root / t.recording
-        path.parent.mkdir(parents=True, exist_ok=True)
-        ff.triangle_grow(t.params, recording=path)
-        with h5py.File(path, "r+") as h5:
-            h5["observables/growth/seconds/value"][...] = PER_GRAIN[t.params.growth.n]
+    _grow_tasks(camp, root)
     idx.refresh()
     for rec in idx.tasks.values():
         point = next(p for p in SMALL if cost._belongs(rec.task.params, p))
@@ -432,7 +439,6 @@ def grow_campaign(root: Path, grids: list[dict], measures=None) -> None:
     """A campaign of ``grids`` (the paper points' pinned protocol, snapshots every 40)
     grown with the lattice fakes, PER_GRAIN seconds per grain, aggregated with ``measures``
     (default: the designed measures, whose layout-free dip is pile_measures' own)."""
-    import h5py
 
     from taichipile import ensemble as ens
     from taichipile.ensemble import Campaign
@@ -443,12 +449,7 @@ def grow_campaign(root: Path, grids: list[dict], measures=None) -> None:
     base = {"snapshot_every": 40, **PROTOCOLS[PAPER_PROTOCOL]}
     camp = Campaign.from_dict({"name": f"test-{root.name}", "base": base, "grid": grids})
     idx = Index.open(root, camp)
-    for t in camp.tasks():
-        path = root / t.recording
-        path.parent.mkdir(parents=True, exist_ok=True)
-        ff.triangle_grow(t.params, recording=path)
-        with h5py.File(path, "r+") as h5:
-            h5["observables/growth/seconds/value"][...] = PER_GRAIN[t.params.growth.n]
+    _grow_tasks(camp, root)
     idx.refresh()
     idx.save()
     ens.aggregate(root, measures=measures or ff.designed_measures, measures_id="figures-test")

@@ -432,3 +432,16 @@ def describe_points(data: Data) -> list[dict[str, Any]]:
                 }
             )
     return rows
+
+
+def campaign_text(root: str | Path) -> str:
+    """The campaign as the command named it: a relative path as given (relative to the
+    working directory where it lies inside it), else its directory's name, never an
+    absolute path of the machine that grew it."""
+    root = Path(root)
+    if not root.is_absolute():
+        return str(root)
+    try:
+        return str(root.relative_to(Path.cwd()))
+    except ValueError:
+        return root.name

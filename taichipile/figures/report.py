@@ -20,22 +20,9 @@ from .. import paper
 from ..analysis.smoothdip import KERNEL_SIGMA
 from . import cost
 from . import extract as ex
-from .extract import Data
+from .extract import Data, campaign_text
 from .rows import FAILURES, Row, fmt, unavailable
 from .scales import PAPER_PROTOCOL, POINTS, PaperPoint
-
-
-def campaign_text(root: str | Path) -> str:
-    """The campaign as the command named it: a relative path as given (relative to the
-    working directory where it lies inside it), else its directory's name, never an
-    absolute path of the machine that grew it."""
-    root = Path(root)
-    if not root.is_absolute():
-        return str(root)
-    try:
-        return str(root.relative_to(Path.cwd()))
-    except ValueError:
-        return root.name
 
 
 @dataclass

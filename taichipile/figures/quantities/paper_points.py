@@ -40,9 +40,8 @@ from ... import paper
 from ...render import style
 from .. import extract as ex
 from ..cost import pile_count
-from ..extract import Unavailable
+from ..extract import Unavailable, campaign_text
 from ..plots import _save
-from ..report import campaign_text
 from ..rows import fmt
 from ..scales import POINTS, PaperPoint
 from .angle import matched_tan_row
